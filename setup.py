@@ -1,0 +1,45 @@
+"""squeal_ros: an ament_python package that is also an ordinary pip package."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "squeal_ros"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description="Physics-based railway curve squeal prediction for ROS 2 and offline recordings",
+    long_description=open("README.md", encoding="utf-8").read(),
+    long_description_content_type="text/markdown",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    packages=find_packages(exclude=["test", "test.*", "bench"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/wheels", glob("config/wheels/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+    ],
+    install_requires=["numpy>=1.26", "scipy>=1.11", "PyYAML>=6.0", "setuptools"],
+    extras_require={
+        "bag": ["mcap>=1.1", "mcap-ros2-support>=0.5"],
+        "plot": ["matplotlib>=3.6"],
+        "fleet": ["dask[distributed]>=2024.1"],
+        "test": [
+            "pytest>=7",
+            "hypothesis>=6.80",
+            "mcap>=1.1",
+            "mcap-ros2-support>=0.5",
+            "matplotlib>=3.6",
+            "colcon-common-extensions>=0.3",
+        ],
+    },
+    zip_safe=True,
+    entry_points={
+        "console_scripts": [
+            "squeal-ros = squeal_ros.cli:main",
+            "squeal_monitor = squeal_ros.node:main",
+        ],
+    },
+)

@@ -1,0 +1,291 @@
+"""``squeal-ros``: the command line (a thin edge over the model, the monitor and the replay).
+
+Exit codes: 0 success, 2 bad usage or configuration (one line on stderr, no
+traceback), 3 a recording was incomplete (replay, fleet).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import parameters as params
+from .model.reference import REFERENCE, TABLE1_RANGES, OperatingPoint
+from .model.stability import METHODS, Stability, analyse
+
+__all__ = ["main", "UsageError"]
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """Bad usage or configuration: reported as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit code 2) instead of usage dumps."""
+
+    def error(self, message):
+        raise UsageError(f"{self.prog}: {message}")
+
+
+# operating-point options: option name -> (OperatingPoint field, metavar, unit, range source)
+_POINT_OPTIONS = {
+    "alpha": ("alpha_rad", "RAD", "rad", "inputs.alpha"),
+    "speed": ("speed_m_s", "M_PER_S", "m/s", "inputs.speed"),
+    "load": ("load_n", "N", "N", "inputs.load"),
+    "mu-s": ("mu_s", "X", "", "friction.mu_s"),
+    "gamma": ("gamma_s_per_m", "S_PER_M", "s/m", "friction.gamma_s_per_m"),
+    "lateral-offset": ("lateral_offset_m", "M", "m", "operating.lateral_offset_m"),
+}
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid number {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return value
+
+
+def _add_point_options(parser: argparse.ArgumentParser) -> None:
+    for option, (field, metavar, unit, _source) in _POINT_OPTIONS.items():
+        default = getattr(REFERENCE, field)
+        parser.add_argument(
+            f"--{option}", type=_finite_float, metavar=metavar, help=f"{field} ({unit or 'dimensionless'}; default {default:g} or the params file)"
+        )
+    parser.add_argument("--wheel", metavar="FILE", help="wheel modal basis YAML (default: the params file's wheel_file)")
+    parser.add_argument("--params-file", metavar="FILE", help="ROS parameter YAML (the node's config/squeal_monitor.yaml format)")
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What a command analyses: parameters, wheel, contact law and the operating point."""
+
+    values: dict
+    wheel: object
+    contact: object
+    point: OperatingPoint
+
+
+def _option_range(values: dict, source: str) -> tuple[float, float]:
+    if source.startswith("inputs."):
+        return values[f"{source}.min"], values[f"{source}.max"]
+    spec = params.spec(source)
+    return spec.minimum, spec.maximum
+
+
+def check_option(values: dict, option: str, value: float) -> float:
+    """``value`` if within the option's configured range, else UsageError naming it."""
+    _field, _metavar, unit, source = _POINT_OPTIONS[option]
+    low, high = _option_range(values, source)
+    if not low <= value <= high:
+        raise UsageError(f"--{option} = {value:g} must be within [{low:g}, {high:g}] {unit}".rstrip())
+    return value
+
+
+def load_setup(args) -> Setup:
+    """Parameters, wheel and operating point from the options (UsageError when invalid)."""
+    from .wheel_file import WheelFileError, load_wheel
+
+    try:
+        values = params.load_params_file(args.params_file) if args.params_file else params.defaults()
+        contact = params.contact_law(values)
+    except params.ParameterError as error:
+        raise UsageError(str(error)) from None
+    try:
+        wheel = load_wheel(args.wheel or values["wheel_file"])
+    except (WheelFileError, FileNotFoundError) as error:
+        raise UsageError(f"--wheel: {error}") from None
+    point = replace(
+        REFERENCE,
+        mu_s=values["friction.mu_s"],
+        gamma_s_per_m=values["friction.gamma_s_per_m"],
+        lateral_offset_m=values["operating.lateral_offset_m"],
+    )
+    overrides = {}
+    for option, (field, *_rest) in _POINT_OPTIONS.items():
+        value = getattr(args, option.replace("-", "_"), None)
+        if value is not None:
+            overrides[field] = check_option(values, option, value)
+    point = replace(point, **overrides)
+    check_point(point, wheel)
+    return Setup(values, wheel, contact, point)
+
+
+def check_point(point: OperatingPoint, wheel) -> None:
+    """Physical validity of an operating point for the analysis (UsageError)."""
+    if point.speed_m_s <= 0:
+        raise UsageError(f"--speed = {point.speed_m_s:g} must be positive (m/s) for the analysis")
+    mu = point.mu_s + point.gamma_s_per_m * point.speed_m_s * abs(point.alpha_rad)
+    if mu <= 0:
+        raise UsageError(
+            f"friction coefficient mu = mu_s + gamma V_x |alpha| = {mu:.3g} must stay positive: lower |gamma|, --speed or --alpha"
+        )
+    low, high = wheel.offset_range_m
+    if not low <= point.lateral_offset_m <= high:
+        raise UsageError(f"--lateral-offset = {point.lateral_offset_m:g} must be within [{low:g}, {high:g}] m for this wheel")
+
+
+def _none_if_nan(value):
+    return None if value is None or (isinstance(value, float) and math.isnan(value)) else value
+
+
+def stability_json(result: Stability) -> dict:
+    """The ``stability --json`` contract (SI units; damping as fractions)."""
+    p = result.operating_point
+    return {
+        "alpha": p.alpha_rad,
+        "alpha_c": _none_if_nan(result.alpha_c_rad),
+        "speed": p.speed_m_s,
+        "load": p.load_n,
+        "mu_s": p.mu_s,
+        "gamma": p.gamma_s_per_m,
+        "lateral_offset": p.lateral_offset_m,
+        "method": result.method,
+        "unstable": result.is_unstable,
+        "predicted_mode": result.predicted_mode,
+        "predicted_frequency_hz": result.predicted_frequency_hz,
+        "max_growth_rate_db_s": result.max_growth_rate_db_s,
+        "modes": [
+            {
+                "name": name,
+                "natural_frequency_hz": float(result.natural_frequency_hz[i]),
+                "frequency_hz": float(result.frequency_hz[i]),
+                "damping": float(result.damping[i]),
+                "critical_damping": float(result.critical_damping[i]),
+                "growth_rate_db_s": float(result.growth_rate_db_s[i]),
+                "unstable": bool(result.unstable[i]),
+            }
+            for i, name in enumerate(result.names)
+        ],
+    }
+
+
+def _mrad(value) -> str:
+    return "none" if value is None else f"{1e3 * value:.2f} mrad"
+
+
+def _print_stability(result: Stability) -> None:
+    p = result.operating_point
+    print(
+        f"alpha {_mrad(p.alpha_rad)}, V_x {p.speed_m_s:.3f} m/s ({3.6 * p.speed_m_s:.1f} km/h), N {p.load_n / 1e3:.1f} kN, "
+        f"mu_s {p.mu_s:g}, gamma {p.gamma_s_per_m:g} s/m, u_y+ {p.lateral_offset_m:g} m"
+    )
+    print(f"critical angle of attack alpha_c: {_mrad(result.alpha_c_rad)}; method: {result.method}")
+    print(f"{'mode':<6}{'f_n (Hz)':>10}{'f (Hz)':>10}{'eta (%)':>10}{'eta_c (%)':>11}{'growth (dB/s)':>15}  ")
+    for i, name in enumerate(result.names):
+        mark = "unstable" if result.unstable[i] else ""
+        print(
+            f"{name:<6}{result.natural_frequency_hz[i]:>10.1f}{result.frequency_hz[i]:>10.1f}"
+            f"{100 * result.damping[i]:>10.3f}{100 * result.critical_damping[i]:>11.3f}{result.growth_rate_db_s[i]:>15.1f}  {mark}"
+        )
+    if result.is_unstable:
+        print(f"SQUEAL predicted: mode {result.predicted_mode} at {result.predicted_frequency_hz:.1f} Hz, {result.max_growth_rate_db_s:.1f} dB/s")
+    else:
+        print("stable: no squeal predicted")
+
+
+def _cmd_stability(args) -> int:
+    setup = load_setup(args)
+    result = analyse(setup.wheel, setup.contact, setup.point, args.method)
+    if args.plot:
+        from .plots import plot_stability
+
+        plot_stability(result, args.plot)
+    if args.json:
+        print(json.dumps(stability_json(result)))
+    else:
+        _print_stability(result)
+    return 0
+
+
+# study parameters: CLI name -> (OperatingPoint field, Table 1 key, display unit, display scale)
+_STUDY = {
+    "alpha": ("alpha_rad", "alpha_rad", "mrad", 1e3),
+    "speed": ("speed_m_s", "speed_m_s", "km/h", 3.6),
+    "load": ("load_n", "load_n", "kN", 1e-3),
+    "mu-s": ("mu_s", "mu_s", "", 1.0),
+    "gamma": ("gamma_s_per_m", "gamma_s_per_m", "s/m", 1.0),
+    "lateral-offset": ("lateral_offset_m", "lateral_offset_m", "m", 1.0),
+}
+
+
+def run_study(setup: Setup, name: str, values, method: str) -> list[Stability]:
+    """One stability result per value of the swept parameter (SI values)."""
+    field = _STUDY[name][0]
+    results = []
+    for value in values:
+        point = replace(setup.point, **{field: float(value)})
+        check_point(point, setup.wheel)
+        results.append(analyse(setup.wheel, setup.contact, point, method))
+    return results
+
+
+def _cmd_study(args) -> int:
+    setup = load_setup(args)
+    _field, table_key, unit, scale = _STUDY[args.param]
+    values = args.values if args.values else list(TABLE1_RANGES[table_key])
+    for value in values:
+        check_option(setup.values, args.param, value)
+    results = run_study(setup, args.param, values, args.method)
+    if args.plot:
+        from .plots import plot_study
+
+        plot_study(args.param, values, results, args.plot)
+    if args.json:
+        print(json.dumps({"param": args.param, "values": list(map(float, values)), "method": args.method, "results": [stability_json(r) for r in results]}))
+        return 0
+    labels = ["min", "ref", "max"] if not args.values else [""] * len(values)
+    header = f"{args.param + (f' ({unit})' if unit else ''):<22}{'alpha_c (mrad)':>15}" + "".join(f"{n:>8}" for n in setup.wheel.names)
+    print(f"growth rates (dB/s), method {args.method}; others at the reference")
+    print(header)
+    for label, value, result in zip(labels, values, results):
+        cells = "".join(f"{g:>8.1f}" for g in result.growth_rate_db_s)
+        alpha_c = "none" if result.alpha_c_rad is None else f"{1e3 * result.alpha_c_rad:.1f}"
+        print(f"{(label + ' ' if label else '') + f'{value * scale:g}':<22}{alpha_c:>15}{cells}")
+    return 0
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="squeal-ros", description="Physics-based railway curve squeal prediction (Chiello et al. 2006).")
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    stability = commands.add_parser("stability", help="linear stability of every wheel mode at one operating point")
+    _add_point_options(stability)
+    stability.add_argument("--method", choices=METHODS, default="coupled", help="coupled eigenvalues of eq. (10) (default) or eq. (14)")
+    stability.add_argument("--json", action="store_true", help="print one JSON object")
+    stability.add_argument("--plot", metavar="FILE.png", help="bar chart of the growth rates")
+    stability.set_defaults(handler=_cmd_stability)
+
+    study = commands.add_parser("study", help="one-parameter sweep in the layout of the paper's Tables 2-4")
+    study.add_argument("--param", required=True, choices=list(_STUDY), help="parameter to sweep")
+    study.add_argument("--values", nargs="+", type=_finite_float, metavar="V", help="values in SI units (default: Table 1 min, reference, max)")
+    _add_point_options(study)
+    study.add_argument("--method", choices=METHODS, default="approximate", help="approximate (default, as Tables 2-4) or coupled")
+    study.add_argument("--json", action="store_true", help="print one JSON object")
+    study.add_argument("--plot", metavar="FILE.png", help="alpha_c and growth rates against the parameter")
+    study.set_defaults(handler=_cmd_study)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = _build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return args.handler(args)
+    except UsageError as error:
+        print(f"squeal-ros: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except BrokenPipeError:  # e.g. piped into head
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

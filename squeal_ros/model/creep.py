@@ -1,0 +1,127 @@
+"""Creep-friction law (eq. 4–8) and its linearisation (eq. 11–13).
+
+All functions take plain floats or numpy arrays (broadcast together) in SI units:
+creepage dimensionless, speed m/s, forces N, displacement m, γ in s/m.
+The law is odd in the creepage: ``f_y(−ξ) = −f_y(ξ)``.
+
+The friction coefficient μ = μ_s + γ V_x |ξ_y| (eq. 7) is floored at zero (a
+velocity-weakening friction never turns into propulsion); the monitor and CLI reject
+operating points where μ(α) ≤ 0.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import ContactLaw
+
+__all__ = [
+    "ContactLinearisation",
+    "creep_force",
+    "critical_creepage",
+    "friction_coefficient",
+    "linearise",
+    "normal_force",
+]
+
+_TINY_MU = 1e-12
+
+
+def normal_force(u_z, load_n, static_penetration_m):
+    """Hertz vertical force f_z(u_z) = N ((δ_s − u_z)/δ_s)^(3/2), eq. (4); 0 once u_z ≥ δ_s (loss of contact)."""
+    closure = np.maximum(1.0 - np.asarray(u_z, dtype=float) / static_penetration_m, 0.0)
+    return load_n * closure * np.sqrt(closure)
+
+
+def friction_coefficient(creepage, speed_m_s, mu_s, gamma_s_per_m):
+    """Velocity-weakening friction μ = μ_s + γ V_x |ξ_y|, eq. (7), floored at 0."""
+    return np.maximum(mu_s + gamma_s_per_m * speed_m_s * np.abs(creepage), 0.0)
+
+
+def creep_force(normal_force_n, creepage, speed_m_s, mu_s, gamma_s_per_m, contact: ContactLaw):
+    """Lateral creep-friction force f_y(f_z, ξ_y) in N, eq. (5)–(7).
+
+    f_y = μ f_z (1 − exp(−ξ̄)) sgn ξ, with ξ̄ = G a₁ b₁ C22 f_z^(2/3) |ξ| / (μ f_z) (eq. 6).
+    Zero when the wheel has lost contact (f_z = 0).
+    """
+    f_z = np.asarray(normal_force_n, dtype=float)
+    creepage = np.asarray(creepage, dtype=float)
+    mu = np.maximum(friction_coefficient(creepage, speed_m_s, mu_s, gamma_s_per_m), _TINY_MU)
+    saturation = mu * f_z
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xi_bar = contact.creep_coefficient(f_z) * np.abs(creepage) / saturation
+    return saturation * -np.expm1(-np.nan_to_num(xi_bar, nan=0.0, posinf=np.inf)) * np.sign(creepage)
+
+
+@dataclass(frozen=True)
+class ContactLinearisation:
+    """Contact coefficients at the quasi-static equilibrium f_z = N, ξ_y = α.
+
+    ``k_zz`` Hertz stiffness (N/m, eq. 11), ``c_yy`` lateral contact damping (N s/m,
+    eq. 12; negative past α_c when γ < 0), ``k_yz`` vertical/lateral cross-stiffness
+    (N/m, eq. 13), ``creep_force`` T_y (N, eq. 8). Fields are floats or arrays.
+    """
+
+    k_zz: np.ndarray
+    c_yy: np.ndarray
+    k_yz: np.ndarray
+    creep_force: np.ndarray
+
+
+def linearise(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw) -> ContactLinearisation:
+    """Analytic derivatives of eq. (4)–(7) at u_z = 0, v_y = 0 (eq. 11–13) and T_y (eq. 8).
+
+    With x = K|α|/(μN), K = K(N) and μ = μ(α) (μ > 0 assumed):
+      ∂f_y/∂ξ   = γ V_x N (1 − e^−x) + K e^−x μ_s/μ          (so c_yy = (∂f_y/∂ξ) / V_x, since ξ = α − v_y/V_x)
+      ∂f_y/∂f_z = sgn α · μ ((1 − e^−x) − (x/3) e^−x)       (so k_yz = k_zz ∂f_y/∂f_z, since ∂f_z/∂u_z = −k_zz)
+      k_zz = 3N / (2 δ_s)
+    """
+    alpha = np.asarray(alpha, dtype=float)
+    speed = np.asarray(speed_m_s, dtype=float)
+    load = np.asarray(load_n, dtype=float)
+    magnitude = np.abs(alpha)
+    mu = np.maximum(mu_s + gamma_s_per_m * speed * magnitude, _TINY_MU)
+    creep_coefficient = contact.creep_coefficient(load)
+    x = creep_coefficient * magnitude / (mu * load)
+    decay = np.exp(-x)
+    saturated = -np.expm1(-x)
+    slope_creepage = gamma_s_per_m * speed * load * saturated + creep_coefficient * decay * mu_s / mu
+    slope_normal = np.sign(alpha) * mu * (saturated - x * decay / 3.0)
+    k_zz = 1.5 * load / contact.static_penetration(load)
+    return ContactLinearisation(
+        k_zz=k_zz,
+        c_yy=slope_creepage / speed,
+        k_yz=k_zz * slope_normal,
+        creep_force=np.sign(alpha) * mu * load * saturated,
+    )
+
+
+def critical_creepage(speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw):
+    """Critical creepage α_c (rad) where c_yy changes sign; NaN where there is none (γ ≥ 0).
+
+    Setting ∂f_y/∂ξ = 0 in :func:`linearise` and eliminating μ with eq. (7) leaves one
+    equation in x = Kα/(μN) alone:  e^x − 1 − x = β,  β = K / (|γ| V_x N).
+    Its left side is convex and increasing on x > 0 with a single root, which lies in
+    the bracket [ln(1 + β), √(2β)] ∩ [ln(1 + β), ln(2 + 2β)]. Newton's method from
+    ln(1 + β + ln(1 + β)) — the second fixed-point iterate of x = ln(1 + β + x) —
+    lands above the root after at most one step and then decreases monotonically
+    onto it; six steps reach machine precision for β ≥ 1 (β ≫ 1 for steel contacts).
+    Below β = 1 the start √(2β), an upper bound, is used. Then
+      α_c = x μ_s N / (K + |γ| V_x N x).
+    α_c does not depend on α; the law is symmetric, so |α| > α_c is the condition.
+    Returns a float for scalar inputs, else an array.
+    """
+    speed, load, mu_s_arr, gamma = (np.asarray(v, dtype=float) for v in (speed_m_s, load_n, mu_s, gamma_s_per_m))
+    weakening = -gamma * speed * load  # |γ| V_x N (N s/m · m/s)
+    creep_coefficient = contact.creep_coefficient(load)
+    has_root = weakening > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        beta = np.where(has_root, creep_coefficient / np.where(has_root, weakening, 1.0), 1.0)
+    log_beta = np.log1p(beta)
+    x = np.where(beta >= 1.0, np.log1p(beta + log_beta), np.sqrt(2.0 * beta))
+    for _ in range(6):
+        growth = np.expm1(x)
+        x = x - (growth - x - beta) / growth
+    alpha_c = np.where(has_root, x * mu_s_arr * load / (creep_coefficient + weakening * x), np.nan)
+    return float(alpha_c) if alpha_c.ndim == 0 else alpha_c

@@ -1,0 +1,96 @@
+"""The squeal-ros command line: the --json contract and bad-input behaviour."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from squeal_ros.cli import main
+
+MODE_KEYS = {"name", "natural_frequency_hz", "frequency_hz", "damping", "critical_damping", "growth_rate_db_s", "unstable"}
+TOP_KEYS = {"alpha", "alpha_c", "speed", "load", "mu_s", "gamma", "lateral_offset", "method", "unstable",
+            "predicted_mode", "predicted_frequency_hz", "max_growth_rate_db_s", "modes"}
+
+
+def run_json(capsys, *argv):
+    assert main(list(argv)) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1  # exactly one JSON object
+    return json.loads(out)
+
+
+def test_stability_json_contract_at_the_reference(capsys):
+    result = run_json(capsys, "stability", "--json")
+    assert set(result) == TOP_KEYS
+    assert result["method"] == "coupled" and result["unstable"] is True
+    assert result["predicted_mode"] == "0L3"
+    assert result["predicted_frequency_hz"] == pytest.approx(1154, rel=1e-3)
+    assert result["alpha_c"] == pytest.approx(0.0132, abs=1e-4)
+    assert result["speed"] == pytest.approx(20 / 3.6) and result["load"] == 45e3 and result["gamma"] == -0.1
+    assert [m["name"] for m in result["modes"]] == [f"0L{n}" for n in range(8)]
+    for mode in result["modes"]:
+        assert set(mode) == MODE_KEYS
+        assert mode["unstable"] == (mode["growth_rate_db_s"] > 0)
+        assert 0 <= mode["critical_damping"] < 1  # a fraction, not %
+    assert result["max_growth_rate_db_s"] == max(m["growth_rate_db_s"] for m in result["modes"])
+
+
+def test_stable_point_has_nulls(capsys):
+    result = run_json(capsys, "stability", "--json", "--alpha", "0.01", "--method", "approximate")
+    assert result["unstable"] is False and result["predicted_mode"] is None and result["predicted_frequency_hz"] is None
+
+
+def test_constant_friction_has_no_critical_angle(capsys):
+    result = run_json(capsys, "stability", "--json", "--gamma", "0")
+    assert result["alpha_c"] is None and result["unstable"] is False
+
+
+def test_options_override_the_params_file(capsys, tmp_path):
+    params = tmp_path / "p.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    friction:\n      mu_s: 0.3\n")
+    result = run_json(capsys, "stability", "--json", "--params-file", str(params), "--load", "30000")
+    assert result["mu_s"] == 0.3 and result["load"] == 30000
+
+
+def test_readable_table(capsys):
+    assert main(["stability"]) == 0
+    out = capsys.readouterr().out
+    assert "13.20 mrad" in out and "SQUEAL predicted: mode 0L3" in out
+
+
+def test_study_follows_table1_by_default(capsys):
+    result = run_json(capsys, "study", "--param", "speed", "--json")
+    assert result["values"] == pytest.approx([10 / 3.6, 20 / 3.6, 40 / 3.6])
+    alpha_c = [r["alpha_c"] for r in result["results"]]
+    assert alpha_c[0] > alpha_c[1] > alpha_c[2]  # Table 6: alpha_c falls with V_x
+    assert all(9e-3 < a < 16e-3 for a in alpha_c)  # Section 4.1: 9 to 16 mrad
+    assert main(["study", "--param", "gamma"]) == 0
+    assert "0L7" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv,fragment",
+    [
+        (["stability", "--alpha", "nan"], "--alpha"),
+        (["stability", "--alpha", "0.5"], "--alpha = 0.5 must be within [-0.2, 0.2] rad"),
+        (["stability", "--speed", "0"], "--speed = 0 must be positive"),
+        (["stability", "--load", "-1"], "--load = -1 must be within"),
+        (["stability", "--mu-s", "3"], "--mu-s = 3 must be within [0.05, 1]"),
+        (["stability", "--gamma", "0.2"], "--gamma = 0.2 must be within [-5, 0] s/m"),
+        (["stability", "--gamma", "-5", "--speed", "50", "--alpha", "0.2"], "must stay positive"),
+        (["stability", "--wheel", "missing.yaml"], "--wheel: missing.yaml: no such file"),
+        (["stability", "--params-file", "missing.yaml"], "cannot read parameter file"),
+        (["stability", "--method", "exact"], "invalid choice"),
+        (["study", "--param", "load", "--values", "1e9"], "--load = 1e+09 must be within"),
+        (["bogus"], "invalid choice"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, fragment):
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert fragment in captured.err and captured.err.count("\n") == 1 and not captured.out
+
+
+def test_console_entry_point_runs_as_a_module():
+    done = subprocess.run([sys.executable, "-m", "squeal_ros", "stability", "--json"], capture_output=True, text=True, check=True)
+    assert json.loads(done.stdout)["predicted_mode"] == "0L3"
