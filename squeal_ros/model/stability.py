@@ -139,43 +139,59 @@ def coupled_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi
     return _per_mode(roots, _assign_owners(_participation(displacements, roots, wheel.omega)))
 
 
-def _secular_log_derivative(s, d, w2, u, z, c, kzz, kyz):
-    """P'(s)/P(s) for P = Π Λ_i(s) · S(s), and the 2×2 matrix T(s) whose determinant is S.
+def _secular_sums(s, d, w2, u, z):
+    """Sums a_xy = Σ x_i y_i / Λ_i(s) and b_xy = d a_xy / ds over the modes, Λ_i = s² + d_i s + ω_i².
 
-    Λ_i = s² + d_i s + ω_i²; with sums a_xy = Σ x_i y_i / Λ_i,
-    S = 1 + k_zz a_zz + k_yz a_uz + s c a_uu + s c k_zz (a_uu a_zz − a_uz²).
-    Shapes: s (P, R); d, w2, u, z (P, n) or (n,); c, kzz, kyz (P,).
+    Shapes: s (P, R); d, w2, u, z (P, n). Returns 1/Λ (P, R, n), Σ Λ_i'/Λ_i (P, R) and
+    the sums (a_uu, a_uz, a_zz, b_uu, b_uz, b_zz), each (P, R) — 0 where Φ_z = 0.
     """
-    lam = s[..., None] ** 2 + d[:, None, :] * s[..., None] + w2[:, None, :]  # (P, R, n)
-    dlam = 2.0 * s[..., None] + d[:, None, :]
-    inv = 1.0 / lam
-    dinv = -dlam * inv * inv
+    sc = s[..., None]
+    inv = 1.0 / ((sc + d[:, None, :]) * sc + w2[:, None, :])
+    log_lambda = (2.0 * sc + d[:, None, :]) * inv  # Λ'/Λ
+    dinv = -log_lambda * inv
 
-    def sums(weights):  # Σ_i weights_i / Λ_i and its derivative, each (P, R)
-        return (inv @ weights[..., None])[..., 0], (dinv @ weights[..., None])[..., 0]
+    def sums(weights):
+        weights = weights[:, None, :]
+        return (inv * weights).sum(axis=-1), (dinv * weights).sum(axis=-1)
 
-    c, kzz, kyz = c[:, None], kzz[:, None], kyz[:, None]
     a_uu, b_uu = sums(u * u)
     if np.any(z):
-        a_uz, b_uz = sums(u * z)
-        a_zz, b_zz = sums(z * z)
+        (a_uz, b_uz), (a_zz, b_zz) = sums(u * z), sums(z * z)
     else:  # no vertical dynamics: S = 1 + s c a_uu (rank one)
-        a_uz = b_uz = a_zz = b_zz = np.zeros_like(a_uu)
-    det2 = a_uu * a_zz - a_uz**2
+        a_uz = b_uz = a_zz = b_zz = 0.0
+    return inv, log_lambda.sum(axis=-1), (a_uu, a_uz, a_zz, b_uu, b_uz, b_zz)
+
+
+def _secular_log_derivative(s, d, w2, u, z, c, kzz, kyz):
+    """P'(s)/P(s) for P(s) = det(s²I + sC + K) = Π Λ_i(s) · S(s), eq. (10).
+
+    S = det(I + Wᵀ Λ⁻¹ U) = 1 + k_zz a_zz + k_yz a_uz + s c a_uu + s c k_zz (a_uu a_zz − a_uz²)
+    with U = [Φ_yᵀ Φ_zᵀ], W = [s c Φ_yᵀ + k_yz Φ_zᵀ, k_zz Φ_zᵀ]. c, kzz, kyz have shape (P,).
+    """
+    _, log_lambda, (a_uu, a_uz, a_zz, b_uu, b_uz, b_zz) = _secular_sums(s, d, w2, u, z)
+    c, kzz, kyz = c[:, None], kzz[:, None], kyz[:, None]
+    det2 = a_uu * a_zz - a_uz * a_uz
     ddet2 = b_uu * a_zz + a_uu * b_zz - 2.0 * a_uz * b_uz
-    secular = 1.0 + kzz * a_zz + kyz * a_uz + s * c * a_uu + s * c * kzz * det2
-    dsecular = kzz * b_zz + kyz * b_uz + c * a_uu + s * c * b_uu + c * kzz * det2 + s * c * kzz * ddet2
+    sc = s * c
+    secular = 1.0 + kzz * a_zz + kyz * a_uz + sc * (a_uu + kzz * det2)
+    dsecular = kzz * b_zz + kyz * b_uz + c * (a_uu + kzz * det2) + sc * (b_uu + kzz * ddet2)
     with np.errstate(divide="ignore", invalid="ignore"):
-        log_derivative = (dlam * inv).sum(axis=-1) + dsecular / secular
-    # T = I + Wᵀ Λ⁻¹ U with U = [Φ_yᵀ Φ_zᵀ], W = [s c Φ_yᵀ + k_yz Φ_zᵀ, k_zz Φ_zᵀ]
-    t = np.stack(
-        [
-            np.stack([1.0 + s * c * a_uu + kyz * a_uz, s * c * a_uz + kyz * a_zz], axis=-1),
-            np.stack([kzz * a_uz, 1.0 + kzz * a_zz], axis=-1),
-        ],
-        axis=-2,
-    )
-    return log_derivative, t, inv
+        return log_lambda + dsecular / secular
+
+
+def _eigenvectors(s, d, w2, u, z, c, kzz, kyz):
+    """Modal displacements w (P, R, n) of the roots s of eq. (10), from the null vector of T.
+
+    T = I + Wᵀ Λ⁻¹ U is singular at a root; with its null vector y, w = Λ⁻¹ (Φ_yᵀ y₁ + Φ_zᵀ y₂).
+    """
+    inv, _, (a_uu, a_uz, a_zz, _b_uu, _b_uz, _b_zz) = _secular_sums(s, d, w2, u, z)
+    c, kzz, kyz = c[:, None], kzz[:, None], kyz[:, None]
+    t11, t12 = 1.0 + s * c * a_uu + kyz * a_uz, s * c * a_uz + kyz * a_zz
+    t21, t22 = kzz * a_uz + 0.0 * s, 1.0 + kzz * a_zz + 0.0 * s
+    use_first = np.abs(t12) + np.abs(t11) >= np.abs(t22) + np.abs(t21)
+    y1 = np.where(use_first, -t12, t22)
+    y2 = np.where(use_first, t11, -t21)
+    return inv * (u[:, None, :] * y1[..., None] + z[:, None, :] * y2[..., None])
 
 
 def _aberth(roots, d, w2, u, z, c, kzz, kyz, max_iterations, tol):
@@ -193,7 +209,7 @@ def _aberth(roots, d, w2, u, z, c, kzz, kyz, max_iterations, tol):
     converged = np.zeros(roots.shape[0], dtype=bool)
     for _ in range(max_iterations):
         s = roots[active]
-        log_derivative, _, _ = _secular_log_derivative(
+        log_derivative = _secular_log_derivative(
             s, d[active], w2[active], u[active], z[active], c[active], kzz[active], kyz[active]
         )
         with np.errstate(divide="ignore"):
@@ -218,6 +234,9 @@ def _aberth(roots, d, w2, u, z, c, kzz, kyz, max_iterations, tol):
     return roots, converged
 
 
+_BLOCK = 256  # points per block: keeps the (points, n, n) complex temporaries in cache
+
+
 def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z, max_iterations=30, tol=1e-11):
     """Eigenvalues of eq. (10) for P operating points at once.
 
@@ -233,11 +252,24 @@ def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z
     """
     n = wheel.size
     c = np.atleast_1d(np.asarray(lin.c_yy, dtype=float))
-    kzz = np.broadcast_to(np.asarray(lin.k_zz, dtype=float), c.shape).copy()
-    kyz = np.broadcast_to(np.asarray(lin.k_yz, dtype=float), c.shape).copy()
+    kzz = np.broadcast_to(np.asarray(lin.k_zz, dtype=float), c.shape)
+    kyz = np.broadcast_to(np.asarray(lin.k_yz, dtype=float), c.shape)
+    u = np.broadcast_to(phi_y, c.shape + (n,))
+    z = np.broadcast_to(phi_z, c.shape + (n,))
+    growth = np.empty(c.shape + (n,))
+    omega_d = np.empty(c.shape + (n,))
+    for start in range(0, c.shape[0], _BLOCK):
+        block = slice(start, start + _BLOCK)
+        growth[block], omega_d[block] = _block_eigenvalues(
+            wheel, c[block], kzz[block], kyz[block], u[block], z[block], max_iterations, tol
+        )
+    return growth, omega_d
+
+
+def _block_eigenvalues(wheel, c, kzz, kyz, u, z, max_iterations, tol):
+    """:func:`batch_eigenvalues` for one block of points (arrays (P,) and (P, n))."""
+    n = wheel.size
     points = c.shape[0]
-    u = np.broadcast_to(phi_y, (points, n))
-    z = np.broadcast_to(phi_z, (points, n))
     d = np.broadcast_to(wheel.modal_damping, (points, n))
     w2 = np.broadcast_to(wheel.omega**2, (points, n))
     growth = np.empty((points, n))
@@ -246,20 +278,14 @@ def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z
     b = d + c[:, None] * u**2
     q = w2 + kzz[:, None] * z**2 + kyz[:, None] * u * z
     disc = np.sqrt((b * b - 4.0 * q).astype(complex))
-    weak = (np.abs(c) * (u * u).sum(axis=1) < wheel.omega.min()) & np.all(disc.imag > 0, axis=1)
+    weak = ((c <= 0) | (c * (u * u).sum(axis=1) < wheel.omega.min())) & np.all(disc.imag > 0, axis=1)
     secular = np.flatnonzero(weak)
     solved = np.zeros(points, dtype=bool)
     if secular.size:
         args = (a[secular] for a in (d, w2, u, z, c, kzz, kyz))
         roots, ok = _aberth((-b[secular] + disc[secular]) / 2.0, *args, max_iterations, tol)
         idx, roots = secular[ok], roots[ok]
-        _, t, inv = _secular_log_derivative(roots, d[idx], w2[idx], u[idx], z[idx], c[idx], kzz[idx], kyz[idx])
-        # null vector y of the singular 2×2 T; eigenvector w = Λ⁻¹ (Φ_yᵀ y₁ + Φ_zᵀ y₂)
-        first = np.stack([-t[..., 0, 1], t[..., 0, 0]], axis=-1)
-        second = np.stack([t[..., 1, 1], -t[..., 1, 0]], axis=-1)
-        use_first = np.abs(first).sum(-1) >= np.abs(second).sum(-1)
-        y = np.where(use_first[..., None], first, second)
-        vectors = inv * (u[idx][:, None, :] * y[..., :1] + z[idx][:, None, :] * y[..., 1:])
+        vectors = _eigenvectors(roots, d[idx], w2[idx], u[idx], z[idx], c[idx], kzz[idx], kyz[idx])
         owner = _assign_owners(_participation(vectors, roots, wheel.omega))
         growth[idx], omega_d[idx] = _per_mode(roots, owner)
         solved[idx] = True
