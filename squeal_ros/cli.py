@@ -15,7 +15,7 @@ import numpy as np
 
 from . import parameters as params
 from .model.reference import REFERENCE, TABLE1_RANGES, OperatingPoint
-from .model.stability import METHODS, Stability, analyse
+from .model.stability import METHODS, Stability, analyse, analyse_batch
 
 __all__ = ["main", "UsageError"]
 
@@ -238,7 +238,7 @@ def _cmd_study(args) -> int:
     if args.plot:
         from .plots import plot_study
 
-        plot_study(args.param, values, results, args.plot)
+        plot_study(args.param, values, results, args.plot, unit, scale)
     if args.json:
         print(json.dumps({"param": args.param, "values": list(map(float, values)), "method": args.method, "results": [stability_json(r) for r in results]}))
         return 0
@@ -250,6 +250,57 @@ def _cmd_study(args) -> int:
         cells = "".join(f"{g:>8.1f}" for g in result.growth_rate_db_s)
         alpha_c = "none" if result.alpha_c_rad is None else f"{1e3 * result.alpha_c_rad:.1f}"
         print(f"{(label + ' ' if label else '') + f'{value * scale:g}':<22}{alpha_c:>15}{cells}")
+    return 0
+
+
+def run_map(setup: Setup, alpha, speed, method: str) -> dict:
+    """Largest growth rate and predicted mode over the grid α × V_x (batch API); α_c per speed."""
+    grid_alpha, grid_speed = np.meshgrid(alpha, speed, indexing="ij")
+    p = setup.point
+    batch = analyse_batch(
+        setup.wheel, setup.contact, grid_alpha.ravel(), grid_speed.ravel(), p.load_n, p.mu_s, p.gamma_s_per_m,
+        p.lateral_offset_m, method,
+    )
+    predicted = batch.predicted_index.reshape(grid_alpha.shape)
+    names = np.array(setup.wheel.names + ("",), dtype=object)
+    return {
+        "alpha": list(map(float, alpha)),
+        "speed": list(map(float, speed)),
+        "alpha_c": [_none_if_nan(float(a)) for a in batch.alpha_c_rad.reshape(grid_alpha.shape)[0]],
+        "max_growth_rate_db_s": batch.max_growth_rate_db_s.reshape(grid_alpha.shape).tolist(),
+        "predicted_mode": [[names[k] or None for k in row] for row in predicted],
+        "method": method,
+    }
+
+
+def _cmd_map(args) -> int:
+    setup = load_setup(args)
+    for option, (low, high) in (("alpha", args.alpha_range), ("speed", args.speed_range)):
+        check_option(setup.values, option, low)
+        check_option(setup.values, option, high)
+        if not low < high:
+            raise UsageError(f"--{option}-range: low {low:g} must be below high {high:g}")
+    if args.speed_range[0] <= 0:
+        raise UsageError("--speed-range must be positive (m/s)")
+    if not 2 <= args.points <= 1000:
+        raise UsageError(f"--points = {args.points} must be within [2, 1000]")
+    alpha = np.linspace(*args.alpha_range, args.points)
+    speed = np.linspace(*args.speed_range, args.points)
+    check_point(replace(setup.point, alpha_rad=max(abs(alpha[0]), abs(alpha[-1])), speed_m_s=speed[-1]), setup.wheel)
+    result = run_map(setup, alpha, speed, args.method)
+    if args.plot:
+        from .plots import plot_map
+
+        alpha_c = np.array([np.nan if a is None else a for a in result["alpha_c"]])
+        p = setup.point
+        title = f"stability map ({args.method}): N = {p.load_n / 1e3:.1f} kN, μs = {p.mu_s:g}, γ = {p.gamma_s_per_m:g} s/m"
+        plot_map(alpha, speed, np.array(result["max_growth_rate_db_s"]), alpha_c, args.plot, title)
+    if args.json:
+        print(json.dumps(result))
+    elif not args.plot:
+        unstable = np.array(result["max_growth_rate_db_s"]) > 0
+        print(f"{unstable.mean():.0%} of the {unstable.size} grid points squeal; alpha_c from "
+              f"{_mrad(min(a for a in result['alpha_c'] if a is not None))} to {_mrad(max(a for a in result['alpha_c'] if a is not None))}")
     return 0
 
 
@@ -272,6 +323,16 @@ def _build_parser() -> argparse.ArgumentParser:
     study.add_argument("--json", action="store_true", help="print one JSON object")
     study.add_argument("--plot", metavar="FILE.png", help="alpha_c and growth rates against the parameter")
     study.set_defaults(handler=_cmd_study)
+
+    stability_map = commands.add_parser("map", help="stability map over angle of attack x speed (batch API)")
+    _add_point_options(stability_map)
+    stability_map.add_argument("--alpha-range", nargs=2, type=_finite_float, default=[0.0, 0.03], metavar=("LO", "HI"), help="rad (default 0 0.03)")
+    stability_map.add_argument("--speed-range", nargs=2, type=_finite_float, default=[1.0, 15.0], metavar=("LO", "HI"), help="m/s (default 1 15)")
+    stability_map.add_argument("--points", type=int, default=100, help="grid points per axis (default 100)")
+    stability_map.add_argument("--method", choices=METHODS, default="coupled")
+    stability_map.add_argument("--json", action="store_true", help="print one JSON object with the grid")
+    stability_map.add_argument("--plot", metavar="FILE.png", help="colour map of the largest growth rate with the alpha_c line")
+    stability_map.set_defaults(handler=_cmd_map)
     return parser
 
 

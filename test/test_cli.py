@@ -94,3 +94,28 @@ def test_bad_input_is_one_line_and_exit_2(capsys, argv, fragment):
 def test_console_entry_point_runs_as_a_module():
     done = subprocess.run([sys.executable, "-m", "squeal_ros", "stability", "--json"], capture_output=True, text=True, check=True)
     assert json.loads(done.stdout)["predicted_mode"] == "0L3"
+
+
+def test_map_json_marks_squeal_above_the_critical_angle(capsys):
+    result = run_json(capsys, "map", "--json", "--points", "12")
+    growth = result["max_growth_rate_db_s"]
+    assert len(growth) == 12 and len(growth[0]) == 12
+    for j, alpha_c in enumerate(result["alpha_c"]):
+        for i, alpha in enumerate(result["alpha"]):
+            if alpha < alpha_c:
+                assert growth[i][j] < 0 and result["predicted_mode"][i][j] is None
+    assert growth[-1][-1] > 0 and result["predicted_mode"][-1][-1] is not None
+
+
+@pytest.mark.parametrize("argv", [["map", "--points", "1"], ["map", "--speed-range", "5", "2"], ["map", "--alpha-range", "0", "0.9"]])
+def test_map_bad_ranges(capsys, argv):
+    assert main(argv) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+
+
+@pytest.mark.parametrize("argv", [["stability"], ["study", "--param", "load"], ["map", "--points", "10"]])
+def test_plots_are_written(tmp_path, capsys, argv):
+    pytest.importorskip("matplotlib")
+    path = tmp_path / "plot.png"
+    assert main(argv + ["--plot", str(path)]) == 0
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
