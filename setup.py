@@ -21,9 +21,8 @@ setup(
         (f"share/{PACKAGE}/config/wheels", glob("config/wheels/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
-    install_requires=["numpy>=1.26", "scipy>=1.11", "PyYAML>=6.0", "setuptools"],
+    install_requires=["numpy>=1.26", "scipy>=1.11", "PyYAML>=6.0", "zstandard>=0.21", "lz4>=4.0", "setuptools"],
     extras_require={
-        "bag": ["mcap>=1.1", "mcap-ros2-support>=0.5"],
         "plot": ["matplotlib>=3.6"],
         "fleet": ["dask[distributed]>=2024.1"],
         "test": [

@@ -1,0 +1,455 @@
+"""ROS 2 message definitions, field paths and CDR coding for the types squeal_ros uses.
+
+CDR here is what ROS 2 Jazzy puts in bags: plain (XCDR1) little-endian CDR behind the
+encapsulation header ``00 01 00 00``; primitives aligned to their size relative to the end
+of that header; strings as uint32 length (incl. NUL), bytes, NUL; sequences as uint32 count
+then elements.  Pure Python + numpy, no ROS needed.
+"""
+
+from __future__ import annotations
+
+import re
+import struct
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from numbers import Number
+
+import numpy as np
+
+from .msgdefs import MSG_FILES
+
+CDR_HEADER = b"\x00\x01\x00\x00"
+SUPPORTED_INPUT_TYPES = (
+    "std_msgs/msg/Float64", "std_msgs/msg/Float32", "std_msgs/msg/Bool",
+    "geometry_msgs/msg/Vector3Stamped", "geometry_msgs/msg/TwistStamped",
+    "geometry_msgs/msg/WrenchStamped", "nav_msgs/msg/Odometry", "sensor_msgs/msg/NavSatFix",
+)
+SUPPORTED_OUTPUT_TYPES = SUPPORTED_INPUT_TYPES + (
+    "std_msgs/msg/String", "std_msgs/msg/Float64MultiArray", "diagnostic_msgs/msg/DiagnosticArray",
+)
+# name -> (size, struct code, numpy dtype)
+PRIMITIVES = {
+    "bool": (1, "?", "u1"), "byte": (1, "B", "u1"), "char": (1, "B", "u1"),
+    "int8": (1, "b", "i1"), "uint8": (1, "B", "u1"), "int16": (2, "h", "<i2"),
+    "uint16": (2, "H", "<u2"), "int32": (4, "i", "<i4"), "uint32": (4, "I", "<u4"),
+    "int64": (8, "q", "<i8"), "uint64": (8, "Q", "<u8"), "float32": (4, "f", "<f4"),
+    "float64": (8, "d", "<f8"),
+}
+_STRINGS = ("string", "wstring")
+_DELIMITER = "=" * 80 + "\n"
+
+
+@dataclass(frozen=True)
+class Field:
+    type: str            # a PRIMITIVES key, "string", or a full message name "pkg/msg/Type"
+    name: str
+    array: int | None    # None: scalar, N: fixed array, -1: sequence (bounded or not)
+    default: str | None = None
+
+
+def normalize_type(name: str) -> str:
+    """``pkg/Type`` or ``pkg/msg/Type`` -> ``pkg/msg/Type``."""
+    parts = name.strip().split("/")
+    if len(parts) == 2:
+        parts.insert(1, "msg")
+    if len(parts) != 3 or not all(parts):
+        raise ValueError(f"not a ROS message type name: {name!r}")
+    return "/".join(parts)
+
+
+def _strip_comment(line: str) -> str:
+    quote = None
+    for i, c in enumerate(line):
+        if quote:
+            quote = None if c == quote else quote
+        elif c in "\"'":
+            quote = c
+        elif c == "#":
+            return line[:i]
+    return line
+
+
+def parse_msg(text: str, package: str) -> tuple[Field, ...]:
+    """Fields (constants dropped) of one ``.msg`` text whose own package is ``package``."""
+    fields = []
+    for raw in text.splitlines():
+        line = _strip_comment(raw).strip()
+        if not line:
+            continue
+        ftype, _, rest = line.partition(" ")
+        rest = rest.strip()
+        if re.match(r"^\w+\s*=", rest):
+            continue  # constant
+        name, _, default = rest.partition(" ")
+        array = None
+        m = re.fullmatch(r"(.+?)\[(<=)?(\d*)\]", ftype)
+        if m:
+            ftype, array = m.group(1), (int(m.group(3)) if m.group(3) and not m.group(2) else -1)
+        ftype = re.sub(r"<=\d+$", "", ftype)  # bounded string
+        if ftype not in PRIMITIVES and ftype not in _STRINGS:
+            if ftype == "Header":
+                ftype = "std_msgs/Header"
+            ftype = normalize_type(ftype if "/" in ftype else f"{package}/{ftype}")
+        fields.append(Field(ftype, name, array, default.strip() or None))
+    return tuple(fields)
+
+
+@lru_cache(maxsize=None)
+def definition(type_name: str) -> tuple[Field, ...]:
+    """Fields of a known message type (see :data:`SUPPORTED_OUTPUT_TYPES` and their parts)."""
+    name = normalize_type(type_name)
+    if name not in MSG_FILES:
+        raise ValueError(f"unknown message type {type_name!r}; known: {', '.join(sorted(MSG_FILES))}")
+    return parse_msg(MSG_FILES[name], name.split("/")[0])
+
+
+# ---------------------------------------------------------------- schema text (as rosbag2 writes)
+_DEP_RE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+_PRIM_WORDS = set(PRIMITIVES) | {"string"}
+
+
+def _text_deps(text: str, package: str) -> list[str]:
+    deps = {t if "/" in t else f"{package}/{t}" for t in _DEP_RE.findall(text) if t not in _PRIM_WORDS}
+    return sorted(deps)
+
+
+@lru_cache(maxsize=None)
+def schema_text(type_name: str) -> str:
+    """ros2msg schema text, byte-identical to rosbag2's LocalMessageDefinitionSource output."""
+    seen: set[str] = set()
+
+    def full(name: str) -> str:
+        text = MSG_FILES[normalize_type(name)]
+        out = text
+        for dep in _text_deps(text, name.split("/")[0]):
+            if dep not in seen:
+                seen.add(dep)
+                out += "\n" + _DELIMITER + "MSG: " + dep + "\n" + full(dep)
+        return out
+
+    return full(normalize_type(type_name))
+
+
+def schema_mismatch(type_name: str, text: str) -> str | None:
+    """Why a bag's ros2msg schema text contradicts our definition of ``type_name``, else None.
+
+    An empty schema carries no information and is accepted.
+    """
+    if not text.strip():
+        return None
+    blocks = text.split(_DELIMITER)
+    named = [(normalize_type(type_name), blocks[0])]
+    for block in blocks[1:]:
+        head, _, body = block.partition("\n")
+        if not head.startswith("MSG: "):
+            return f"schema block header {head[:40]!r} is not 'MSG: <type>'"
+        named.append((normalize_type(head[5:]), body))
+    for name, body in named:
+        if name not in MSG_FILES:
+            continue
+        try:
+            theirs = parse_msg(body, name.split("/")[0])
+        except ValueError as exc:
+            return f"schema for {name} does not parse ({exc})"
+        ours = definition(name)
+        if [(f.type, f.name, f.array) for f in theirs] != [(f.type, f.name, f.array) for f in ours]:
+            return (f"schema for {name} declares fields ({_fmt(theirs)}), "
+                    f"Jazzy's are ({_fmt(ours)})")
+    return None
+
+
+def _fmt(fields: tuple[Field, ...]) -> str:
+    def one(f: Field) -> str:
+        suffix = "" if f.array is None else ("[]" if f.array < 0 else f"[{f.array}]")
+        return f"{f.type}{suffix} {f.name}"
+    return ", ".join(one(f) for f in fields)
+
+
+# ---------------------------------------------------------------- field paths
+def _check_input_type(type_name: str) -> str:
+    name = normalize_type(type_name)
+    if name not in SUPPORTED_INPUT_TYPES:
+        raise ValueError(f"unsupported input type {type_name!r}; "
+                         f"supported: {', '.join(SUPPORTED_INPUT_TYPES)}")
+    return name
+
+
+def numeric_field_paths(type_name: str) -> list[str]:
+    """Dotted paths of the scalar numeric fields of an input type (header excluded)."""
+    out: list[str] = []
+
+    def walk(tname: str, prefix: str) -> None:
+        for f in definition(tname):
+            if f.array is not None or f.type in _STRINGS or (not prefix and f.name == "header"):
+                continue
+            if f.type in PRIMITIVES:
+                out.append(prefix + f.name)
+            else:
+                walk(f.type, prefix + f.name + ".")
+
+    walk(_check_input_type(type_name), "")
+    return out
+
+
+def validate_field_path(type_name: str, path: str) -> str:
+    """Return ``path`` if it names a numeric scalar of ``type_name``; else ValueError (one line)."""
+    name = _check_input_type(type_name)
+    valid = numeric_field_paths(name)
+    if path not in valid:
+        raise ValueError(f"{path!r} is not a numeric field of {name}; valid fields: {', '.join(valid)}")
+    return path
+
+
+# ---------------------------------------------------------------- vectorised field decoding
+_AR = {k: np.arange(k, dtype=np.int64) for k in (1, 2, 4, 8)}
+
+
+def _gather(buf: np.ndarray, pos: np.ndarray, dtype: str) -> np.ndarray:
+    """``dtype`` values at byte positions ``pos`` of the uint8 array ``buf``."""
+    dt = np.dtype(dtype)
+    n = len(pos)
+    if n > 2:  # equally spaced records (fixed-size messages): a strided view, no index arrays
+        first, step = int(pos[0]), int(pos[1] - pos[0])
+        if step > 0 and first + step * (n - 1) + dt.itemsize <= len(buf) and (np.diff(pos) == step).all():
+            return np.ndarray((n,), dt, buffer=buf, offset=first, strides=(step,))
+    return buf[pos[:, None] + _AR[dt.itemsize]].view(dt).reshape(-1)
+
+
+@dataclass(frozen=True)
+class FieldDecoder:
+    """Decodes ``(header.stamp in ns or None, float(field))`` from CDR payloads of one type."""
+    type_name: str
+    field_path: str
+    steps: tuple            # ("fix", align, nbytes) | ("str",) -- fields before the target
+    align: int              # target alignment == size
+    dtype: str              # target numpy dtype
+    has_stamp: bool
+
+    def decode_many(self, buf: np.ndarray, start: np.ndarray, size: np.ndarray):
+        """Vectorised decode of payloads ``buf[start[i]:start[i]+size[i]]`` (uint8 buffer).
+
+        Returns ``(stamp_ns int64 array or None, values float64, n_ok)``: the first ``n_ok``
+        payloads decoded; payload ``n_ok`` (if any) is malformed.  ``buf`` must hold at least
+        8 bytes and every payload must lie inside it.
+        """
+        n = len(start)
+        limit = len(buf)
+        body = start + 4
+        bsize = size - 4
+        ok = bsize >= 0
+        hdr = np.where(ok, start, 0)
+        ok &= (buf[hdr] == 0) & (buf[hdr + 1] == 1)
+        off: int | np.ndarray = 0
+        for step in self.steps:
+            if step[0] == "fix":
+                off = ((off + step[1] - 1) & -step[1]) + step[2]
+            else:
+                off = (off + 3) & -4
+                ok &= off + 4 <= bsize
+                length = _gather(buf, np.where(ok, body + off, 0), "<u4").astype(np.int64)
+                off = off + 4 + length
+        off = (off + self.align - 1) & -self.align
+        ok &= off + self.align <= bsize
+        ok &= body + off + self.align <= limit
+        n_ok = n if ok.all() else int(np.argmin(ok))
+        pos = np.where(ok, body + off, 0)
+        values = _gather(buf, pos, self.dtype).astype(np.float64)
+        if self.dtype == "u1" and self.type_name == "std_msgs/msg/Bool":
+            values = (values != 0).astype(np.float64)
+        stamp = None
+        if self.has_stamp:
+            bpos = np.where(ok, body, 0)
+            stamp = (_gather(buf, bpos, "<i4").astype(np.int64) * 1_000_000_000
+                     + _gather(buf, bpos + 4, "<u4").astype(np.int64))
+        return stamp, values, n_ok
+
+    def decode(self, payload: bytes) -> tuple[int | None, float]:
+        """Decode one CDR payload; ValueError if it is malformed."""
+        buf = np.frombuffer(bytes(payload) + bytes(16), np.uint8)  # padding keeps gathers in range
+        stamp, values, n_ok = self.decode_many(buf, np.zeros(1, np.int64), np.array([len(payload)]))
+        if n_ok < 1:
+            raise ValueError(f"malformed {self.type_name} CDR payload ({len(payload)} bytes)")
+        return (None if stamp is None else int(stamp[0])), float(values[0])
+
+
+@lru_cache(maxsize=None)
+def field_decoder(type_name: str, field_path: str) -> FieldDecoder:
+    """Compile the decoder of ``field_path`` (validated) for input type ``type_name``."""
+    name = _check_input_type(type_name)
+    validate_field_path(name, field_path)
+    steps: list = []
+    target = field_path.split(".")
+
+    def walk(tname: str, path: list[str]) -> tuple[int, str] | None:
+        for f in definition(tname):
+            here = path and f.name == path[0]
+            if f.type in PRIMITIVES:
+                size, _, dt = PRIMITIVES[f.type]
+                if here and len(path) == 1:
+                    return size, dt
+                steps.append(("fix", size, size * (f.array or 1)))
+            elif f.type in _STRINGS and f.array is None:
+                steps.append(("str",))
+            elif f.array is None:
+                found = walk(f.type, path[1:] if here else [])
+                if found:
+                    return found
+            else:  # no input type has message arrays/sequences before its numeric fields
+                raise NotImplementedError(f"{tname}.{f.name}")
+        return None
+
+    size, dt = walk(name, target)
+    fused: list = []
+    for s in steps:  # merge runs of same-alignment fixed fields
+        if fused and s[0] == "fix" and fused[-1][0] == "fix" and fused[-1][1] == s[1]:
+            fused[-1] = ("fix", s[1], fused[-1][2] + s[2])
+        else:
+            fused.append(s)
+    return FieldDecoder(name, field_path, tuple(fused), size, dt, definition(name)[0].name == "header")
+
+
+# ---------------------------------------------------------------- encoding
+_PAD = [b"\0" * i for i in range(8)]
+_U32 = struct.Struct("<I")
+
+
+def _get(value, name: str, default):
+    if isinstance(value, Mapping):
+        return value.get(name, default)
+    return getattr(value, name, default)
+
+
+def _literal(f: Field):
+    if f.default is None:
+        return None
+    if f.type == "bool":
+        return f.default.lower() in ("true", "1")
+    return float(f.default) if f.type.startswith("float") else int(f.default, 0)
+
+
+def _prim_encoder(tname: str, array: int | None):
+    size, code, dt = PRIMITIVES[tname]
+    single = struct.Struct("<" + code)
+    cast = bool if tname == "bool" else (float if tname.startswith("float") else int)
+    mask = size - 1
+
+    if array is None:
+        def enc(out: bytearray, x) -> None:
+            out += _PAD[-(len(out) - 4) & mask]
+            out += single.pack(cast(0 if x is None else x))
+        return enc
+
+    def enc_array(out: bytearray, x) -> None:
+        arr = np.asarray([] if x is None else x, dtype=dt).reshape(-1)
+        if array >= 0:
+            if x is None:
+                arr = np.zeros(array, dt)
+            elif len(arr) != array:
+                raise ValueError(f"{tname}[{array}] needs {array} values, got {len(arr)}")
+        else:
+            out += _PAD[-(len(out) - 4) & 3]
+            out += _U32.pack(len(arr))
+        if len(arr):
+            out += _PAD[-(len(out) - 4) & mask]
+            out += arr.tobytes()
+    return enc_array
+
+
+def _string_encoder(array: int | None):
+    def one(out: bytearray, x) -> None:
+        data = ("" if x is None else str(x)).encode("utf-8")
+        out += _PAD[-(len(out) - 4) & 3]
+        out += _U32.pack(len(data) + 1)
+        out += data
+        out += b"\0"
+
+    if array is None:
+        return one
+
+    def many(out: bytearray, xs) -> None:
+        xs = list(xs or ())
+        if array < 0:
+            out += _PAD[-(len(out) - 4) & 3]
+            out += _U32.pack(len(xs))
+        for x in xs:
+            one(out, x)
+    return many
+
+
+@lru_cache(maxsize=None)
+def _message_encoder(type_name: str):
+    if type_name == "builtin_interfaces/msg/Time":
+        pack = struct.Struct("<iI").pack
+
+        def enc_time(out: bytearray, v) -> None:  # Time also accepts an int of nanoseconds
+            out += _PAD[-(len(out) - 4) & 3]
+            if v is None or isinstance(v, (int, np.integer)):
+                sec, nsec = divmod(int(v or 0), 1_000_000_000)
+                out += pack(sec, nsec)
+            else:
+                out += pack(int(_get(v, "sec", 0)), int(_get(v, "nanosec", 0)))
+        return enc_time
+    parts = []
+    for f in definition(type_name):
+        if f.type in PRIMITIVES:
+            fenc = _prim_encoder(f.type, f.array)
+        elif f.type in _STRINGS:
+            fenc = _string_encoder(f.array)
+        elif f.array is None:
+            fenc = _message_encoder(f.type)
+        else:
+            fenc = _message_array_encoder(f.type, f.array)
+        parts.append((f.name, fenc, _literal(f)))
+    shorthand = "data" if any(f.name == "data" for f in definition(type_name)) else None
+
+    def enc(out: bytearray, v) -> None:
+        if shorthand and _is_plain(v):
+            v = {shorthand: v}  # e.g. a float for Float64, a str for String, a list for *MultiArray
+        for name, fenc, default in parts:
+            fenc(out, default if v is None else _get(v, name, default))
+    return enc
+
+
+def _is_plain(v) -> bool:
+    """A bare value (number, string, sequence, array), not a message object or mapping."""
+    return (isinstance(v, (str, bytes, Number, np.ndarray, np.generic, list, tuple))
+            and not hasattr(v, "_fields"))
+
+
+def _message_array_encoder(type_name: str, array: int):
+    elem = _message_encoder(type_name)
+
+    def enc(out: bytearray, xs) -> None:
+        xs = list(xs or ())
+        if array < 0:
+            out += _PAD[-(len(out) - 4) & 3]
+            out += _U32.pack(len(xs))
+        elif len(xs) != array:
+            raise ValueError(f"{type_name}[{array}] needs {array} elements, got {len(xs)}")
+        for x in xs:
+            elem(out, x)
+    return enc
+
+
+def encode(type_name: str, value) -> bytes:
+    """CDR-encode ``value`` (mapping / attribute object / shorthand) as ``type_name``.
+
+    Nested messages are mappings or objects; missing fields take their .msg default (or zero,
+    "" and []).  Shorthands: a non-mapping value fills the ``data`` field (Float64 ``1.5``,
+    String ``"hi"``, Float64MultiArray ``[1.0, 2.0]``); a ``builtin_interfaces/Time`` may be an
+    int of nanoseconds (``{"header": {"stamp": 1_700_000_000_000_000_000}}``).
+    """
+    out = bytearray(CDR_HEADER)
+    _message_encoder(normalize_type(type_name))(out, value)
+    return bytes(out)
+
+
+@lru_cache(maxsize=None)
+def fixed_layout(type_name: str) -> np.dtype | None:
+    """Packed numpy dtype of the whole CDR payload if the type has one scalar primitive field
+    (Float64, Float32, Bool), else None -- used for bulk encoding."""
+    fields = definition(normalize_type(type_name))
+    if len(fields) != 1 or fields[0].type not in PRIMITIVES or fields[0].array is not None:
+        return None
+    return np.dtype([("cdr", "V4"), ("value", PRIMITIVES[fields[0].type][2])])

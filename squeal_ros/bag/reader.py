@@ -1,0 +1,392 @@
+"""Streaming reader of numeric samples from ROS 2 MCAP bags (``ros2 bag record`` output).
+
+>>> info = open_bag("run42/")                       # rosbag2 directory or bare .mcap
+>>> sel = {"speed": ("/odom", "nav_msgs/msg/Odometry", "twist.twist.linear.x")}
+>>> for s in iter_samples(info, sel):              # log-time order across topics
+...     s.input_name, s.log_time_ns, s.stamp_ns, s.value
+>>> for b in iter_sample_batches(info, sel):       # same data as numpy arrays, per chunk
+...     b.log_time_ns, b.value
+
+Chunks are read one at a time in file order and merged by log time with a buffer holding
+only samples later than the start of some unread chunk, so memory stays flat however long the
+bag.  Damage (truncation, garbage, CRC mismatch, malformed or mis-declared messages) ends the
+iteration with :class:`BagCorruptError` *after* everything readable before it was yielded.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from itertools import chain, repeat
+from typing import NamedTuple
+
+import numpy as np
+import yaml
+
+from . import _scan
+from ._scan import Damage, FileScan, load_segment, scan_file, walk_records
+from .errors import BagCorruptError, BagEmptyError, BagError, BagNotFoundError, BagTopicError
+from .messages import (SUPPORTED_INPUT_TYPES, FieldDecoder, _gather, field_decoder,
+                       normalize_type, schema_mismatch)
+
+NO_STAMP = np.iinfo(np.int64).min   # SampleBatch.stamp_ns for types without a header
+_KEY_SHIFT = 1 << 40                # order key = segment number * _KEY_SHIFT + record position
+
+
+class Sample(NamedTuple):
+    input_name: str
+    log_time_ns: int
+    stamp_ns: int | None
+    value: float
+
+
+class TopicInfo(NamedTuple):
+    name: str
+    type: str
+    message_count: int
+    message_encoding: str
+    schema_encoding: str
+
+
+@dataclass(frozen=True)
+class BagInfo:
+    """What :func:`open_bag` found; pass it to the iterators to avoid scanning twice."""
+    path: str
+    files: tuple[str, ...]
+    topics: dict[str, TopicInfo]
+    message_count: int
+    start_ns: int | None
+    end_ns: int | None
+    problem: str | None          # first damage known at open time (iteration will raise there)
+    _scans: tuple[FileScan, ...] = field(repr=False, compare=False, default=())
+
+    def describe_topics(self) -> str:
+        return ", ".join(f"{t.name} [{t.type}]" for t in self.topics.values()) or "no topics"
+
+
+@dataclass
+class SampleBatch:
+    """Samples of one stretch of the bag, in log-time order; arrays of equal length."""
+    names: tuple[str, ...]       # input names; input_index points into this
+    input_index: np.ndarray      # int32
+    log_time_ns: np.ndarray      # int64
+    stamp_ns: np.ndarray         # int64, NO_STAMP where the type has no header
+    value: np.ndarray            # float64
+
+    def __len__(self) -> int:
+        return len(self.log_time_ns)
+
+    def samples(self) -> Iterator[Sample]:
+        names = np.array(self.names, dtype=object)[self.input_index].tolist()
+        stamp = self.stamp_ns
+        missing = stamp == NO_STAMP
+        if missing.all():
+            stamps = [None] * len(stamp)
+        elif not missing.any():
+            stamps = stamp.tolist()
+        else:
+            obj = stamp.astype(object)
+            obj[missing] = None
+            stamps = obj.tolist()
+        # tuple.__new__ skips NamedTuple's Python-level __new__: 2.5x faster per sample
+        return map(tuple.__new__, repeat(Sample),
+                   zip(names, self.log_time_ns.tolist(), stamps, self.value.tolist()))
+
+
+# ---------------------------------------------------------------- opening
+def _resolve_files(path: str) -> list[str]:
+    if not os.path.exists(path):
+        raise BagNotFoundError(f"bag not found: {path}")
+    if not os.path.isdir(path):
+        return [path]
+    meta = os.path.join(path, "metadata.yaml")
+    if os.path.exists(meta):
+        try:
+            with open(meta) as f:
+                info = yaml.safe_load(f)["rosbag2_bagfile_information"]
+            storage, rels = info.get("storage_identifier", "mcap"), info["relative_file_paths"]
+        except (yaml.YAMLError, KeyError, TypeError) as exc:
+            raise BagError(f"{meta} is not rosbag2 metadata ({exc.__class__.__name__}: {exc})")
+        if storage != "mcap":
+            raise BagError(f"{path} is a {storage} bag; only MCAP bags are supported "
+                           "(convert with `ros2 bag convert`)")
+        files = []
+        for rel in rels:
+            cand = [os.path.join(path, rel), os.path.join(path, os.path.basename(rel))]
+            found = next((c for c in cand if os.path.isfile(c)), None)
+            if found is None:
+                raise BagNotFoundError(f"{path}: metadata.yaml lists {rel}, which is missing")
+            files.append(found)
+        if files:
+            return files
+    files = sorted(glob.glob(os.path.join(path, "*.mcap")))
+    if not files:
+        raise BagNotFoundError(f"{path} is a directory without .mcap files")
+    return files
+
+
+def _catalog(scan: FileScan) -> None:
+    """Count messages per channel by reading every segment (file without a sound summary)."""
+    counts: dict[int, int] = {}
+    t0, t1 = None, None
+    with open(scan.path, "rb") as f:
+        for seg in scan.segments:
+            try:
+                buf = load_segment(f, seg)
+                pos, damage = walk_records(buf, scan, seg)
+            except Damage as d:
+                pos, damage = np.zeros(0, np.int64), d
+            if len(pos):
+                arr = np.frombuffer(buf, np.uint8)
+                ch = _gather(arr, pos + 9, "<u2")
+                lt = _gather(arr, pos + 15, "<i8")
+                for cid, n in zip(*np.unique(ch, return_counts=True)):
+                    counts[int(cid)] = counts.get(int(cid), 0) + int(n)
+                t0 = int(lt.min()) if t0 is None else min(t0, int(lt.min()))
+                t1 = int(lt.max()) if t1 is None else max(t1, int(lt.max()))
+            if damage is not None and not seg.truncated:
+                if scan.damage is None or damage.offset <= scan.damage[0]:
+                    scan.damage = (damage.offset, damage.what)
+                break
+    scan.counts = {cid: counts.get(cid, 0) for cid in scan.channels}
+    scan.time_range = None if t0 is None else (t0, t1)
+
+
+def open_bag(path: str | os.PathLike) -> BagInfo:
+    """Topics, types, counts and time range of a bag (rosbag2 directory or .mcap file)."""
+    path = os.fspath(path)
+    scans = tuple(scan_file(p) for p in _resolve_files(path))
+    topics: dict[str, TopicInfo] = {}
+    times, problem = [], None
+    for scan in scans:
+        if scan.counts is None:
+            _catalog(scan)
+        if scan.damage is not None and problem is None:
+            problem = f"{scan.path}: {scan.damage[1]}"
+        if scan.time_range:
+            times.append(scan.time_range)
+        for cid, (topic, sid, enc) in scan.channels.items():
+            name, senc, _ = scan.schemas.get(sid, ("", "", b""))
+            old = topics.get(topic)
+            n = scan.counts.get(cid, 0) + (old.message_count if old else 0)
+            topics[topic] = TopicInfo(topic, old.type if old else name, n, enc, senc)
+    total = sum(t.message_count for t in topics.values())
+    info = BagInfo(path, tuple(s.path for s in scans), topics, total,
+                   min(t[0] for t in times) if times else None,
+                   max(t[1] for t in times) if times else None, problem, scans)
+    if total == 0:
+        if problem:
+            raise BagCorruptError(f"no readable message; {problem}", path, None)
+        raise BagEmptyError(f"{path} holds no messages ({info.describe_topics()})")
+    return info
+
+
+# ---------------------------------------------------------------- selections
+@dataclass
+class _Sel:
+    index: int
+    name: str
+    topic: str
+    decoder: FieldDecoder
+
+
+def _resolve(info: BagInfo, selections: Mapping[str, tuple]) -> list[_Sel]:
+    sels = []
+    for name, spec in selections.items():
+        topic, type_name, path = spec
+        t = info.topics.get(topic)
+        if t is None:
+            raise BagTopicError(f"input {name!r}: topic {topic!r} is not in {info.path}; "
+                                f"the bag has: {info.describe_topics()}")
+        wanted = normalize_type(type_name) if type_name else t.type
+        if t.type not in SUPPORTED_INPUT_TYPES or wanted != t.type:
+            raise BagTopicError(f"input {name!r}: topic {topic} has type {t.type or '(none)'} in the "
+                                f"bag{'' if wanted == t.type else f', not {wanted}'}; supported input "
+                                f"types: {', '.join(SUPPORTED_INPUT_TYPES)}")
+        sels.append(_Sel(len(sels), name, topic, field_decoder(t.type, path)))
+    return sels
+
+
+def _channel_problem(scan: FileScan, cid: int, sel: _Sel) -> str | None:
+    topic, sid, enc = scan.channels[cid]
+    where = f"channel {cid} ({topic}) of {scan.path}"
+    if enc != "cdr":
+        return f"{where} uses message encoding {enc!r}, expected 'cdr'"
+    if sid not in scan.schemas:
+        return f"{where} refers to schema id {sid}, which the file lacks"
+    name, senc, data = scan.schemas[sid]
+    if name != sel.decoder.type_name:
+        return f"{where} has schema {name!r}, expected {sel.decoder.type_name}"
+    if senc not in ("ros2msg", "ros2idl", "", "unknown"):
+        return f"{where} has schema encoding {senc!r}, expected 'ros2msg'"
+    if senc == "ros2msg":
+        why = schema_mismatch(name, data.decode("utf-8", "replace"))
+        return f"{where}: wrong schema, {why}" if why else None
+    return None
+
+
+# ---------------------------------------------------------------- iteration
+_EMPTY = tuple(np.zeros(0, dt) for dt in (np.int64, np.int64, np.int32, np.int64, np.float64))
+
+
+def _indexed_positions(f, seg, arr: np.ndarray, wanted) -> dict[int, np.ndarray] | None:
+    """Message positions per wanted channel from the chunk's message indexes (None: unusable)."""
+    out = {}
+    for cid in wanted:
+        loc = seg.index.get(cid)
+        if loc is None:
+            continue
+        f.seek(loc[0])
+        rec = f.read(loc[1])
+        nbytes = int.from_bytes(rec[11:15], "little") if len(rec) >= 15 else -1
+        if nbytes < 0 or nbytes % 16 or 15 + nbytes > len(rec) or rec[0] != 7:
+            return None
+        pos = np.sort(np.frombuffer(rec, "<u8", nbytes // 8, 15)[1::2].astype(np.int64))
+        if len(pos) == 0:
+            continue
+        if pos[0] < 0 or pos[-1] + 31 > len(arr):
+            return None
+        length = _gather(arr, pos + 1, "<u8").astype(np.int64)
+        if not ((arr[pos] == 5).all() and (_gather(arr, pos + 9, "<u2") == cid).all()
+                and (length >= 22).all() and (pos + 9 + length <= len(arr)).all()):
+            return None
+        out[cid] = pos
+    return out
+
+
+def _decode_segment(f, scan: FileScan, seg, k: int, wanted: dict):
+    """Decode the wanted channels of one segment -> (arrays, Damage or None, Damage or None).
+
+    The second Damage is harmless to the data (a broken message index: the chunk is walked
+    instead) and is reported after the last sample."""
+    try:
+        buf = load_segment(f, seg)
+    except Damage as d:
+        return _EMPTY, d, None
+    arr = np.frombuffer(buf, np.uint8)
+    damage = soft = None
+    use_index = seg.indexed and scan.damage is None  # a damaged file is walked record by record
+    by_cid = _indexed_positions(f, seg, arr, wanted) if use_index else None
+    if by_cid is None and use_index:
+        soft = Damage(seg.offset, f"the message index of the chunk at offset {seg.offset} does not "
+                      "match the chunk (the chunk itself was read)")
+    if by_cid is None:
+        pos, damage = walk_records(buf, scan, seg)
+        if seg.truncated:
+            damage = None  # reported from the scan once this segment is done
+        ch = _gather(arr, pos + 9, "<u2") if len(pos) else np.zeros(0, np.uint16)
+        by_cid = {cid: pos[ch == cid] for cid in wanted}
+    cut, cut_what, parts = None, None, []
+    for cid, pos in by_cid.items():
+        if not len(pos):
+            continue
+        length = _gather(arr, pos + 1, "<u8").astype(np.int64)
+        lt = _gather(arr, pos + 15, "<i8")
+        for sel, problem in wanted[cid]:
+            if problem:
+                bad, what = 0, problem
+            else:
+                stamp, value, bad = sel.decoder.decode_many(arr, pos + 31, length - 22)
+                what = None if bad == len(pos) else (
+                    f"message at byte {pos[bad]} of the {_scan._what(seg)} ({sel.topic}) is not "
+                    f"a valid {sel.decoder.type_name} CDR payload for {sel.decoder.field_path}")
+                parts.append((lt, k * _KEY_SHIFT + pos, np.full(len(pos), sel.index, np.int32),
+                              np.full(len(pos), NO_STAMP, np.int64) if stamp is None else stamp, value))
+            if bad < len(pos) and (cut is None or pos[bad] < cut):
+                cut, cut_what = int(pos[bad]), what
+    if cut is not None:
+        damage = Damage(seg.offset, cut_what)
+        limit = k * _KEY_SHIFT + cut
+        parts = [tuple(a[p[1] < limit] for a in p) for p in parts]
+    if not parts:
+        return _EMPTY, damage, soft
+    return tuple(np.concatenate(c) for c in zip(*parts)), damage, soft
+
+
+def iter_sample_batches(bag: str | os.PathLike | BagInfo,
+                        selections: Mapping[str, tuple]) -> Iterator[SampleBatch]:
+    """Like :func:`iter_samples`, but yields :class:`SampleBatch` arrays (about one per chunk)."""
+    info = bag if isinstance(bag, BagInfo) else open_bag(bag)
+    sels = _resolve(info, selections)  # errors in the selections surface here, not on next()
+    return _batches(info, sels)
+
+
+def _batches(info: BagInfo, sels: list[_Sel]) -> Iterator[SampleBatch]:
+    names = tuple(s.name for s in sels)
+    plan = []  # (scan, segment or None = end of that file, wanted)
+    for scan in info._scans:
+        wanted: dict[int, list] = {}
+        for cid, (topic, _sid, _enc) in scan.channels.items():
+            for sel in sels:
+                if sel.topic == topic:
+                    wanted.setdefault(cid, []).append((sel, _channel_problem(scan, cid, sel)))
+        plan += [(scan, seg, wanted) for seg in scan.segments] + [(scan, None, wanted)]
+    starts = np.array([seg.start_time if seg and _may_hold(sc, seg, w) else 2**63 - 1
+                       for sc, seg, w in plan] + [2**63 - 1], dtype=np.uint64)
+    horizon = np.minimum.accumulate(starts[::-1])[::-1]  # earliest start of any later segment
+    pending, soft = _EMPTY, None
+    f, fpath = None, None
+    try:
+        for k, (scan, seg, wanted) in enumerate(plan):
+            if seg is None:  # end of a file: report damage found by the scan
+                damage = Damage(*scan.damage) if scan.damage else None
+                new = _EMPTY
+                if scan.note and not soft:
+                    soft = (scan.path, Damage(*scan.note))
+            elif not _may_hold(scan, seg, wanted):
+                continue
+            else:
+                if fpath != scan.path:
+                    if f:
+                        f.close()
+                    f, fpath = open(scan.path, "rb"), scan.path
+                new, damage, harmless = _decode_segment(f, scan, seg, k, wanted)
+                if harmless and not soft:
+                    soft = (scan.path, harmless)
+            pending = _merge(pending, new)
+            if damage is not None:
+                if len(pending[0]):
+                    yield SampleBatch(names, pending[2], pending[0], pending[3], pending[4])
+                raise BagCorruptError(f"{scan.path}: {damage.what}", scan.path, damage.offset)
+            limit = int(horizon[k + 1])
+            ready = len(pending[0]) if limit >= 2**63 - 1 else int(
+                np.searchsorted(pending[0], limit, side="right"))
+            if ready:
+                out = tuple(a[:ready] for a in pending)
+                pending = tuple(a[ready:] for a in pending)
+                yield SampleBatch(names, out[2], out[0], out[3], out[4])
+        if soft:
+            raise BagCorruptError(f"{soft[0]}: {soft[1].what}", soft[0], soft[1].offset)
+    finally:
+        if f:
+            f.close()
+
+
+def _may_hold(scan: FileScan, seg, wanted: dict) -> bool:
+    """False if the chunk's (trusted) message indexes show none of the wanted channels."""
+    if not wanted:
+        return False
+    return not (seg.indexed and scan.damage is None) or not wanted.keys().isdisjoint(seg.index)
+
+
+def _merge(pending: tuple, new: tuple) -> tuple:
+    if not len(new[0]):
+        return pending
+    both = tuple(np.concatenate(p) for p in zip(pending, new)) if len(pending[0]) else new
+    order = np.lexsort((both[2], both[1], both[0]))  # log time, then file position, then input
+    return tuple(a[order] for a in both)
+
+
+def iter_samples(bag: str | os.PathLike | BagInfo,
+                 selections: Mapping[str, tuple]) -> Iterator[Sample]:
+    """Yield :class:`Sample` ``(input_name, log_time_ns, stamp_ns, value)`` in log-time order.
+
+    ``selections`` maps an input name to ``(topic, type, field_path)``; ``type`` may be None
+    (take the bag's).  Ties in log time keep file order, then selection order.  Raises
+    ValueError for a bad field path, BagTopicError for a missing/mistyped topic (before
+    yielding anything: at the call) and BagCorruptError after the last readable sample of a
+    damaged bag.
+    """
+    return chain.from_iterable(map(SampleBatch.samples, iter_sample_batches(bag, selections)))

@@ -1,0 +1,410 @@
+"""Fast MCAP writer for result bags (and sample input bags), readable by any rosbag2 reader.
+
+Files follow the MCAP ``ros2`` profile like rosbag2_storage_mcap writes them: ros2msg schemas
+(rosbag2's exact text), cdr channels with ``offered_qos_profiles``/``topic_type_hash``
+metadata, chunks with message indexes, a full summary (schemas, channels, statistics, chunk
+and metadata indexes, summary offsets) and a ``rosbag2`` metadata record.
+
+Output goes to a temporary file beside ``path`` and is renamed onto ``path`` only by a
+successful :meth:`ResultsWriter.close`; on error the temporary file is deleted, so ``path`` is
+never a partial bag.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import shutil
+import struct
+import tempfile
+import zlib
+from array import array
+from collections.abc import Mapping
+
+import numpy as np
+import yaml
+
+from . import mcap_io as mc
+from .errors import BagError
+from .messages import (CDR_HEADER, SUPPORTED_OUTPUT_TYPES, _gather, encode, fixed_layout,
+                       normalize_type, schema_text)
+
+_INF = {"sec": 9223372036, "nsec": 854775807}
+# What `ros2 bag record` stores for a default (reliable, volatile) publisher in Jazzy.
+DEFAULT_QOS = [{"history": "unknown", "depth": 0, "reliability": "reliable",
+                "durability": "volatile", "deadline": _INF, "lifespan": _INF,
+                "liveliness": "automatic", "liveliness_lease_duration": _INF,
+                "avoid_ros_namespace_conventions": False}]
+_CDR_U32 = struct.unpack("<I", CDR_HEADER)[0]
+_NO_TIME = 2**63 - 1
+
+
+class _Topic:
+    __slots__ = ("cid", "type", "pack", "rec_dtype", "qos")
+
+    def __init__(self, cid: int, type_name: str, qos: list):
+        self.cid, self.type, self.qos = cid, type_name, qos
+        layout = fixed_layout(type_name)
+        self.rec_dtype = None
+        # pack(log_time, publish_time, CDR_HEADER, value) -> whole Message record
+        self.pack = functools.partial(_pack_generic, type_name, cid)
+        if layout is not None:  # Float64/Float32/Bool: a single struct.pack per message
+            code = {"f8": "d", "f4": "f", "u1": "?"}[layout["value"].str[1:]]
+            st = struct.Struct("<BQHIQQ4s" + code)
+            self.pack = functools.partial(st.pack, mc.OP_MESSAGE, st.size - 9, cid, 0)
+            self.rec_dtype = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"),
+                                       ("lt", "<u8"), ("pt", "<u8"), ("cdr", "<u4"),
+                                       ("value", layout["value"])])
+
+
+def _records(dtype: np.dtype, cid, lt: np.ndarray, pt: np.ndarray, vals: np.ndarray) -> np.ndarray:
+    """Whole Message records of a fixed-layout type, field by field (no per-record work)."""
+    recs = np.empty(len(lt), dtype)
+    recs["op"], recs["len"], recs["ch"], recs["seq"] = mc.OP_MESSAGE, dtype.itemsize - 9, cid, 0
+    recs["lt"], recs["pt"], recs["cdr"], recs["value"] = lt, pt, _CDR_U32, vals
+    return recs
+
+
+def _pack_generic(type_name: str, cid: int, log_time: int, publish_time: int, _hdr, value) -> bytes:
+    data = encode(type_name, value)
+    return mc.MESSAGE_HEAD.pack(mc.OP_MESSAGE, 22 + len(data), cid, 0, log_time, publish_time) + data
+
+
+class ResultsWriter:
+    """Context manager writing one MCAP file.
+
+    >>> with ResultsWriter("out.mcap") as w:
+    ...     w.add_topic("/squeal/level", "std_msgs/msg/Float64")
+    ...     w.write("/squeal/level", t_ns, 3.5)
+    ...     w.write_batch("/squeal/level", t_ns_array, values_array)
+    """
+
+    def __init__(self, path: str | os.PathLike, *, compression: str = "zstd",
+                 chunk_size: int = 1 << 20, chunk_crc: bool = True, fsync: bool = True,
+                 library: str = "squeal_ros.bag"):
+        self.path = os.fspath(path)
+        self._compress = mc.compressor(compression)
+        self._compression, self._chunk_size, self._chunk_crc = compression, chunk_size, chunk_crc
+        self._fsync = fsync
+        folder = os.path.dirname(os.path.abspath(self.path))
+        fd, self._tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(self.path)}.",
+                                         suffix=".tmp")
+        self._file = os.fdopen(fd, "wb")
+        self._pos, self._crc, self._closed = 0, 0, False
+        self._topics: dict[str, _Topic] = {}
+        self._packers: dict = {}
+        self._counts: dict[int, int] = {}
+        self._schemas: dict[str, int] = {}
+        self._summary_schemas: list[bytes] = []
+        self._summary_channels: list[bytes] = []
+        self._chunk_indexes: list[bytes] = []
+        self._start, self._end, self._chunks = _NO_TIME, 0, 0
+        self._new_chunk()
+        self._emit(mc.MAGIC + mc.record(mc.OP_HEADER, mc.s("ros2") + mc.s(library)))
+
+    # ------------------------------------------------------------ public API
+    def add_topic(self, topic: str, type_name: str, *, qos_profiles: list | None = None) -> None:
+        """Register ``topic`` with message type ``type_name`` (idempotent for the same type)."""
+        type_name = normalize_type(type_name)
+        known = self._topics.get(topic)
+        if known is not None:
+            if known.type != type_name:
+                raise BagError(f"topic {topic} already registered as {known.type}, not {type_name}")
+            return
+        if type_name not in SUPPORTED_OUTPUT_TYPES:
+            raise ValueError(f"cannot write {type_name}; supported: {', '.join(SUPPORTED_OUTPUT_TYPES)}")
+        sid = self._schemas.get(type_name)
+        if sid is None:
+            sid = self._schemas[type_name] = len(self._schemas) + 1
+            rec = mc.schema_record(sid, type_name, "ros2msg", schema_text(type_name).encode())
+            self._summary_schemas.append(rec)
+            self._prefix += rec
+        t = _Topic(len(self._topics) + 1, type_name, qos_profiles or DEFAULT_QOS)
+        meta = {"offered_qos_profiles": yaml.safe_dump(t.qos, sort_keys=False).rstrip("\n"),
+                "topic_type_hash": ""}
+        rec = mc.channel_record(t.cid, sid, topic, "cdr", meta)
+        self._summary_channels.append(rec)
+        self._prefix += rec
+        self._topics[topic] = t
+        self._packers[topic] = t.pack
+        self._counts[t.cid] = 0
+
+    def write(self, topic: str, log_time_ns: int, value, publish_time_ns: int | None = None) -> None:
+        """Write one message; ``value`` as accepted by :func:`squeal_ros.bag.messages.encode`."""
+        try:
+            pack = self._packers[topic]
+        except KeyError:
+            raise BagError(f"topic {topic} is not registered; call add_topic() first") from None
+        pt = log_time_ns if publish_time_ns is None else publish_time_ns
+        try:
+            rec = pack(log_time_ns, pt, CDR_HEADER, value)
+        except struct.error:  # e.g. {"data": x} for a Float64 topic: take the generic path
+            try:
+                rec = _pack_generic(self._topics[topic].type, self._topics[topic].cid,
+                                    log_time_ns, pt, None, value)
+            except struct.error as exc:
+                raise ValueError(f"cannot write to {topic} at log time {log_time_ns!r}: {exc}") from None
+        buf = self._buf
+        self._off_append(len(buf))
+        buf += rec
+        if len(buf) >= self._chunk_size:
+            self._flush_chunk()
+
+    def write_batch(self, topic: str, log_times_ns, values, publish_times_ns=None) -> None:
+        """Write many messages of one topic; bulk-encoded for Float64/Float32/Bool topics."""
+        cols = self._columns(topic, log_times_ns, values, publish_times_ns)
+        if cols is not None:
+            t, lt, pt, vals = cols
+            self._append(_records(t.rec_dtype, t.cid, lt, pt, vals))
+
+    def write_batches(self, batches: Mapping[str, tuple]) -> None:
+        """Write ``{topic: (log_times_ns, values)}`` for several topics, merged in log-time order
+        (so consecutive chunks do not overlap in time, as with one write() per message)."""
+        cols = [c for topic, (lt, v) in batches.items()
+                if (c := self._columns(topic, lt, v, None)) is not None]
+        if not cols:
+            return
+        if len({c[0].rec_dtype for c in cols}) > 1:
+            for t, lt, pt, vals in cols:
+                self._append(_records(t.rec_dtype, t.cid, lt, pt, vals))
+            return
+        lt = np.concatenate([c[1] for c in cols])
+        order = np.argsort(lt, kind="stable")
+        ch = np.repeat([c[0].cid for c in cols], [len(c[1]) for c in cols])
+        vals = np.concatenate([c[3] for c in cols])
+        lt = lt[order]
+        self._append(_records(cols[0][0].rec_dtype, ch[order], lt, lt, vals[order]))
+
+    def _columns(self, topic: str, log_times_ns, values, publish_times_ns):
+        """Validated ``(topic, log times, publish times, values)`` of a fixed-layout topic;
+        other topics are written message by message right away (returns None)."""
+        t = self._topics.get(topic)
+        if t is None:
+            raise BagError(f"topic {topic} is not registered; call add_topic() first")
+        lt = np.asarray(log_times_ns, dtype=np.int64).reshape(-1)
+        pt = lt if publish_times_ns is None else np.asarray(publish_times_ns, np.int64).reshape(-1)
+        if t.rec_dtype is None:
+            vals = list(values)
+            if len(vals) != len(lt):
+                raise ValueError(f"{len(lt)} log times but {len(vals)} values")
+            for t_log, t_pub, v in zip(lt.tolist(), pt.tolist(), vals):
+                self.write(topic, t_log, v, t_pub)
+            return None
+        vals = np.asarray(values).reshape(-1)
+        if not len(vals) == len(lt) == len(pt):
+            raise ValueError(f"{len(lt)} log times, {len(pt)} publish times, {len(vals)} values")
+        if len(lt) and min(lt.min(), pt.min()) < 0:
+            raise ValueError("log and publish times must be >= 0 ns")
+        return t, lt, pt, vals
+
+    def _append(self, recs: np.ndarray) -> None:
+        size, i = recs.dtype.itemsize, 0
+        while i < len(recs):
+            room = max(1, -(-(self._chunk_size - len(self._buf)) // size))
+            part = recs[i:i + room]
+            self._off.frombytes((len(self._buf) + size * np.arange(len(part))).astype(np.int64).tobytes())
+            self._buf += part.tobytes()
+            i += len(part)
+            if len(self._buf) >= self._chunk_size:
+                self._flush_chunk()
+
+    @property
+    def topics(self) -> dict[str, tuple[str, int]]:
+        """topic -> (type, messages written so far)."""
+        counts = dict(self._counts)
+        if self._off:
+            ch = _gather(np.frombuffer(self._buf, np.uint8), np.frombuffer(self._off, np.int64) + 9, "<u2")
+            for cid, n in zip(*np.unique(ch, return_counts=True)):
+                counts[int(cid)] += int(n)
+        return {name: (t.type, counts[t.cid]) for name, t in self._topics.items()}
+
+    def close(self) -> None:
+        """Finish the file and move it onto ``path``."""
+        if self._closed:
+            return
+        try:
+            self._finish()
+            self._file.flush()
+            if self._fsync:
+                os.fsync(self._file.fileno())
+            self._file.close()
+            os.replace(self._tmp, self.path)
+        except BaseException:
+            self.abort()
+            raise
+        self._closed = True
+
+    def abort(self) -> None:
+        """Drop everything written; ``path`` is left untouched."""
+        self._closed = True
+        try:
+            self._file.close()
+        finally:
+            if os.path.exists(self._tmp):
+                os.remove(self._tmp)
+
+    def __enter__(self) -> ResultsWriter:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+    # ------------------------------------------------------------ internals
+    def _emit(self, data: bytes) -> None:
+        self._file.write(data)
+        self._crc = zlib.crc32(data, self._crc)
+        self._pos += len(data)
+
+    def _new_chunk(self) -> None:
+        self._prefix = bytearray()   # schema/channel records, kept ahead of the messages
+        self._buf = bytearray()      # message records
+        self._off = array("q")        # offset of every message record in _buf
+        self._off_append = self._off.append
+
+    def _flush_chunk(self) -> None:
+        if not self._off:
+            return
+        body = self._buf
+        arr = np.frombuffer(body, np.uint8)
+        off = np.frombuffer(self._off, np.int64)
+        lt, ch = _gather(arr, off + 15, "<i8"), _gather(arr, off + 9, "<u2")
+        if np.any(lt[1:] < lt[:-1]):  # keep every chunk in log-time order
+            order = np.argsort(lt, kind="stable")
+            lens = np.diff(off, append=len(body))
+            if (lens == lens[0]).all():  # fixed-size records: reorder them as opaque items
+                body = np.frombuffer(body, f"V{lens[0]}")[order].tobytes()
+                new_off = off
+            else:
+                lens = lens[order]
+                new_off = np.cumsum(lens) - lens
+                gather = np.repeat(off[order] - new_off, lens) + np.arange(len(body), dtype=np.int64)
+                body = arr[gather].tobytes()
+            lt, ch, off = lt[order], ch[order], new_off
+        for cid, n in zip(*np.unique(ch, return_counts=True)):
+            self._counts[int(cid)] += int(n)
+        records = b"".join((self._prefix, body))
+        off = off + len(self._prefix)
+        start, end = int(lt[0]), int(lt[-1])
+        data = self._compress(records)
+        crc = zlib.crc32(records) if self._chunk_crc else 0
+        content = (mc.CHUNK_HEAD.pack(start, end, len(records), crc) + mc.s(self._compression)
+                   + mc.U64.pack(len(data)))
+        chunk_start = self._pos
+        self._emit(mc.RECORD_HEAD.pack(mc.OP_CHUNK, len(content) + len(data)) + content)
+        self._emit(data)
+        chunk_len = self._pos - chunk_start
+        index_offsets, index_start = {}, self._pos
+        for cid in np.unique(ch).tolist():
+            sel = ch == cid
+            pairs = np.empty((int(sel.sum()), 2), "<u8")
+            pairs[:, 0], pairs[:, 1] = lt[sel], off[sel]
+            index_offsets[cid] = self._pos
+            self._emit(mc.record(mc.OP_MESSAGE_INDEX, mc.U16.pack(cid) + mc.b32(pairs.tobytes())))
+        self._chunk_indexes.append(mc.record(mc.OP_CHUNK_INDEX, struct.pack(
+            "<QQQQ", start, end, chunk_start, chunk_len) + mc.u16_u64_map(index_offsets)
+            + mc.U64.pack(self._pos - index_start) + mc.s(self._compression)
+            + struct.pack("<QQ", len(data), len(records))))
+        self._start, self._end = min(self._start, start), max(self._end, end)
+        self._chunks += 1
+        self._new_chunk()
+
+    def _finish(self) -> None:
+        self._flush_chunk()
+        if self._prefix:  # topics that never got a message: keep their records in the data section
+            self._emit(bytes(self._prefix))
+        total = sum(self._counts.values())
+        meta_yaml = yaml.safe_dump(rosbag2_metadata(
+            [os.path.basename(self.path)], self._topic_list(), self._start, self._end, total),
+            sort_keys=False)
+        meta_offset = self._pos
+        meta = mc.record(mc.OP_METADATA, mc.s("rosbag2") + mc.str_map({"serialized_metadata": meta_yaml}))
+        self._emit(meta)
+        self._emit(mc.record(mc.OP_DATA_END, mc.U32.pack(self._crc)))
+        summary_start = self._pos
+        counts = {cid: n for cid, n in self._counts.items() if n}
+        stats = mc.record(mc.OP_STATISTICS, struct.pack(
+            "<QHIIIIQQ", total, len(self._schemas), len(self._topics), 0, 1, self._chunks,
+            self._start if total else 0, self._end) + mc.u16_u64_map(counts))
+        meta_index = mc.record(mc.OP_METADATA_INDEX, struct.pack("<QQ", meta_offset, len(meta))
+                               + mc.s("rosbag2"))
+        groups = [(mc.OP_SCHEMA, b"".join(self._summary_schemas)),
+                  (mc.OP_CHANNEL, b"".join(self._summary_channels)), (mc.OP_STATISTICS, stats),
+                  (mc.OP_CHUNK_INDEX, b"".join(self._chunk_indexes)), (mc.OP_METADATA_INDEX, meta_index)]
+        summary, offsets, pos = bytearray(), bytearray(), summary_start
+        for op, data in groups:
+            if data:
+                offsets += mc.record(mc.OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, pos, len(data)))
+                summary += data
+                pos += len(data)
+        tail = bytes(summary) + bytes(offsets) + mc.RECORD_HEAD.pack(mc.OP_FOOTER, 20) + struct.pack(
+            "<QQ", summary_start, summary_start + len(summary))
+        self._emit(tail + mc.U32.pack(zlib.crc32(tail)) + mc.MAGIC)
+
+    def _topic_list(self) -> list[tuple[str, str, int, list]]:
+        return [(name, t.type, self._counts[t.cid], t.qos) for name, t in self._topics.items()]
+
+
+def rosbag2_metadata(files: list[str], topics: list[tuple[str, str, int, list]], start: int,
+                     end: int, count: int) -> dict:
+    """rosbag2 BagMetadata (version 9, Jazzy) as a plain dict, one file per entry of ``files``."""
+    start = start if count else _NO_TIME
+    duration = {"nanoseconds": max(0, end - start) if count else 0}
+    return {
+        "version": 9, "storage_identifier": "mcap", "duration": duration,
+        "starting_time": {"nanoseconds_since_epoch": start}, "message_count": count,
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": n, "type": ty, "serialization_format": "cdr",
+                                "offered_qos_profiles": q, "type_description_hash": ""},
+             "message_count": c} for n, ty, c, q in topics],
+        "compression_format": "", "compression_mode": "",
+        "relative_file_paths": list(files),
+        "files": [{"path": f, "starting_time": {"nanoseconds_since_epoch": start},
+                   "duration": duration, "message_count": count} for f in files],
+        "custom_data": {}, "ros_distro": "jazzy",
+    }
+
+
+class Rosbag2Writer(ResultsWriter):
+    """Writes a rosbag2 directory ``path/`` (``metadata.yaml`` + ``<name>_0.mcap``) the way
+    ``ros2 bag record -s mcap`` does: uncompressed 768 KiB chunks without chunk CRCs by default.
+    The directory appears (atomically renamed) only on a successful close."""
+
+    def __init__(self, path: str | os.PathLike, *, compression: str = "",
+                 chunk_size: int = 768 * 1024, chunk_crc: bool = False, **kwargs):
+        self.bag_dir = os.path.abspath(os.fspath(path))
+        if os.path.exists(self.bag_dir):
+            raise FileExistsError(f"bag directory {self.bag_dir} already exists")
+        name = os.path.basename(self.bag_dir.rstrip(os.sep))
+        self._tmp_dir = tempfile.mkdtemp(dir=os.path.dirname(self.bag_dir), prefix=f".{name}.",
+                                         suffix=".tmp")
+        try:
+            super().__init__(os.path.join(self._tmp_dir, f"{name}_0.mcap"), compression=compression,
+                             chunk_size=chunk_size, chunk_crc=chunk_crc, **kwargs)
+        except BaseException:
+            shutil.rmtree(self._tmp_dir, ignore_errors=True)
+            raise
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        super().close()
+        try:
+            total = sum(self._counts.values())
+            info = rosbag2_metadata([os.path.basename(self.path)], self._topic_list(),
+                                    self._start, self._end, total)
+            with open(os.path.join(self._tmp_dir, "metadata.yaml"), "w") as f:
+                yaml.safe_dump({"rosbag2_bagfile_information": info}, f, sort_keys=False)
+            os.rename(self._tmp_dir, self.bag_dir)
+        except BaseException:
+            shutil.rmtree(self._tmp_dir, ignore_errors=True)
+            raise
+        self.path = os.path.join(self.bag_dir, os.path.basename(self.path))
+
+    def abort(self) -> None:
+        try:
+            super().abort()
+        finally:
+            shutil.rmtree(self._tmp_dir, ignore_errors=True)
