@@ -51,7 +51,8 @@ def creep_force(normal_force_n, creepage, speed_m_s, mu_s, gamma_s_per_m, contac
     saturation = mu * f_z
     with np.errstate(divide="ignore", invalid="ignore"):
         xi_bar = contact.creep_coefficient(f_z) * np.abs(creepage) / saturation
-    return saturation * -np.expm1(-np.nan_to_num(xi_bar, nan=0.0, posinf=np.inf)) * np.sign(creepage)
+    xi_bar = np.where(saturation > 0, xi_bar, 0.0)  # no contact: no force
+    return saturation * -np.expm1(-xi_bar) * np.sign(creepage)
 
 
 @dataclass(frozen=True)
