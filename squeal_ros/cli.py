@@ -304,6 +304,50 @@ def _cmd_map(args) -> int:
     return 0
 
 
+def _initial_condition(text: str, wheel) -> str:
+    if text == "paper":
+        return text
+    if text.startswith("mode:"):
+        try:
+            wheel.index(text[5:])
+        except ValueError as error:
+            raise UsageError(f"--initial: {error}") from None
+        return text
+    raise UsageError(f"--initial = {text!r} must be 'paper' or 'mode:NAME'")
+
+
+def _cmd_simulate(args) -> int:
+    from .model.timedomain import simulate
+    from .progress import ProgressBar
+
+    setup = load_setup(args)
+    if not 0.01 <= args.duration <= 60:
+        raise UsageError(f"--duration = {args.duration:g} must be within [0.01, 60] s")
+    initial = _initial_condition(args.initial, setup.wheel)
+    bar = ProgressBar("simulating", enabled=args.duration >= 0.5)
+    try:
+        result = simulate(setup.wheel, setup.contact, setup.point, args.duration, initial, args.vertical, progress=bar)
+    finally:
+        bar.close()
+    if args.plot:
+        from .plots import plot_simulation
+
+        plot_simulation(result, args.plot)
+    if args.json:
+        print(json.dumps(result.to_dict()))
+        return 0
+    summary = result.to_dict()
+    state = "limit cycle" if result.limit_cycle else ("decays to equilibrium" if result.level_slope_db_s < 0 else "no settled cycle")
+    print(f"{state} after {result.simulated_s:.3f} s simulated" + (f" (settled at {result.time_to_limit_cycle_s:.3f} s)" if result.limit_cycle else ""))
+    if result.dominant_mode:
+        print(f"dominant mode {result.dominant_mode}, fundamental {summary['fundamental_hz'] or 0:.1f} Hz")
+    print(f"v_y amplitude {result.vy_amplitude_m_s:.4f} m/s (level {result.vy_level_db:.1f} dB re 1e-9 m/s); "
+          f"mean f_y / T_y = {result.mean_force_ratio:.4f}")
+    for frequency, level in result.harmonics[:3]:
+        print(f"  harmonic {frequency:8.1f} Hz: {level:6.1f} dB re peak")
+    return 0
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="squeal-ros", description="Physics-based railway curve squeal prediction (Chiello et al. 2006).")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -323,6 +367,15 @@ def _build_parser() -> argparse.ArgumentParser:
     study.add_argument("--json", action="store_true", help="print one JSON object")
     study.add_argument("--plot", metavar="FILE.png", help="alpha_c and growth rates against the parameter")
     study.set_defaults(handler=_cmd_study)
+
+    simulate = commands.add_parser("simulate", help="nonlinear time-domain simulation of eq. (9): limit cycle, level, spectrum")
+    _add_point_options(simulate)
+    simulate.add_argument("--duration", type=_finite_float, default=1.5, metavar="S", help="simulated time in s (default 1.5)")
+    simulate.add_argument("--initial", default="paper", metavar="paper|mode:NAME", help="initial condition (default: the paper's)")
+    simulate.add_argument("--vertical", action="store_true", help="with vertical dynamics (Hertz f_z, loss of contact)")
+    simulate.add_argument("--json", action="store_true", help="print one JSON object")
+    simulate.add_argument("--plot", metavar="FILE.png", help="time history, modal levels, limit cycle and spectrum")
+    simulate.set_defaults(handler=_cmd_simulate)
 
     stability_map = commands.add_parser("map", help="stability map over angle of attack x speed (batch API)")
     _add_point_options(stability_map)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_map", "plot_stability", "plot_study"]
+__all__ = ["plot_map", "plot_simulation", "plot_stability", "plot_study"]
 
 
 def _pyplot():
@@ -84,4 +84,40 @@ def plot_map(alpha, speed, max_growth, alpha_c, path, title="") -> None:
     ax.set_ylim(1e3 * alpha[0], 1e3 * alpha[-1])
     ax.legend(loc="upper right")
     ax.set_title(title or "stability map (red: squeal, blue: stable)", fontsize=10)
+    _save(fig, path)
+
+
+def plot_simulation(result, path) -> None:
+    """Time history of v_y, modal levels (Fig. 8), the limit cycle v_y–f_y/N (Fig. 9), spectrum (Fig. 10)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
+    history, levels, cycle, spectrum = axes.ravel()
+    history.plot(result.time_s, result.vy_m_s, linewidth=0.5, color="black")
+    history.set_xlabel("time (s)")
+    history.set_ylabel("lateral contact velocity v_y (m/s)")
+    history.set_title("time history of v_y (Fig. 6)")
+    levels.plot(result.window_time_s, result.level_db, color="black", linewidth=2, label="v_y")
+    for i, name in enumerate(result.names):
+        style = "-o" if name == result.dominant_mode else "--"
+        levels.plot(result.window_time_s, result.modal_level_db[:, i], style, markevery=max(len(result.window_time_s) // 15, 1),
+                    markersize=4, linewidth=1, label=name)
+    levels.set_xlabel("time (s)")
+    levels.set_ylabel("level (dB re 1e-9 m/s)")
+    levels.set_ylim(bottom=max(np.nanmin(result.level_db) - 10, np.nanmax(result.level_db) - 120))
+    levels.set_title("short-time levels: v_y and modal contributions (Fig. 8)")
+    levels.legend(ncol=3, fontsize=8)
+    settled = result.time_s >= result.analysis_start_s
+    cycle.plot(result.vy_m_s[settled], result.force_ratio[settled], linewidth=0.6)
+    cycle.set_xlabel("v_y (m/s)")
+    cycle.set_ylabel("creep-friction coefficient f_y / N")
+    cycle.set_title("limit cycle (Fig. 9)" if result.limit_cycle else "last part of the run (no settled cycle)")
+    positive = result.spectrum_psd > 0
+    peak = result.spectrum_psd[positive].max() if positive.any() else 1.0
+    spectrum.plot(result.spectrum_hz[positive], 10 * np.log10(result.spectrum_psd[positive] / peak), linewidth=0.8)
+    spectrum.set_xlabel("frequency (Hz)")
+    spectrum.set_ylabel("PSD of v_y (dB re peak)")
+    spectrum.set_ylim(-100, 5)
+    spectrum.set_xlim(0, min(result.spectrum_hz[-1], 12000.0))
+    spectrum.set_title(f"spectrum of v_y (Fig. 10): fundamental {result.fundamental_hz or 0:.0f} Hz")
+    fig.suptitle(_operating_point_title(result.operating_point), fontsize=11)
     _save(fig, path)

@@ -119,3 +119,37 @@ def test_plots_are_written(tmp_path, capsys, argv):
     path = tmp_path / "plot.png"
     assert main(argv + ["--plot", str(path)]) == 0
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+
+
+SIMULATE_KEYS = {"limit_cycle", "time_to_limit_cycle_s", "dominant_mode", "fundamental_hz", "vy_amplitude_m_s",
+                 "vy_level_db", "mean_force_ratio", "harmonics", "modal_rms"}
+
+
+def test_simulate_json_contract(capsys):
+    result = run_json(capsys, "simulate", "--json", "--duration", "0.6")
+    assert SIMULATE_KEYS <= set(result)
+    assert result["limit_cycle"] is True and result["dominant_mode"] == "0L3"
+    assert result["fundamental_hz"] == pytest.approx(1154, rel=0.01)
+    assert set(result["modal_rms"]) == {f"0L{n}" for n in range(8)}
+    assert all(set(h) == {"frequency_hz", "level_db_re_peak"} for h in result["harmonics"])
+
+
+def test_simulate_stable_point_decays(capsys):
+    result = run_json(capsys, "simulate", "--json", "--duration", "0.2", "--alpha", "0.008")
+    assert result["limit_cycle"] is False and result["level_slope_db_s"] < 0
+
+
+@pytest.mark.parametrize("argv,fragment", [(["--duration", "0"], "--duration = 0 must be within"),
+                                           (["--initial", "mode:9L9"], "unknown mode '9L9'"),
+                                           (["--initial", "random"], "must be 'paper' or 'mode:NAME'")])
+def test_simulate_bad_input(capsys, argv, fragment):
+    assert main(["simulate"] + argv) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and err.count("\n") == 1
+
+
+def test_simulate_plot(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    path = tmp_path / "sim.png"
+    assert main(["simulate", "--duration", "0.2", "--plot", str(path)]) == 0
+    assert path.stat().st_size > 20_000
