@@ -348,6 +348,40 @@ def _cmd_simulate(args) -> int:
     return 0
 
 
+def _cmd_params(args) -> int:
+    try:
+        values = params.load_params_file(args.params_file) if args.params_file else params.defaults()
+    except params.ParameterError as error:
+        raise UsageError(str(error)) from None
+    sys.stdout.write(params.render_params_yaml(values))
+    return 0
+
+
+def _cmd_make_bag(args) -> int:
+    import os
+
+    from .offline.curve_run import CurveRun
+    from .offline.make_bag import write_run_bag
+
+    setup = load_setup(args)
+    if os.path.exists(args.output):
+        raise UsageError(f"{args.output} already exists; choose a new bag directory")
+    try:
+        run = CurveRun(
+            radius_m=args.radius, curve_length_m=args.curve_length, transition_length_m=args.transition_length,
+            straight_length_m=args.straight_length, curve_speed_m_s=args.curve_speed, straight_speed_m_s=args.straight_speed,
+            lateral_play_m=args.lateral_play, static_load_n=setup.point.load_n,
+        )
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    description = write_run_bag(args.output, run, setup.values, setup.wheel, setup.contact, seed=args.seed,
+                                check_period_s=args.check_period, max_growth_s=args.max_growth)
+    print(json.dumps({"bag": args.output, **description}) if args.json else
+          f"wrote {args.output}: {description['duration_s']:.1f} s, peak angle of attack {1e3 * description['max_alpha_rad']:.1f} mrad, "
+          f"observed squeal {description['observed_squeal_s']:.1f} s")
+    return 0
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="squeal-ros", description="Physics-based railway curve squeal prediction (Chiello et al. 2006).")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -376,6 +410,28 @@ def _build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--json", action="store_true", help="print one JSON object")
     simulate.add_argument("--plot", metavar="FILE.png", help="time history, modal levels, limit cycle and spectrum")
     simulate.set_defaults(handler=_cmd_simulate)
+
+    make_bag = commands.add_parser("make-bag", help="write a synthetic curve-run recording (rosbag2 directory)")
+    make_bag.add_argument("output", help="new bag directory")
+    make_bag.add_argument("--radius", type=_finite_float, default=80.0, metavar="M", help="curve radius in m (default 80)")
+    make_bag.add_argument("--curve-length", type=_finite_float, default=60.0, metavar="M", help="circular curve length in m (default 60)")
+    make_bag.add_argument("--transition-length", type=_finite_float, default=20.0, metavar="M", help="each transition in m (default 20)")
+    make_bag.add_argument("--straight-length", type=_finite_float, default=30.0, metavar="M", help="straight before and after in m (default 30)")
+    make_bag.add_argument("--curve-speed", type=_finite_float, default=20 / 3.6, metavar="M_PER_S", help="speed in the curve (default 5.556 = 20 km/h)")
+    make_bag.add_argument("--straight-speed", type=_finite_float, default=30 / 3.6, metavar="M_PER_S", help="speed on the straights (default 8.333 = 30 km/h)")
+    make_bag.add_argument("--lateral-play", type=_finite_float, default=0.005, metavar="M", help="lateral play used by the bogie yaw in m (default 0.005)")
+    make_bag.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    make_bag.add_argument("--check-period", type=_finite_float, default=0.2, metavar="S", help="observed-squeal check period in s (default 0.2)")
+    make_bag.add_argument("--max-growth", type=_finite_float, default=1.5, metavar="S", help="longest simulated growth in s (default 1.5)")
+    make_bag.add_argument("--load", type=_finite_float, metavar="N", help="static wheel load in N (default 45000)")
+    make_bag.add_argument("--wheel", metavar="FILE", help="wheel modal basis YAML")
+    make_bag.add_argument("--params-file", metavar="FILE", help="ROS parameter YAML: topics, types, fields, friction")
+    make_bag.add_argument("--json", action="store_true", help="print one JSON object describing the bag")
+    make_bag.set_defaults(handler=_cmd_make_bag)
+
+    params_command = commands.add_parser("params", help="print the parameter file (defaults, or --params-file completed with them)")
+    params_command.add_argument("--params-file", metavar="FILE", help="ROS parameter YAML to validate and complete")
+    params_command.set_defaults(handler=_cmd_params)
 
     stability_map = commands.add_parser("map", help="stability map over angle of attack x speed (batch API)")
     _add_point_options(stability_map)

@@ -153,3 +153,12 @@ def test_simulate_plot(tmp_path, capsys):
     path = tmp_path / "sim.png"
     assert main(["simulate", "--duration", "0.2", "--plot", str(path)]) == 0
     assert path.stat().st_size > 20_000
+
+
+def test_params_command_prints_a_loadable_file(capsys, tmp_path):
+    assert main(["params"]) == 0
+    path = tmp_path / "p.yaml"
+    path.write_text(capsys.readouterr().out)
+    from squeal_ros import parameters
+
+    assert parameters.load_params_file(path) == parameters.defaults()

@@ -84,3 +84,15 @@ def test_validation_accepts_exactly_the_declared_range(spec, value):
         assert not isinstance(value, (str, bool)) and value is not None
         assert spec.minimum <= accepted <= spec.maximum
         assert math.isfinite(accepted) or math.isinf(spec.maximum) or math.isinf(spec.minimum)
+
+
+def test_shipped_yaml_is_the_rendered_declarations():
+    with open("config/squeal_monitor.yaml") as handle:
+        assert handle.read() == params.render_params_yaml()
+
+
+def test_rendered_yaml_round_trips_non_default_values(tmp_path):
+    values = dict(params.defaults(), **{"friction.mu_s": 0.35, "wheel_id": 'axle "1" left', "risk.mu_s_range": [0.31, 0.45]})
+    path = tmp_path / "p.yaml"
+    path.write_text(params.render_params_yaml(values))
+    assert params.load_params_file(path) == values
