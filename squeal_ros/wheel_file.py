@@ -17,7 +17,6 @@ Bare names (``metro_0p85.yaml``) are looked up in the package's ``config/wheels`
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import yaml
@@ -43,10 +42,9 @@ def resolve_data_file(name: str, folder: str) -> Path:
     path = Path(name).expanduser()
     if path.is_file():
         return path
-    candidates = [
-        _PACKAGE_ROOT.parent / "config" / folder / name,
-        Path(sys.prefix) / "share" / "squeal_ros" / "config" / folder / name,
-    ]
+    candidates = [_PACKAGE_ROOT.parent / "config" / folder / name]  # source tree
+    if len(_PACKAGE_ROOT.parents) > 3:  # <prefix>/lib/pythonX.Y/site-packages/squeal_ros -> <prefix>/share (pip, colcon)
+        candidates.append(_PACKAGE_ROOT.parents[3] / "share" / "squeal_ros" / "config" / folder / name)
     try:  # only present where ROS 2 is installed
         from ament_index_python.packages import get_package_share_directory
 
