@@ -1,0 +1,89 @@
+"""Random and hostile samples (hypothesis): no exception, never a NaN risk, counts right.
+
+200 sequences of at least 50 samples each: at least 10 000 samples in all, with NaN,
+inf, huge, negative and out-of-order stamps and values.
+"""
+import math
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from squeal_ros.model.reference import REFERENCE
+from squeal_ros.monitor import Monitor, Sample, Status
+from squeal_ros.parameters import INPUTS
+
+EXAMPLES, MIN_SAMPLES = 200, 50
+RANGES = {name: spec[4] for name, spec in INPUTS.items()}
+PLAUSIBLE = {"alpha": (-0.03, 0.03), "speed": (-2 * REFERENCE.speed_m_s, 2 * REFERENCE.speed_m_s), "load": (2e4, 7e4)}
+HOSTILE = st.sampled_from([math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, -1.0, 5e-324])
+
+names = st.sampled_from(["alpha", "speed", "load"])
+steps = st.one_of(st.floats(0.0, 0.05), st.floats(-1.0, 0.0), HOSTILE)  # forward, late, absurd (s)
+
+
+@st.composite
+def sample_steps(draw):
+    name = draw(names)
+    value = draw(st.one_of(st.floats(*PLAUSIBLE[name]), st.floats(allow_nan=True, allow_infinity=True), HOSTILE))
+    return name, draw(steps), value
+
+
+def stamped(steps_list):
+    """Samples from (name, step, value): forward steps advance the clock, late and absurd ones stay single."""
+    clock, samples = 0.0, []
+    for name, step, value in steps_list:
+        stamp = clock + step if math.isfinite(step) else step
+        clock = max(clock, stamp) if math.isfinite(step) and step >= 0 else clock
+        samples.append(Sample(stamp, name, value))
+    return samples
+
+
+class Reference:
+    """The documented counting rules, written out independently of the monitor."""
+
+    def __init__(self):
+        self.latest = {name: -math.inf for name in PLAUSIBLE}
+        self.rejected = dict.fromkeys(PLAUSIBLE, 0)
+        self.out_of_order = dict.fromkeys(PLAUSIBLE, 0)
+
+    def take(self, name, stamp, value):
+        if not math.isfinite(stamp):
+            self.rejected[name] += 1
+        elif stamp < self.latest[name]:
+            self.out_of_order[name] += 1
+        else:
+            self.latest[name] = stamp
+            low, high = RANGES[name]
+            if not (math.isfinite(value) and low <= value <= high):
+                self.rejected[name] += 1
+
+
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(st.lists(sample_steps(), min_size=MIN_SAMPLES, max_size=80), st.booleans())
+def test_hostile_streams(steps_list, rate_limited):
+    monitor = Monitor({"risk.samples": 16, "monitor.max_rate_hz": 100.0 if rate_limited else 0.0})
+    reference = Reference()
+    for sample in stamped(steps_list):
+        reference.take(sample.name, sample.stamp_s, sample.value)
+        assessment = monitor.update(sample)
+        if assessment is None:
+            continue
+        assert assessment.risk is None or 0.0 <= assessment.risk <= 1.0
+        assert (assessment.risk is None) == (assessment.status is Status.STALE or assessment.message.startswith("outside"))
+        assert math.isfinite(assessment.stamp_s)
+        assert assessment.rejected == reference.rejected and assessment.out_of_order == reference.out_of_order
+        if assessment.status is not Status.STALE:
+            for name_ in PLAUSIBLE:
+                low, high = RANGES[name_]
+                assert low <= getattr(assessment, {"alpha": "alpha_rad", "speed": "speed_m_s", "load": "load_n"}[name_]) <= high
+    final = monitor.current(math.inf)
+    assert final.status is Status.STALE and final.risk is None
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(sample_steps(), min_size=MIN_SAMPLES, max_size=80))
+def test_hostile_streams_batched_equal_live(steps_list):
+    samples = stamped(steps_list)
+    live = Monitor({"risk.samples": 16})
+    assert Monitor({"risk.samples": 16}).process(samples) == [a for a in map(live.update, samples) if a is not None]
+
