@@ -10,6 +10,7 @@ operating points where μ(α) ≤ 0.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,16 +114,20 @@ def critical_creepage(speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLa
     α_c does not depend on α; the law is symmetric, so |α| > α_c is the condition.
     Returns a float for scalar inputs, else an array.
     """
-    speed, load, mu_s_arr, gamma = (np.asarray(v, dtype=float) for v in (speed_m_s, load_n, mu_s, gamma_s_per_m))
+    inputs = (speed_m_s, load_n, mu_s, gamma_s_per_m)
+    scalar = all(np.ndim(v) == 0 for v in inputs)
+    speed, load, mu_s_arr, gamma = (np.float64(v) if scalar else np.asarray(v, dtype=float) for v in inputs)
     weakening = -gamma * speed * load  # |γ| V_x N (N s/m · m/s)
+    if scalar and not weakening > 0:
+        return math.nan
     creep_coefficient = contact.creep_coefficient(load)
-    has_root = weakening > 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        beta = np.where(has_root, creep_coefficient / np.where(has_root, weakening, 1.0), 1.0)
-    log_beta = np.log1p(beta)
-    x = np.where(beta >= 1.0, np.log1p(beta + log_beta), np.sqrt(2.0 * beta))
-    for _ in range(6):
-        growth = np.expm1(x)
-        x = x - (growth - x - beta) / growth
-    alpha_c = np.where(has_root, x * mu_s_arr * load / (creep_coefficient + weakening * x), np.nan)
-    return float(alpha_c) if alpha_c.ndim == 0 else alpha_c
+    with np.errstate(all="ignore"):  # lanes without a root (weakening <= 0) are masked below
+        beta = creep_coefficient / weakening
+        x = np.where(beta >= 1.0, np.log1p(beta + np.log1p(beta)), np.sqrt(2.0 * beta))
+        for _ in range(6):
+            growth = np.expm1(x)
+            x = x - (growth - x - beta) / growth
+        alpha_c = x * mu_s_arr * load / (creep_coefficient + weakening * x)
+    if scalar:
+        return float(alpha_c)
+    return np.where(weakening > 0, alpha_c, np.nan)

@@ -16,6 +16,7 @@ Growth rates Re(λ) are in 1/s; :func:`growth_rate_db_s` gives Δ = 10 Re(λ)/ln
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment
@@ -71,13 +72,8 @@ def state_matrix(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z) -> 
     n = wheel.size
     c_yy, k_zz, k_yz = (np.asarray(v, dtype=float)[..., None, None] for v in (lin.c_yy, lin.k_zz, lin.k_yz))
     phi_y, phi_z = np.asarray(phi_y, dtype=float), np.asarray(phi_z, dtype=float)
-    outer_yy = phi_y[..., :, None] * phi_y[..., None, :]
-    damping = np.diag(wheel.modal_damping) + c_yy * outer_yy
-    stiffness = (
-        np.diag(wheel.omega**2)
-        + k_zz * phi_z[..., :, None] * phi_z[..., None, :]
-        + k_yz * phi_y[..., :, None] * phi_z[..., None, :]
-    )
+    damping = wheel.damping_matrix + c_yy * (phi_y[..., :, None] * phi_y[..., None, :])
+    stiffness = wheel.stiffness_matrix + (k_zz * phi_z[..., :, None] + k_yz * phi_y[..., :, None]) * phi_z[..., None, :]
     shape = np.broadcast_shapes(damping.shape, stiffness.shape)[:-2]
     matrix = np.zeros(shape + (2 * n, 2 * n))
     matrix[..., :n, n:] = np.eye(n)
@@ -397,10 +393,19 @@ class BatchStability:
     """Stability at P operating points: per-mode arrays of shape (P, n), per-point arrays (P,)."""
 
     names: tuple[str, ...]
-    alpha_c_rad: np.ndarray  # NaN where there is no critical creepage
     c_yy: np.ndarray
     frequency_hz: np.ndarray
     growth_rate_db_s: np.ndarray
+    speed_m_s: np.ndarray
+    load_n: np.ndarray
+    mu_s: np.ndarray
+    gamma_s_per_m: np.ndarray
+    contact: ContactLaw
+
+    @cached_property
+    def alpha_c_rad(self) -> np.ndarray:
+        """(P,) critical creepage, NaN where there is none (computed when first asked for)."""
+        return np.atleast_1d(critical_creepage(self.speed_m_s, self.load_n, self.mu_s, self.gamma_s_per_m, self.contact))
 
     @property
     def unstable(self) -> np.ndarray:
@@ -478,8 +483,12 @@ def analyse_batch(
     growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method, batched=True)
     return BatchStability(
         names=wheel.names,
-        alpha_c_rad=np.atleast_1d(critical_creepage(speed, load, mu, gamma, contact)),
         c_yy=lin.c_yy,
         frequency_hz=omega_d / (2.0 * np.pi),
         growth_rate_db_s=growth_rate_db_s(growth),
+        speed_m_s=speed,
+        load_n=load,
+        mu_s=mu,
+        gamma_s_per_m=gamma,
+        contact=contact,
     )

@@ -71,6 +71,16 @@ class ModalBasis:
         """Diagonal of the modal damping matrix 2ΞΩ = η_i ω_i (1/s), eq. (9)."""
         return self.damping * self.omega
 
+    @cached_property
+    def damping_matrix(self) -> np.ndarray:
+        """2ΞΩ, the modal damping matrix of eq. (9) (1/s)."""
+        return np.diag(self.modal_damping)
+
+    @cached_property
+    def stiffness_matrix(self) -> np.ndarray:
+        """Ω², the modal stiffness matrix of eq. (9) (1/s²)."""
+        return np.diag(self.omega**2)
+
     @property
     def offset_range_m(self) -> tuple[float, float]:
         """Lateral offsets the tables cover (m); ±inf when amplitudes do not depend on it."""
