@@ -429,6 +429,10 @@ def _build_parser() -> argparse.ArgumentParser:
     make_bag.add_argument("--json", action="store_true", help="print one JSON object describing the bag")
     make_bag.set_defaults(handler=_cmd_make_bag)
 
+    from .offline.replay import add_replay_command  # here: the replay imports UsageError from this module
+
+    add_replay_command(commands)
+
     params_command = commands.add_parser("params", help="print the parameter file (defaults, or --params-file completed with them)")
     params_command.add_argument("--params-file", metavar="FILE", help="ROS parameter YAML to validate and complete")
     params_command.set_defaults(handler=_cmd_params)

@@ -37,21 +37,12 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
 from .monitor import Assessment, Monitor, Sample
-from .monitor.outputs import OUTPUT_TYPES, diagnostic_message, diagnostic_values, outputs
+from .monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diagnostic_status, outputs
 from .parameters import PARAMETERS, ParameterError, ParameterSpec
 from .wheel_file import WheelFileError
 
 __all__ = ["SquealMonitorNode", "field_reader", "main"]
 
-# Supported input message types -> whether the stamp comes from header.stamp.
-INPUT_TYPES = {
-    "std_msgs/msg/Float64": False,
-    "std_msgs/msg/Float32": False,
-    "geometry_msgs/msg/Vector3Stamped": True,
-    "geometry_msgs/msg/TwistStamped": True,
-    "geometry_msgs/msg/WrenchStamped": True,
-    "nav_msgs/msg/Odometry": True,
-}
 _NUMERIC_FIELDS = {"double", "float", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64"}
 # Best effort is compatible with reliable and best-effort publishers (sensor drivers, bag play).
 _INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -127,7 +118,7 @@ class SquealMonitorNode(Node):
             topic: self.create_publisher(_message_class(type_name), topic, _OUTPUT_DEPTH)
             for topic, type_name in OUTPUT_TYPES.items()
         }
-        self._diagnostics_publisher = self.create_publisher(DiagnosticArray, "/diagnostics", _OUTPUT_DEPTH)
+        self._diagnostics_publisher = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, _OUTPUT_DEPTH)
         for name in self._monitor.inputs:
             self._subscribe(name, values)
         self._diagnostics_timer = self.create_timer(values["diagnostics.period_s"], self._publish_diagnostics)
@@ -164,26 +155,26 @@ class SquealMonitorNode(Node):
 
     def _publish(self, assessment: Assessment):
         """The outputs the assessment has (squeal_ros.monitor.outputs decides which)."""
-        for topic, value in outputs(assessment):
+        for topic, content in outputs(assessment):
             publisher = self._outputs[topic]
             if publisher.msg_type is Float64MultiArray:
-                size = len(assessment.mode_names)
-                message = Float64MultiArray(data=value)
-                message.layout.dim = [MultiArrayDimension(label=",".join(assessment.mode_names), size=size, stride=size)]
+                message = Float64MultiArray(data=content["data"])
+                message.layout.dim = [MultiArrayDimension(**dim) for dim in content["layout"]["dim"]]
             else:
-                message = publisher.msg_type(data=value)
+                message = publisher.msg_type(data=content)
             publisher.publish(message)
 
     def _publish_diagnostics(self):
         """The latest assessment as of the node clock (STALE when an input is stale by then)."""
         now = self.get_clock().now()
         assessment = self._monitor.current(1e-9 * now.nanoseconds)
+        fields = diagnostic_status(assessment, self.get_fully_qualified_name(), self._wheel_id)
         status = DiagnosticStatus(
-            level=bytes([int(assessment.status)]),
-            name=f"{self.get_fully_qualified_name()}: squeal",
-            message=diagnostic_message(assessment),
-            hardware_id=self._wheel_id,
-            values=[KeyValue(key=key, value=value) for key, value in diagnostic_values(assessment)],
+            level=bytes([fields["level"]]),
+            name=fields["name"],
+            message=fields["message"],
+            hardware_id=fields["hardware_id"],
+            values=[KeyValue(**pair) for pair in fields["values"]],
         )
         self._diagnostics_publisher.publish(DiagnosticArray(header=Header(stamp=now.to_msg()), status=[status]))
 

@@ -274,6 +274,16 @@ def render_params_yaml(values: dict[str, Any] | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def render_params_markdown() -> str:
+    """The parameter table of the README (a test keeps the README equal to it)."""
+    rows = ["| parameter | default | valid | live | description |", "|---|---|---|---|---|"]
+    for spec in PARAMETERS:
+        valid = spec.valid_range() if spec.kind not in (str, bool) or spec.choices else ""
+        default = _yaml_value(spec.default).replace("|", "\\|")
+        rows.append(f"| `{spec.name}` | `{default}` | {valid} | {'' if spec.read_only else 'yes'} | {spec.description} |")
+    return "\n".join(rows) + "\n"
+
+
 def check_consistency(values: dict[str, Any]) -> None:
     """Relations between parameters (ParameterError when broken)."""
     for name in INPUTS:

@@ -83,9 +83,10 @@ def test_observed_squeal_only_in_the_curve(tight_bag):
     heard = [(s.log_time_ns * 1e-9, s.value) for s in iter_samples(path, {"heard": ("/observed_squeal", None, "data")})]
     start = heard[0][0]
     curve_start, curve_end = description["curve_s"]
+    assert not heard[0][1] and not heard[-1][1] and any(value for _t, value in heard)
     for t, value in heard:
         if value:
-            assert curve_start - 3.0 < t - start < curve_end + 3.0  # transitions included
+            assert curve_start - 1.5 < t - start < curve_end + 1.5  # transitions included
 
 
 def test_make_bag_command(tmp_path, capsys):

@@ -39,6 +39,16 @@ _CDR_U32 = struct.unpack("<I", CDR_HEADER)[0]
 _NO_TIME = 2**63 - 1
 
 
+def apply_default_mode(path, directory: bool = False) -> None:
+    """Give ``path`` the mode a new file (or directory) gets under the umask.
+
+    mkstemp and mkdtemp, used for the temporary names, make them private (0600, 0700).
+    """
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, (0o777 if directory else 0o666) & ~umask)
+
+
 class _Topic:
     __slots__ = ("cid", "type", "pack", "rec_dtype", "qos")
 
@@ -136,9 +146,11 @@ class ResultsWriter:
         except KeyError:
             raise BagError(f"topic {topic} is not registered; call add_topic() first") from None
         pt = log_time_ns if publish_time_ns is None else publish_time_ns
+        if isinstance(value, Mapping):  # {"data": x}: the generic path (struct would take a dict as True)
+            pack = functools.partial(_pack_generic, self._topics[topic].type, self._topics[topic].cid)
         try:
             rec = pack(log_time_ns, pt, CDR_HEADER, value)
-        except struct.error:  # e.g. {"data": x} for a Float64 topic: take the generic path
+        except struct.error:  # e.g. a string for a Float64 topic: the generic path says what is wrong
             try:
                 rec = _pack_generic(self._topics[topic].type, self._topics[topic].cid,
                                     log_time_ns, pt, None, value)
@@ -228,6 +240,7 @@ class ResultsWriter:
             if self._fsync:
                 os.fsync(self._file.fileno())
             self._file.close()
+            apply_default_mode(self._tmp)
             os.replace(self._tmp, self.path)
         except BaseException:
             self.abort()
@@ -397,6 +410,7 @@ class Rosbag2Writer(ResultsWriter):
                                     self._start, self._end, total)
             with open(os.path.join(self._tmp_dir, "metadata.yaml"), "w") as f:
                 yaml.safe_dump({"rosbag2_bagfile_information": info}, f, sort_keys=False)
+            apply_default_mode(self._tmp_dir, directory=True)
             os.rename(self._tmp_dir, self.bag_dir)
         except BaseException:
             shutil.rmtree(self._tmp_dir, ignore_errors=True)

@@ -1,7 +1,9 @@
 """What the ``squeal_monitor`` node publishes for an assessment, as plain values (no ROS).
 
-The node turns these into messages; the offline replay writes the same values, so the
-rules of what is published when live in one place.
+The node turns these into ROS messages and the offline replay encodes the very same
+contents into its results bag, so the rules of what is published when live in one place.
+Contents are plain values or mappings of the messages' fields
+(the form :func:`squeal_ros.bag.messages.encode` takes).
 """
 from __future__ import annotations
 
@@ -10,7 +12,17 @@ from typing import Any
 from .monitor import Assessment
 from .status import Status
 
-__all__ = ["OUTPUT_TYPES", "diagnostic_message", "diagnostic_values", "outputs", "text"]
+__all__ = ["INPUT_TYPES", "OUTPUT_TYPES", "diagnostic_status", "outputs", "text"]
+
+# Supported input message types -> whether the stamp comes from header.stamp (else the clock).
+INPUT_TYPES = {
+    "std_msgs/msg/Float64": False,
+    "std_msgs/msg/Float32": False,
+    "geometry_msgs/msg/Vector3Stamped": True,
+    "geometry_msgs/msg/TwistStamped": True,
+    "geometry_msgs/msg/WrenchStamped": True,
+    "nav_msgs/msg/Odometry": True,
+}
 
 # Output topics, relative to the node's namespace, and their message types.
 OUTPUT_TYPES = {
@@ -21,15 +33,17 @@ OUTPUT_TYPES = {
     "squeal/critical_angle": "std_msgs/msg/Float64",
     "squeal/growth_rates": "std_msgs/msg/Float64MultiArray",
 }
+DIAGNOSTICS_TOPIC = "/diagnostics"
 
 
 def outputs(assessment: Assessment) -> list[tuple[str, Any]]:
-    """(topic, value) in publishing order for one assessment.
+    """(topic, content) in publishing order for one assessment.
 
     risk (-) and predicted_mode ("" when stable) when there is a risk: never while STALE
     or outside the model, so the risk is never NaN; then, when the model ran,
     predicted_frequency (Hz, 0 when stable), max_growth_rate (dB/s), critical_angle (rad,
-    only when there is one) and growth_rates (dB/s per mode, labelled by ``mode_names``).
+    only when there is one) and growth_rates (dB/s per mode: a Float64MultiArray with one
+    dimension labelled with the comma-joined mode names).
     """
     a = assessment
     values = []
@@ -40,24 +54,27 @@ def outputs(assessment: Assessment) -> list[tuple[str, Any]]:
     values += [("squeal/predicted_frequency", a.predicted_frequency_hz or 0.0), ("squeal/max_growth_rate", a.max_growth_rate_db_s)]
     if a.alpha_c_rad is not None:
         values.append(("squeal/critical_angle", a.alpha_c_rad))
-    values.append(("squeal/growth_rates", list(a.growth_rate_db_s)))
+    size = len(a.mode_names)
+    layout = {"dim": [{"label": ",".join(a.mode_names), "size": size, "stride": size}], "data_offset": 0}
+    values.append(("squeal/growth_rates", {"layout": layout, "data": list(a.growth_rate_db_s)}))
     return values
 
 
+_TEXT_BY_TYPE = {type(None): lambda _value: "", bool: lambda value: "true" if value else "false", Status: lambda value: value.name}
+
+
 def text(value) -> str:
-    """A value as a diagnostic KeyValue holds it: "" for None, true/false, status names."""
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return str(value).lower()
-    return value.name if isinstance(value, Status) else str(value)
+    """A value as a diagnostic KeyValue (and the replay's CSV) holds it: "" for None, true/false, status names."""
+    convert = _TEXT_BY_TYPE.get(type(value))
+    return str(value) if convert is None else convert(value)
 
 
-def diagnostic_message(assessment: Assessment) -> str:
-    """One line: status name and the assessment's message."""
-    return f"{assessment.status.name}: {assessment.message}"
-
-
-def diagnostic_values(assessment: Assessment) -> list[tuple[str, str]]:
-    """(key, text) for every field of the assessment (see :meth:`Assessment.flat`)."""
-    return [(key, text(value)) for key, value in assessment.flat().items()]
+def diagnostic_status(assessment: Assessment, node_name: str, hardware_id: str) -> dict:
+    """The DiagnosticStatus fields for one assessment: every number of it as a KeyValue."""
+    return {
+        "level": int(assessment.status),
+        "name": f"{node_name}: squeal",
+        "message": f"{assessment.status.name}: {assessment.message}",
+        "hardware_id": hardware_id,
+        "values": [{"key": key, "value": text(value)} for key, value in assessment.flat().items()],
+    }

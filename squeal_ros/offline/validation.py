@@ -1,0 +1,153 @@
+"""Validation of predicted squeal against an observed-squeal record: pure functions, no I/O.
+
+Matching rules (times are stamps in s; a signal holds its last sample's value until the next):
+
+* **Episode**: a maximal run of consecutive active samples of a two-state signal. It starts
+  at the stamp of its first active sample and ends at the stamp of the next inactive sample,
+  or at the last sample's stamp when the signal is still active at the end of the record.
+  Predicted episodes come from the assessments (active: the status is WARN or ERROR with a
+  risk); observed ones from the reference topic (active: ``Bool`` true, or a level
+  >= ``validation.threshold``). Reference samples older than the previous one are dropped
+  (as the monitor drops out-of-order input samples).
+* **Per-sample confusion**: every assessment is compared with the latest observed value at
+  or before its stamp: tp (predicted and observed), fp (predicted only), fn (observed only),
+  tn (neither). Assessments before the first observed sample are not compared.
+  precision = tp / (tp + fp), recall = tp / (tp + fn), F1 = 2 P R / (P + R); null when the
+  denominator is 0.
+* **Episode level**: a predicted and an observed episode match when they overlap once the
+  predicted one is widened by ``tolerance_s`` on both sides (their gap is at most the
+  tolerance). An observed episode with a match is a *hit*, without one a *miss*; a predicted
+  episode without a match is a *false alarm*, except when it lies wholly outside the observed
+  record (more than the tolerance before its first or after its last sample: nothing to
+  compare with).
+* **Onset lead**: per hit, the observed start minus the start of the earliest matching
+  predicted episode (s; positive: the prediction came first, negative: it lagged). The
+  summary gives the median over the hits (null without hits).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["DEFAULT_TOLERANCE_S", "EpisodeTracker", "confusion_counts", "match_episodes", "rates"]
+
+DEFAULT_TOLERANCE_S = 1.0  # s: gap still counted as a match between predicted and observed episodes
+
+Episode = tuple[float, float]  # (start_s, end_s)
+
+
+class EpisodeTracker:
+    """Episodes of a two-state signal sampled at nondecreasing stamps (s), fed batch by batch.
+
+    Memory grows with the number of episodes, not of samples.
+    """
+
+    def __init__(self):
+        self._episodes: list[list] = []  # [start_s, end_s]; end None while the last one is open
+        self.first_s: float | None = None  # stamp of the first sample
+        self.last_s: float | None = None  # stamp of the last sample
+
+    @property
+    def _open(self) -> bool:
+        return bool(self._episodes) and self._episodes[-1][1] is None
+
+    def add(self, stamps_s, active) -> np.ndarray:
+        """Take samples in stamp order; per sample, the index of its episode (-1 when inactive)."""
+        stamps_s, active = np.asarray(stamps_s, dtype=float), np.asarray(active, dtype=bool)
+        if not len(stamps_s):
+            return np.zeros(0, np.int64)
+        before = np.concatenate(([self._open], active[:-1]))
+        starts, ends = active & ~before, ~active & before
+        index = np.where(active, len(self._episodes) - 1 + np.cumsum(starts), -1)
+        end_stamps = stamps_s[ends].tolist()
+        if self._open and end_stamps:
+            self._episodes[-1][1] = end_stamps.pop(0)
+        for k, start in enumerate(stamps_s[starts].tolist()):
+            self._episodes.append([start, end_stamps[k] if k < len(end_stamps) else None])
+        if self.first_s is None:
+            self.first_s = float(stamps_s[0])
+        self.last_s = float(stamps_s[-1])
+        return index
+
+    def add_in_order(self, stamps_s, active) -> None:
+        """Like :meth:`add`, first dropping samples older than the previous one."""
+        stamps_s = np.asarray(stamps_s, dtype=float)
+        latest = np.maximum.accumulate(np.concatenate(([-math.inf if self.last_s is None else self.last_s], stamps_s)))
+        keep = stamps_s >= latest[:-1]
+        self.add(stamps_s[keep], np.asarray(active, dtype=bool)[keep])
+
+    def episodes(self) -> list[Episode]:
+        """Every episode so far; one still open ends at the last sample."""
+        return [(start, self.last_s if end is None else end) for start, end in self._episodes]
+
+    def state_at(self, stamps_s) -> np.ndarray:
+        """The latest value at or before each stamp: 1 active, 0 inactive, -1 before the first sample."""
+        stamps_s = np.asarray(stamps_s, dtype=float)
+        starts = np.array([start for start, _ in self._episodes], dtype=float)
+        ends = np.array([math.inf if end is None else end for _, end in self._episodes], dtype=float)
+        k = np.searchsorted(starts, stamps_s, side="right") - 1
+        active = (k >= 0) & (stamps_s < ends[np.maximum(k, 0)] if len(ends) else False)
+        state = active.astype(np.int8)
+        state[stamps_s < (math.inf if self.first_s is None else self.first_s)] = -1
+        return state
+
+
+def confusion_counts(predicted, observed) -> dict[str, int]:
+    """tp, fp, fn, tn of predicted flags against observed states (1, 0; -1 = unknown, skipped)."""
+    predicted, observed = np.asarray(predicted, dtype=bool), np.asarray(observed)
+    known = observed >= 0
+    seen = observed == 1
+    return {
+        "tp": int(np.count_nonzero(predicted & seen)),
+        "fp": int(np.count_nonzero(predicted & known & ~seen)),
+        "fn": int(np.count_nonzero(~predicted & seen)),
+        "tn": int(np.count_nonzero(~predicted & known & ~seen)),
+    }
+
+
+def _ratio(numerator: int, denominator: int) -> float | None:
+    return numerator / denominator if denominator else None
+
+
+def rates(counts: dict[str, int]) -> dict[str, float | None]:
+    """precision, recall and F1 of confusion counts (None where undefined)."""
+    precision = _ratio(counts["tp"], counts["tp"] + counts["fp"])
+    recall = _ratio(counts["tp"], counts["tp"] + counts["fn"])
+    if precision is None or recall is None:
+        f1 = None
+    else:
+        f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
+    return {"precision": precision, "recall": recall, "f1": f1}
+
+
+def _bounds(episodes: Sequence[Episode]) -> tuple[np.ndarray, np.ndarray]:
+    array = np.asarray(episodes, dtype=float).reshape(-1, 2)
+    return array[:, 0], array[:, 1]
+
+
+def match_episodes(predicted: Sequence[Episode], observed: Sequence[Episode], record: tuple[float, float] | None,
+                   tolerance_s: float = DEFAULT_TOLERANCE_S) -> dict:
+    """Hits, misses, false alarms and median onset lead (s) of episodes sorted by start (module rules).
+
+    ``record`` is the (first, last) stamp (s) of the observed samples, None when there is none;
+    predicted episodes wholly outside it (beyond the tolerance) are not false alarms.
+    """
+    p_start, p_end = _bounds(predicted)
+    o_start, o_end = _bounds(observed)
+    # episodes of one signal are disjoint and sorted: starts and ends both ascend
+    first = np.searchsorted(p_end, o_start - tolerance_s, side="left")  # earliest predicted reaching each observed
+    after = np.searchsorted(p_start, o_end + tolerance_s, side="right")
+    hit = first < after
+    matched = np.searchsorted(o_end, p_start - tolerance_s, side="left") < np.searchsorted(o_start, p_end + tolerance_s, side="right")
+    first_s, last_s = (math.inf, -math.inf) if record is None else record
+    inside = (p_end >= first_s - tolerance_s) & (p_start <= last_s + tolerance_s)
+    leads = o_start[hit] - p_start[first[hit]]
+    return {
+        "observed_episodes": len(o_start),
+        "hits": int(np.count_nonzero(hit)),
+        "misses": int(np.count_nonzero(~hit)),
+        "false_alarms": int(np.count_nonzero(~matched & inside)),
+        "median_onset_lead_s": float(np.median(leads)) if len(leads) else None,
+    }

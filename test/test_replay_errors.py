@@ -1,0 +1,192 @@
+"""squeal-ros replay on damaged bags (exit 3, partial outputs) and bad usage (exit 2, one line, nothing written)."""
+import json
+import random
+
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap.writer import Writer as McapWriter
+
+from squeal_ros.bag import ResultsWriter, Rosbag2Writer
+from squeal_ros.bag.messages import encode, schema_text
+from test_replay import F64, FAST, FLOAT_INPUTS, N, STEP, T0, V, alpha_at, csv_rows, curve_bag, params_file, run
+
+OUTPUTS = ("results.mcap", "assessments.csv", "summary.json")
+
+
+def float_messages(ticks, first=0):
+    """(topic, log time, value) of three Float64 inputs per 0.1 s tick."""
+    messages = []
+    for k in range(first, first + ticks):
+        t = T0 + k * STEP
+        messages += [("/angle_of_attack", t, alpha_at(k)), ("/speed", t + 1, V), ("/load", t + 2, N)]
+    return messages
+
+
+def float_bag(path, ticks=200):
+    with ResultsWriter(path, chunk_size=2048) as writer:  # zstd, chunk CRCs: many small chunks
+        for topic in ("/angle_of_attack", "/speed", "/load"):
+            writer.add_topic(topic, F64)
+        for topic, t, value in float_messages(ticks):
+            writer.write(topic, t, value)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """An undamaged bare .mcap bag, its parameter file and the CSV rows of its full replay."""
+    folder = tmp_path_factory.mktemp("damage")
+    bag = float_bag(folder / "good.mcap")
+    config = params_file(folder / "p.yaml", **FLOAT_INPUTS, **FAST)
+    assert run([bag, "--params-file", config, "--output-dir", folder, "--quiet"]) == 0
+    return bag, config, csv_rows(folder / "good.assessments.csv")
+
+
+def replay_damaged(path, config, out, capsys):
+    """Replay a damaged bag: exit code 3, a warning, and every output written; (summary, CSV rows)."""
+    assert run([path, "--params-file", config, "--output-dir", out, "--quiet"]) == 3
+    assert "is incomplete" in capsys.readouterr().err
+    stem = path.stem if path.suffix == ".mcap" else path.name
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(stem + ".")) == sorted(f"{stem}.{s}" for s in OUTPUTS)
+    summary = json.loads((out / f"{stem}.summary.json").read_text())
+    assert summary["complete"] is False and summary["error"] and "\n" not in summary["error"]
+    with open(out / f"{stem}.results.mcap", "rb") as f:  # still a whole, readable results bag
+        assert sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages()) >= 0
+    return summary, csv_rows(out / f"{stem}.assessments.csv")
+
+
+@pytest.mark.parametrize("fraction", [0.0001, 0.3, 0.6, 0.95])
+def test_truncated_bags_are_replayed_up_to_the_cut(reference, tmp_path, capsys, fraction):
+    bag, config, full = reference
+    raw = bag.read_bytes()
+    damaged = tmp_path / "cut.mcap"
+    damaged.write_bytes(raw[:max(20, int(fraction * len(raw)))])
+    summary, rows = replay_damaged(damaged, config, tmp_path / "out", capsys)
+    assert rows[0] == full[0] and rows == full[:len(rows)]  # header, then a prefix of the full replay
+    assert summary["assessments"] == len(rows) - 1 <= len(full) - 1  # a cut in the summary section loses no message
+    assert "truncated" in summary["error"] or "no readable message" in summary["error"]
+    assert (summary["assessments"] == 0) == (fraction < 0.01)  # a cut in the file header: nothing readable
+
+
+def test_garbage_bytes_in_the_middle(reference, tmp_path, capsys):
+    bag, config, full = reference
+    raw = bytearray(bag.read_bytes())
+    with open(bag, "rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    middle = chunks[len(chunks) // 2].chunk_start_offset + 100  # inside the compressed records of a middle chunk
+    raw[middle:middle + 64] = random.Random(1).randbytes(64)
+    damaged = tmp_path / "garbage.mcap"
+    damaged.write_bytes(raw)
+    summary, rows = replay_damaged(damaged, config, tmp_path / "out", capsys)
+    assert 50 < summary["assessments"] < len(full) - 1 and rows == full[:len(rows)]
+
+
+def split_bag(path, alpha_schema, alpha_encoding):
+    """A rosbag2 directory split in two files: ticks 0-99 sound, ticks 100-199 with the given alpha channel."""
+    path.mkdir()
+    with ResultsWriter(path / "split_0.mcap") as writer:
+        for topic in ("/angle_of_attack", "/speed", "/load"):
+            writer.add_topic(topic, F64)
+        for topic, t, value in float_messages(100):
+            writer.write(topic, t, value)
+    with open(path / "split_1.mcap", "wb") as f:
+        writer = McapWriter(f, chunk_size=2048)
+        writer.start("ros2", "test")
+        good = writer.register_schema(F64, "ros2msg", schema_text(F64).encode())
+        wrong = writer.register_schema(F64, "ros2msg", alpha_schema.encode())
+        channels = {"/angle_of_attack": writer.register_channel("/angle_of_attack", alpha_encoding, wrong),
+                    "/speed": writer.register_channel("/speed", "cdr", good), "/load": writer.register_channel("/load", "cdr", good)}
+        for topic, t, value in float_messages(100, first=100):
+            writer.add_message(channels[topic], t, encode(F64, value), t)
+        writer.finish()
+    (path / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": {
+        "version": 9, "storage_identifier": "mcap", "relative_file_paths": ["split_0.mcap", "split_1.mcap"]}}))
+    return path
+
+
+@pytest.mark.parametrize("schema, encoding, reason", [
+    ("float32 data\n", "cdr", "wrong schema"),  # declares Float64, holds a float32
+    (schema_text(F64), "json", "'json'"),
+])
+def test_wrong_schema_or_unknown_encoding_in_a_split_bag(reference, tmp_path, capsys, schema, encoding, reason):
+    _bag, config, full = reference
+    damaged = split_bag(tmp_path / "split", schema, encoding)
+    out = tmp_path / "out"
+    summary, rows = replay_damaged(damaged, config, out, capsys)
+    assert reason in summary["error"]
+    assert rows == full[:len(rows)] and summary["assessments"] >= 300  # the whole sound first file
+
+
+# -- bad usage: exit code 2, one line on stderr, nothing written ----------------------------
+
+
+def usage_error(argv, capsys, out=None):
+    assert run(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.startswith("squeal-ros: error: ") and captured.err.count("\n") == 1
+    if out is not None:
+        assert not out.exists() or not any(out.iterdir())
+    return captured.err
+
+
+def test_a_missing_topic_lists_the_topics_and_types_of_the_bag(tmp_path, capsys):
+    bag = float_bag(tmp_path / "floats.mcap", ticks=5)
+    message = usage_error([bag, "--output-dir", tmp_path / "out"], capsys, tmp_path / "out")  # default inputs: odom, wheel_load
+    assert "input 'speed'" in message and "/odom" in message
+    assert "/angle_of_attack [std_msgs/msg/Float64], /speed [std_msgs/msg/Float64], /load [std_msgs/msg/Float64]" in message
+
+
+def test_every_bag_is_checked_before_any_is_replayed(reference, tmp_path, capsys):
+    bag, _config, _full = reference
+    usage_error([bag, bag.parent / "absent.mcap", "--output-dir", tmp_path / "out"], capsys, tmp_path / "out")
+
+
+def test_type_errors(tmp_path, capsys):
+    bag = curve_bag(tmp_path / "curve", ticks=5)
+    unsupported = params_file(tmp_path / "u.yaml", inputs__alpha__type="std_msgs/msg/Bool")
+    message = usage_error([bag, "--params-file", unsupported, "--output-dir", tmp_path / "out"], capsys)
+    assert "inputs.alpha.type = 'std_msgs/msg/Bool' is not supported" in message and "nav_msgs/msg/Odometry" in message
+    mismatch = params_file(tmp_path / "m.yaml", inputs__speed__type="geometry_msgs/msg/TwistStamped", inputs__speed__field="twist.linear.x")
+    message = usage_error([bag, "--params-file", mismatch, "--output-dir", tmp_path / "out"], capsys)
+    assert "topic /odom has type nav_msgs/msg/Odometry in the bag, not geometry_msgs/msg/TwistStamped" in message
+    field = params_file(tmp_path / "f.yaml", inputs__load__field="wrench.force.w")
+    assert "valid fields" in usage_error([bag, "--params-file", field, "--output-dir", tmp_path / "out"], capsys)
+
+
+def test_an_ambiguous_topic_lists_the_candidates(tmp_path, capsys):
+    bag = tmp_path / "two.mcap"
+    with ResultsWriter(bag) as writer:
+        for topic in ("/a/angle_of_attack", "/b/angle_of_attack"):
+            writer.add_topic(topic, F64)
+            writer.write(topic, T0, 0.01)
+    message = usage_error([bag, "--output-dir", tmp_path / "out"], capsys)
+    assert "/a/angle_of_attack, /b/angle_of_attack" in message
+
+
+def test_empty_missing_and_unreadable_bags(tmp_path, capsys):
+    with Rosbag2Writer(tmp_path / "empty") as writer:
+        writer.add_topic("/angle_of_attack", F64)
+    assert "holds no messages" in usage_error([tmp_path / "empty"], capsys)
+    assert "not found" in usage_error([tmp_path / "nope"], capsys)
+    (tmp_path / "text.mcap").write_text("not a bag at all")
+    assert "not an MCAP file" in usage_error([tmp_path / "text.mcap"], capsys)
+    (tmp_path / "bad.yaml").write_text("/**: {ros__parameters: {risk: {samples: -1}}}")
+    assert "risk.samples" in usage_error([tmp_path / "text.mcap", "--params-file", tmp_path / "bad.yaml"], capsys)
+
+
+def test_outputs_never_overwrite_an_input(tmp_path, capsys, monkeypatch):
+    bag = curve_bag(tmp_path / "run", ticks=5)
+    assert "inside the input bag" in usage_error([bag, "--output-dir", bag / "results"], capsys)
+    monkeypatch.chdir(bag)
+    assert "inside the input bag" in usage_error(["."], capsys)
+    monkeypatch.chdir(tmp_path)
+    first = curve_bag(tmp_path / "x.mcap", ticks=5)
+    second = curve_bag(tmp_path / "x.results.mcap", ticks=5)
+    before = second.read_bytes()
+    assert "would overwrite an input" in usage_error([first, second], capsys)
+    assert second.read_bytes() == before
+    (tmp_path / "other").mkdir()
+    twin = curve_bag(tmp_path / "other" / "run", ticks=5)
+    assert "would both write" in usage_error([bag, twin, "--output-dir", tmp_path / "out"], capsys)
+    (tmp_path / "file").write_text("")
+    assert "not a directory" in usage_error([bag, "--output-dir", tmp_path / "file"], capsys)
