@@ -6,7 +6,7 @@ import pytest
 
 from squeal_ros.model.reference import REFERENCE
 from squeal_ros.monitor import Monitor, Sample, Status
-from squeal_ros.monitor.outputs import diagnostic_message, diagnostic_values, outputs
+from squeal_ros.monitor.outputs import diagnostic_status, outputs
 from squeal_ros.monitor.status import StatusLatch, Thresholds
 from squeal_ros.parameters import ParameterError
 
@@ -272,18 +272,23 @@ def test_outputs_published_for_each_kind_of_assessment(wheel):
     monitor = Monitor(FAST, wheel)
     stale = feed(monitor, 0.0, alpha=0.025)
     assert outputs(stale) == []
-    assert diagnostic_message(stale).startswith("STALE: stale: no valid speed sample")
+    assert diagnostic_status(stale, "/m", "w")["message"].startswith("STALE: stale: no valid speed sample")
     stable = dict(outputs(feed(monitor, 0.0, speed=V, load=N, alpha=0.005)))
     assert stable["squeal/risk"] == 0.0 and stable["squeal/predicted_mode"] == "" and stable["squeal/predicted_frequency"] == 0.0
-    assert len(stable["squeal/growth_rates"]) == 8 and stable["squeal/critical_angle"] == pytest.approx(0.0132, abs=1e-4)
+    rates = stable["squeal/growth_rates"]
+    assert len(rates["data"]) == 8 and rates["layout"]["dim"] == [{"label": ",".join(wheel.names), "size": 8, "stride": 8}]
+    assert stable["squeal/critical_angle"] == pytest.approx(0.0132, abs=1e-4)
     unstable = feed(monitor, 1.0, alpha=0.025, speed=V, load=N)
     published = dict(outputs(unstable))
     assert published["squeal/predicted_mode"] == unstable.predicted_mode
     assert published["squeal/predicted_frequency"] == unstable.predicted_frequency_hz
-    assert published["squeal/max_growth_rate"] == max(published["squeal/growth_rates"])
+    assert published["squeal/max_growth_rate"] == max(published["squeal/growth_rates"]["data"])
     assert [topic for topic, _ in outputs(feed(monitor, 1.1, speed=0.1))] == ["squeal/risk", "squeal/predicted_mode"]
     assert outputs(feed(monitor, 1.2, speed=50.0, alpha=0.15)) == []  # outside the model
-    keys = dict(diagnostic_values(unstable))
+    status = diagnostic_status(unstable, "/ns/squeal_monitor", "axle1_left")
+    assert status["level"] == 2 and status["hardware_id"] == "axle1_left" and status["name"] == "/ns/squeal_monitor: squeal"
+    keys = {pair["key"]: pair["value"] for pair in status["values"]}
     assert keys["unstable"] == "true" and keys["status"] == "ERROR" and keys["growth_rate_db_s.0L3"] != ""
     assert keys["rejected.alpha"] == "0" and float(keys["risk"]) == 1.0
-    assert dict(diagnostic_values(stale))["risk"] == "" and len(diagnostic_values(stale)) == len(keys)
+    stale_keys = {pair["key"]: pair["value"] for pair in diagnostic_status(stale, "/m", "w")["values"]}
+    assert stale_keys["risk"] == "" and len(stale_keys) == len(keys)

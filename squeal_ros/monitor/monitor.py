@@ -19,12 +19,12 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..model.reference import OperatingPoint
-from ..model.stability import Stability, analyse, analyse_batch
+from ..model.stability import analyse_batch
 from ..model.wheel import ModalBasis
 from ..parameters import INPUTS, ParameterError, check_consistency, contact_law, defaults, spec, validate
 from ..wheel_file import load_wheel
@@ -100,6 +100,15 @@ class Assessment:
             else:
                 flat[field.name] = value
         return flat
+
+
+class _Nominal(NamedTuple):
+    """The nominal analysis of one operating point, as the assessment reports it."""
+
+    alpha_c_rad: float | None
+    growth_rate_db_s: tuple[float, ...]
+    index: int | None  # predicted mode, None when stable
+    predicted_frequency_hz: float | None
 
 
 @dataclass(frozen=True)
@@ -276,14 +285,26 @@ class Monitor:
 
     # -- 3. model -------------------------------------------------------------------------
 
-    def _analyse(self, snapshots: list[_Snapshot]) -> list[tuple[Stability, float] | None]:
-        """(nominal stability, risk) per snapshot that needs the model, else None."""
+    def _analyse(self, snapshots: list[_Snapshot]) -> list[tuple[_Nominal, float] | None]:
+        """(nominal result, risk) per snapshot that needs the model, else None.
+
+        One call of the batch API for all the snapshots, live (one) and offline (many) alike.
+        """
         s = self._settings
         todo = [snapshot.operating_point for snapshot in snapshots if snapshot.needs_model]
         if not todo:
             return [None] * len(snapshots)
-        nominal = [analyse(self.wheel, self._contact, point, s.analysis_method) for point in todo]
-        risks = self._risks(todo) if s.draws else [float(stability.is_unstable) for stability in nominal]
+        columns = np.array([(p.alpha_rad, p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, p.lateral_offset_m) for p in todo]).T
+        batch = analyse_batch(self.wheel, self._contact, *columns, s.analysis_method)
+        alpha_c = [None if math.isnan(a) else a for a in batch.alpha_c_rad.tolist()]
+        growth = batch.growth_rate_db_s.tolist()
+        frequency = batch.frequency_hz.tolist()
+        index = batch.predicted_index.tolist()
+        nominal = [
+            _Nominal(alpha_c[k], tuple(growth[k]), None if index[k] < 0 else index[k], frequency[k][index[k]] if index[k] >= 0 else None)
+            for k in range(len(todo))
+        ]
+        risks = self._risks(todo) if s.draws else [float(n.index is not None) for n in nominal]
         results = iter(zip(nominal, risks))
         return [next(results) if snapshot.needs_model else None for snapshot in snapshots]
 
@@ -316,18 +337,18 @@ class Monitor:
             self._last = assessments[-1]
         return assessments
 
-    def _assessment(self, snapshot: _Snapshot, status: Status, nominal: Stability | None, risk: float | None):
+    def _assessment(self, snapshot: _Snapshot, status: Status, nominal: _Nominal | None, risk: float | None):
         inputs = snapshot.inputs
         alpha_c = nominal.alpha_c_rad if nominal else None
-        growth = tuple(nominal.growth_rate_db_s.tolist()) if nominal else None
-        index = nominal.predicted_index if nominal else None
+        growth = nominal.growth_rate_db_s if nominal else None
+        index = nominal.index if nominal else None
         results = dict(
             alpha_c_rad=alpha_c,
             margin_rad=abs(inputs["alpha"]) - alpha_c if alpha_c is not None else None,
             unstable=index is not None if nominal else (False if snapshot.stationary else None),
             risk=risk,
             predicted_mode=self.wheel.names[index] if index is not None else None,
-            predicted_frequency_hz=float(nominal.frequency_hz[index]) if index is not None else None,
+            predicted_frequency_hz=nominal.predicted_frequency_hz if nominal else None,
             max_growth_rate_db_s=max(growth) if growth else None,
         )
         return Assessment(
