@@ -427,12 +427,14 @@ def _check_method(method: str):
         raise ValueError(f"method {method!r} must be one of {', '.join(METHODS)}")
 
 
-def _growth_and_frequency(wheel, lin, phi_y, phi_z, method, batched):
+SOLVERS = ("secular", "dense")
+
+
+def _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver="dense"):
     if method == "approximate":
         growth = approximate_growth_rates(wheel, lin.c_yy, phi_y)
         return growth, np.broadcast_to(wheel.omega, growth.shape)
-    solver = batch_eigenvalues if batched else coupled_eigenvalues
-    return solver(wheel, lin, phi_y, phi_z)
+    return (batch_eigenvalues if solver == "secular" else coupled_eigenvalues)(wheel, lin, phi_y, phi_z)
 
 
 def analyse(wheel: ModalBasis, contact: ContactLaw, point: OperatingPoint, method: str = "coupled") -> Stability:
@@ -441,7 +443,7 @@ def analyse(wheel: ModalBasis, contact: ContactLaw, point: OperatingPoint, metho
     p = point
     lin = linearise(p.alpha_rad, p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, contact)
     phi_y, phi_z = wheel.amplitudes(p.lateral_offset_m)
-    growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method, batched=False)
+    growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method)
     alpha_c = critical_creepage(p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, contact)
     if method == "approximate":
         damping = -2.0 * growth / wheel.omega
@@ -471,16 +473,24 @@ def analyse_batch(
     gamma_s_per_m,
     lateral_offset_m=0.0,
     method: str = "coupled",
+    solver: str = "secular",
 ) -> BatchStability:
-    """Vectorised :func:`analyse` over P operating points given as broadcastable arrays (SI)."""
+    """Vectorised :func:`analyse` over P operating points given as broadcastable arrays (SI).
+
+    ``solver`` for the coupled method: "secular" (:func:`batch_eigenvalues`, fastest for
+    many points) or "dense" (stacked eig as in :func:`analyse`: the same numbers as
+    :func:`analyse` point by point, and the cheaper for one or a few points).
+    """
     _check_method(method)
+    if solver not in SOLVERS:
+        raise ValueError(f"solver {solver!r} must be one of {', '.join(SOLVERS)}")
     alpha, speed, load, mu, gamma, offset = (
         np.atleast_1d(a).astype(float)
         for a in np.broadcast_arrays(alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, lateral_offset_m)
     )
     lin = linearise(alpha, speed, load, mu, gamma, contact)
     phi_y, phi_z = wheel.amplitudes(offset)
-    growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method, batched=True)
+    growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver)
     return BatchStability(
         names=wheel.names,
         c_yy=lin.c_yy,

@@ -106,11 +106,13 @@ class ModalBasis:
                 raise ValueError(f"lateral offset {lateral_offset_m!r} m must be finite")
             return self.phi_y[0], self.phi_z[0]
         offsets = np.asarray(lateral_offset_m, dtype=float)
-        if np.any(~np.isfinite(offsets)) or np.any(offsets < low) or np.any(offsets > high):
-            raise ValueError(f"lateral offset must be within [{low}, {high}] m for this wheel")
         if len(self.offsets_m) == 1:
+            if not np.isfinite(offsets).all():
+                raise ValueError("lateral offsets must be finite (m)")
             shape = offsets.shape + (self.size,)
             return np.broadcast_to(self.phi_y[0], shape), np.broadcast_to(self.phi_z[0], shape)
+        if not (np.isfinite(offsets).all() and offsets.min(initial=low) >= low and offsets.max(initial=high) <= high):
+            raise ValueError(f"lateral offset must be within [{low}, {high}] m for this wheel")
         flat = offsets.reshape(-1)
         upper = np.clip(np.searchsorted(self.offsets_m, flat, side="right"), 1, len(self.offsets_m) - 1)
         lower = upper - 1

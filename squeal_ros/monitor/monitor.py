@@ -288,14 +288,15 @@ class Monitor:
     def _analyse(self, snapshots: list[_Snapshot]) -> list[tuple[_Nominal, float] | None]:
         """(nominal result, risk) per snapshot that needs the model, else None.
 
-        One call of the batch API for all the snapshots, live (one) and offline (many) alike.
+        One call of the batch API for all the snapshots, live (one) and offline (many) alike,
+        with the dense solver: its result for a point does not depend on the others.
         """
         s = self._settings
         todo = [snapshot.operating_point for snapshot in snapshots if snapshot.needs_model]
         if not todo:
             return [None] * len(snapshots)
         columns = np.array([(p.alpha_rad, p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, p.lateral_offset_m) for p in todo]).T
-        batch = analyse_batch(self.wheel, self._contact, *columns, s.analysis_method)
+        batch = analyse_batch(self.wheel, self._contact, *columns, s.analysis_method, solver="dense")
         alpha_c = [None if math.isnan(a) else a for a in batch.alpha_c_rad.tolist()]
         growth = batch.growth_rate_db_s.tolist()
         frequency = batch.frequency_hz.tolist()
