@@ -382,6 +382,11 @@ def _cmd_make_bag(args) -> int:
     return 0
 
 
+def _add_outputs(parser: argparse.ArgumentParser, plot_help: str) -> None:
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--plot", metavar="FILE.png", help=plot_help + " (needs matplotlib)")
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="squeal-ros", description="Physics-based railway curve squeal prediction (Chiello et al. 2006).")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -389,8 +394,7 @@ def _build_parser() -> argparse.ArgumentParser:
     stability = commands.add_parser("stability", help="linear stability of every wheel mode at one operating point")
     _add_point_options(stability)
     stability.add_argument("--method", choices=METHODS, default="coupled", help="coupled eigenvalues of eq. (10) (default) or eq. (14)")
-    stability.add_argument("--json", action="store_true", help="print one JSON object")
-    stability.add_argument("--plot", metavar="FILE.png", help="bar chart of the growth rates")
+    _add_outputs(stability, "bar chart of the growth rates")
     stability.set_defaults(handler=_cmd_stability)
 
     study = commands.add_parser("study", help="one-parameter sweep in the layout of the paper's Tables 2-4")
@@ -398,8 +402,7 @@ def _build_parser() -> argparse.ArgumentParser:
     study.add_argument("--values", nargs="+", type=_finite_float, metavar="V", help="values in SI units (default: Table 1 min, reference, max)")
     _add_point_options(study)
     study.add_argument("--method", choices=METHODS, default="approximate", help="approximate (default, as Tables 2-4) or coupled")
-    study.add_argument("--json", action="store_true", help="print one JSON object")
-    study.add_argument("--plot", metavar="FILE.png", help="alpha_c and growth rates against the parameter")
+    _add_outputs(study, "alpha_c and growth rates against the parameter")
     study.set_defaults(handler=_cmd_study)
 
     simulate = commands.add_parser("simulate", help="nonlinear time-domain simulation of eq. (9): limit cycle, level, spectrum")
@@ -407,8 +410,7 @@ def _build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--duration", type=_finite_float, default=1.5, metavar="S", help="simulated time in s (default 1.5)")
     simulate.add_argument("--initial", default="paper", metavar="paper|mode:NAME", help="initial condition (default: the paper's)")
     simulate.add_argument("--vertical", action="store_true", help="with vertical dynamics (Hertz f_z, loss of contact)")
-    simulate.add_argument("--json", action="store_true", help="print one JSON object")
-    simulate.add_argument("--plot", metavar="FILE.png", help="time history, modal levels, limit cycle and spectrum")
+    _add_outputs(simulate, "time history, modal levels, limit cycle and spectrum")
     simulate.set_defaults(handler=_cmd_simulate)
 
     make_bag = commands.add_parser("make-bag", help="write a synthetic curve-run recording (rosbag2 directory)")
@@ -443,8 +445,7 @@ def _build_parser() -> argparse.ArgumentParser:
     stability_map.add_argument("--speed-range", nargs=2, type=_finite_float, default=[1.0, 15.0], metavar=("LO", "HI"), help="m/s (default 1 15)")
     stability_map.add_argument("--points", type=int, default=100, help="grid points per axis (default 100)")
     stability_map.add_argument("--method", choices=METHODS, default="coupled")
-    stability_map.add_argument("--json", action="store_true", help="print one JSON object with the grid")
-    stability_map.add_argument("--plot", metavar="FILE.png", help="colour map of the largest growth rate with the alpha_c line")
+    _add_outputs(stability_map, "colour map of the largest growth rate with the alpha_c line")
     stability_map.set_defaults(handler=_cmd_map)
     return parser
 
@@ -455,6 +456,9 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
         return args.handler(args)
     except UsageError as error:
+        print(f"squeal-ros: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except ImportError as error:  # an optional extra that is not installed (plots, fleet)
         print(f"squeal-ros: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:  # e.g. piped into head

@@ -3,7 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_map", "plot_simulation", "plot_stability", "plot_study"]
+__all__ = ["PlotsUnavailable", "plot_map", "plot_simulation", "plot_stability", "plot_study"]
+
+
+class PlotsUnavailable(ImportError):
+    """matplotlib is not installed."""
 
 
 def _pyplot():
@@ -13,7 +17,7 @@ def _pyplot():
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        raise RuntimeError("plots need matplotlib: pip install 'squeal_ros[plot]'") from None
+        raise PlotsUnavailable("--plot needs matplotlib: pip install 'squeal_ros[plot]'") from None
     plt.rcParams.update({"font.size": 11, "axes.grid": True, "grid.alpha": 0.3, "figure.dpi": 110})
     return plt
 
