@@ -25,6 +25,7 @@ setup(
     extras_require={
         "plot": ["matplotlib>=3.6"],
         "fleet": ["dask[distributed]>=2024.1"],
+        "parquet": ["pyarrow>=14"],
         "test": [
             "pytest>=7",
             "hypothesis>=6.80",
@@ -32,6 +33,8 @@ setup(
             "mcap-ros2-support>=0.5",
             "matplotlib>=3.6",
             "colcon-common-extensions>=0.3",
+            "dask[distributed]>=2024.1",
+            "pyarrow>=14",
         ],
     },
     zip_safe=True,

@@ -1,7 +1,7 @@
 """``squeal-ros``: the command line (a thin edge over the model, the monitor and the replay).
 
 Exit codes: 0 success, 2 bad usage or configuration (one line on stderr, no
-traceback), 3 a recording was incomplete (replay, fleet).
+traceback), 3 a recording was incomplete (replay, fleet), 130 interrupted (fleet, Ctrl-C).
 """
 from __future__ import annotations
 
@@ -431,9 +431,12 @@ def _build_parser() -> argparse.ArgumentParser:
     make_bag.add_argument("--json", action="store_true", help="print one JSON object describing the bag")
     make_bag.set_defaults(handler=_cmd_make_bag)
 
-    from .offline.replay import add_replay_command  # here: the replay imports UsageError from this module
+    # imported here: the replay and the fleet import UsageError from this module
+    from .offline.fleet import configure_fleet_parser
+    from .offline.replay import add_replay_command
 
     add_replay_command(commands)
+    configure_fleet_parser(commands.add_parser("fleet", help="replay many recordings in parallel on Dask: fleet tables of runs and episodes"))
 
     params_command = commands.add_parser("params", help="print the parameter file (defaults, or --params-file completed with them)")
     params_command.add_argument("--params-file", metavar="FILE", help="ROS parameter YAML to validate and complete")

@@ -96,7 +96,9 @@ __all__ = [
     "load_config",
     "match_topic",
     "plan_bags",
+    "bag_name",
     "replay_bag",
+    "sample_stamps_s",
     "run_replay_cli",
 ]
 
@@ -188,7 +190,7 @@ class BagPlan:
         return output_dir / f"{self.name}{suffix}"
 
 
-def _bag_name(path: Path) -> str:
+def bag_name(path: Path) -> str:
     resolved = path.resolve()
     return resolved.name if resolved.is_dir() else (resolved.stem if resolved.suffix == ".mcap" else resolved.name)
 
@@ -212,7 +214,7 @@ def _selection(info: BagInfo, label: str, prefix: str, values: dict, required: b
 
 
 def _plan(path: str, config: ReplayConfig) -> BagPlan:
-    name = _bag_name(Path(path))
+    name = bag_name(Path(path))
     try:
         info = open_bag(path)
     except BagCorruptError as error:  # nothing readable at all
@@ -266,7 +268,7 @@ def plan_bags(paths: Sequence[str], config: ReplayConfig, output_dir: str | os.P
 # -- replay of one bag --------------------------------------------------------------------
 
 
-def _stamps_s(batch: SampleBatch) -> np.ndarray:
+def sample_stamps_s(batch: SampleBatch) -> np.ndarray:
     """Sample stamps in s: header.stamp as the node takes it (sec + 1e-9 nanosec) for stamped types, else the log time."""
     seconds, nanoseconds = np.divmod(batch.stamp_ns, 1_000_000_000)
     header = seconds.astype(np.float64) + 1e-9 * nanoseconds.astype(np.float64)
@@ -356,7 +358,7 @@ class _Replay:
             self.first_log_ns = int(log_ns[0])
             self.next_tick_ns = self.first_log_ns + self.period_ns
         self.last_log_ns = int(log_ns[-1])
-        stamps = _stamps_s(batch)
+        stamps = sample_stamps_s(batch)
         values = self.scales[batch.input_index] * batch.value
         names = np.array(self.names, dtype=object)[batch.input_index]
         start = 0
@@ -487,7 +489,7 @@ def _read_observed(plan: BagPlan, config: ReplayConfig, counter: _Counter) -> tu
     try:
         for batch in iter_sample_batches(plan.info, {"observed": (topic, type_name, field)}):
             active = batch.value != 0 if type_name == "std_msgs/msg/Bool" else batch.value >= threshold
-            observed.add_in_order(_stamps_s(batch), active)
+            observed.add_in_order(sample_stamps_s(batch), active)
             counter.advance(len(batch))
     except BagCorruptError as error:
         return observed, str(error)

@@ -1,0 +1,558 @@
+"""``squeal-ros fleet``: replay a fleet of recordings in parallel on a Dask cluster, with fleet tables.
+
+    squeal-ros fleet PATH [PATH ...] [--params-file F] [--output-dir DIR]
+                     [--workers N | --scheduler ADDRESS] [--json] [--quiet] [--force]
+
+Needs Dask: ``pip install 'squeal_ros[fleet]'`` (``'squeal_ros[fleet,parquet]'`` for Parquet tables).
+
+**Bags.** A PATH is a bag (a rosbag2 directory, i.e. one holding ``metadata.yaml``, or an MCAP
+file) or a folder searched recursively for bags: bag directories are not descended into, and
+hidden entries and our own ``*.results.mcap`` are skipped. Each bag is one task running the
+replay's per-bag function (:func:`squeal_ros.offline.replay.replay_bag`: same outputs, same code)
+and then one streaming pass over the bag's position topic. Its outputs go to DIR, or for a bag
+found in a folder to DIR/<its folder relative to PATH>, as ``<name>.results.mcap``,
+``<name>.assessments.csv``, ``<name>.summary.json`` and the fleet record ``<name>.fleet.json``
+(its table rows), each written atomically.
+
+**Tables** in DIR, rewritten atomically from the records of every bag at the end of a run (also
+an interrupted one): ``runs`` (:data:`RUN_COLUMNS`, one row per bag) and ``episodes``
+(:data:`EPISODE_COLUMNS`, one row per predicted squeal episode), each as ``.csv``, ``.jsonl`` and,
+where pyarrow is installed, ``.parquet``. ``vehicle`` is ``vehicle_id``, else the rosbag2
+metadata's ``custom_data.vehicle_id``, else the bag's name; ``wheel`` is ``wheel_id``. Times are UTC
+ISO 8601 (a run's from the log times of its first and last message); an episode's position is
+that of the position topic (``position.topic``: sensor_msgs/NavSatFix latitude/longitude in
+degrees, or nav_msgs/Odometry pose x/y in m) interpolated linearly in time to the episode's start
+(held before the first and after the last fix), empty where the bag has no such topic.
+
+**Faults.** A damaged bag, or one the replay refuses (not MCAP, empty, an input topic missing),
+gets a row with ``complete`` false and the error; a bag whose worker process died (killed, out of
+memory) is retried on another worker up to ``distributed.scheduler.allowed-failures`` times
+(:data:`ALLOWED_FAILURES` on the local cluster), then reported with the error "worker died N
+times". Exit code 3 when any bag is incomplete, else 0.
+**Resume**: a bag whose outputs are complete, newer than the bag and from the same parameters is
+not replayed again (``--force`` replays it). Ctrl-C cancels the remaining bags, writes the tables
+of the finished ones and exits with 130; rerunning the command resumes.
+
+**Clusters.** By default the bags run on a local cluster on the loopback interface (no dashboard)
+with ``--workers`` processes (default: one per core) of one thread each. ``--scheduler
+tcp://HOST:8786`` uses an existing Dask cluster instead; every worker then needs squeal_ros (and
+Dask) installed, the bags at the same paths and DIR on a shared file system, e.g.::
+
+    DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=2 \\
+    DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION=1.0 dask scheduler     # on the head node
+    dask worker tcp://HEAD:8786 --nworkers 8 --nthreads 1                 # on each compute node
+    squeal-ros fleet /data/bags --output-dir /data/results --scheduler tcp://HEAD:8786
+
+(the scheduler's settings bound the retries of a bag whose worker died and keep one bag per
+worker thread, so that a dying worker takes no queued bag with it). On a batch system or on
+Kubernetes, start the cluster with dask-jobqueue (e.g. ``SLURMCluster(cores=1, processes=1)``,
+``cluster.scale(jobs=32)``) or dask-kubernetes (``KubeCluster``) from Python and pass its
+``cluster.scheduler_address``.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import glob
+import hashlib
+import importlib.util
+import io
+import json
+import logging
+import math
+import os
+import signal
+import sys
+import time
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..bag import BagCorruptError, BagInfo, iter_sample_batches
+from ..bag.messages import normalize_type
+from ..cli import UsageError
+from ..monitor.outputs import text
+from ..progress import ProgressBar
+from .replay import (EXIT_INCOMPLETE, OUTPUT_SUFFIXES, RESULTS, SUMMARY, ReplayConfig, bag_name, sample_stamps_s, load_config, match_topic,
+                     plan_bags, replay_bag)
+
+__all__ = [
+    "ALLOWED_FAILURES",
+    "EPISODE_COLUMNS",
+    "EXIT_INTERRUPTED",
+    "RUN_COLUMNS",
+    "FleetBag",
+    "configure_fleet_parser",
+    "dask_setup",
+    "find_bags",
+    "iter_fleet",
+    "parameters_fingerprint",
+    "positions_at",
+    "process_bag",
+    "resumable_record",
+    "run_fleet_cli",
+    "start_local_cluster",
+    "write_tables",
+]
+
+ALLOWED_FAILURES = 2  # retries of a bag whose worker died, on the local cluster
+EXIT_INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
+RECORD_SUFFIX = ".fleet.json"
+# column -> type (None allowed everywhere); SI units, times UTC ISO 8601, start_s in stamp seconds
+RUN_COLUMNS = {
+    "bag": str, "vehicle": str, "wheel": str, "start_utc": str, "end_utc": str, "duration_s": float,
+    "samples": int, "rejected": int, "assessments": int, "complete": bool, "error": str,
+    "time_at_risk_fraction": float, "episodes": int, "validation_f1": float,
+}
+EPISODE_COLUMNS = {
+    "bag": str, "vehicle": str, "wheel": str, "start_utc": str, "start_s": float, "duration_s": float,
+    "peak_risk": float, "predicted_mode": str, "predicted_frequency_hz": float, "max_growth_rate_db_s": float,
+    "latitude_deg": float, "longitude_deg": float, "x_m": float, "y_m": float,
+}
+# position message type -> (episode column, field path) per coordinate
+POSITION_FIELDS = {
+    "sensor_msgs/msg/NavSatFix": (("latitude_deg", "latitude"), ("longitude_deg", "longitude")),
+    "nav_msgs/msg/Odometry": (("x_m", "pose.pose.position.x"), ("y_m", "pose.pose.position.y")),
+}
+POSITION_COLUMNS = tuple(column for fields in POSITION_FIELDS.values() for column, _field in fields)
+
+
+# -- bags ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FleetBag:
+    """One bag of the fleet: its absolute path, the folder of its outputs and their ``<name>``."""
+
+    path: str
+    output_dir: str
+    name: str
+
+    def output(self, suffix: str) -> Path:
+        return Path(self.output_dir) / f"{self.name}{suffix}"
+
+
+def _is_bag_directory(path: Path) -> bool:
+    return (path / "metadata.yaml").is_file()
+
+
+def _search(root: Path) -> Iterator[Path]:
+    """Bags under the folder ``root``, sorted (module rules)."""
+    for folder, directories, files in os.walk(root):
+        directories.sort()
+        bags = [name for name in directories if not name.startswith(".") and _is_bag_directory(Path(folder, name))]
+        directories[:] = [name for name in directories if not name.startswith(".") and name not in bags]
+        files = [name for name in files if name.endswith(".mcap") and not name.endswith(RESULTS) and not name.startswith(".")]
+        yield from (Path(folder, name) for name in sorted(bags + files))
+
+
+def find_bags(paths: Sequence[str], output_dir: str) -> list[FleetBag]:
+    """The bags the PATHs name, each with its output folder (module rules); UsageError when a PATH has none or two bags would share outputs."""
+    bags, seen, owners = [], set(), {}
+    for given in paths:
+        root = Path(os.path.abspath(given))
+        if not root.exists():
+            raise UsageError(f"{given}: no such file or directory")
+        if root.is_file() or _is_bag_directory(root):
+            found = [(root, Path(os.path.abspath(output_dir)))]
+        else:
+            found = [(bag, Path(os.path.abspath(output_dir), bag.parent.relative_to(root))) for bag in _search(root)]
+            if not found:
+                raise UsageError(f"{given}: no bags (rosbag2 directories or .mcap files) in this folder")
+        for path, folder in found:
+            if path.resolve() in seen:
+                continue
+            seen.add(path.resolve())
+            bag = FleetBag(str(path), str(folder), bag_name(path))
+            target = bag.output(".*")
+            if target in owners:
+                raise UsageError(f"bags {owners[target]} and {bag.path} would both write {target}")
+            owners[target] = bag.path
+            bags.append(bag)
+    return bags
+
+
+def _modified_ns(path: str) -> int:
+    """Last modification (ns) of a bag: its file, or the newest entry of its directory."""
+    if os.path.isfile(path):
+        return os.stat(path).st_mtime_ns
+    with os.scandir(path) as entries:
+        return max([os.stat(path).st_mtime_ns, *(entry.stat().st_mtime_ns for entry in entries)])
+
+
+def parameters_fingerprint(config: ReplayConfig) -> str:
+    """A digest of the parameter values: outputs of other parameters are not resumed."""
+    return hashlib.sha256(json.dumps(config.values, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def resumable_record(bag: FleetBag, fingerprint: str) -> dict | None:
+    """The bag's stored record when its outputs are complete, newer than the bag and of these parameters, else None."""
+    outputs = [bag.output(suffix) for suffix in (*OUTPUT_SUFFIXES, RECORD_SUFFIX)]
+    try:
+        record = json.loads(outputs[-1].read_text(encoding="utf-8"))
+        complete = json.loads(bag.output(SUMMARY).read_text(encoding="utf-8"))["complete"]
+        fresh = min(output.stat().st_mtime_ns for output in outputs) >= _modified_ns(bag.path)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return record if complete and fresh and record.get("parameters") == fingerprint else None
+
+
+# -- one bag (the task) -------------------------------------------------------------------
+
+
+def _utc(seconds: float | None) -> str | None:
+    if seconds is None:
+        return None
+    return datetime.fromtimestamp(seconds, timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+def _vehicle(bag: FleetBag, values: dict) -> str:
+    """``vehicle_id``, else the rosbag2 metadata's custom_data vehicle_id, else the bag's name."""
+    if values["vehicle_id"]:
+        return values["vehicle_id"]
+    try:
+        with open(Path(bag.path, "metadata.yaml"), encoding="utf-8") as file:
+            custom = yaml.safe_load(file)["rosbag2_bagfile_information"].get("custom_data") or {}
+        return str(custom.get("vehicle_id") or bag.name)
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+        return bag.name
+
+
+def positions_at(info: BagInfo, values: dict, stamps_s: Sequence[float]) -> dict[str, list[float]]:
+    """Position columns at ``stamps_s`` (stamp seconds) from the bag's position topic (module rules); {} without one.
+
+    One streaming pass over that topic only; a damaged bag gives the positions read before the damage.
+    """
+    wanted = values["position.topic"]
+    try:
+        topic = match_topic(wanted, info.topics) if wanted else None
+    except LookupError:
+        return {}
+    type_name = normalize_type(values["position.type"])
+    if topic is None or info.topics[topic].type != type_name or type_name not in POSITION_FIELDS or not len(stamps_s):
+        return {}
+    columns = POSITION_FIELDS[type_name]
+    read = {column: ([], []) for column, _ in columns}
+    try:
+        for batch in iter_sample_batches(info, {column: (topic, type_name, field) for column, field in columns}):
+            stamps = sample_stamps_s(batch)
+            for index, (column, _field) in enumerate(columns):
+                mine = (batch.input_index == index) & np.isfinite(batch.value)
+                read[column][0].append(stamps[mine])
+                read[column][1].append(batch.value[mine])
+    except BagCorruptError:
+        pass
+    positions = {}
+    for column, (stamps, coordinates) in read.items():
+        stamps, coordinates = np.concatenate([[], *stamps]), np.concatenate([[], *coordinates])
+        if len(stamps):
+            order = np.argsort(stamps, kind="stable")
+            positions[column] = np.interp(stamps_s, stamps[order], coordinates[order]).tolist()
+    return positions
+
+
+def _identity(bag: FleetBag, values: dict) -> dict:
+    return {"bag": bag.path, "vehicle": _vehicle(bag, values), "wheel": values["wheel_id"]}
+
+
+def _record(bag: FleetBag, values: dict, info: BagInfo | None, summary: dict) -> dict:
+    """The bag's table rows: ``{"run": row, "episodes": [rows]}`` (:data:`RUN_COLUMNS`, :data:`EPISODE_COLUMNS`)."""
+    identity = _identity(bag, values)
+    episodes = summary["episodes"]
+    validation = summary["validation"] or {}
+    run = {
+        **identity,
+        "start_utc": _utc(info.start_ns * 1e-9) if info and info.start_ns is not None else None,
+        "end_utc": _utc(info.end_ns * 1e-9) if info and info.end_ns is not None else None,
+        "duration_s": summary["duration_s"],
+        "samples": sum(summary["samples"].values()),
+        "rejected": sum(summary["rejected"].values()),
+        "assessments": summary["assessments"],
+        "complete": summary["complete"],
+        "error": summary["error"],
+        "time_at_risk_fraction": summary["time_at_risk_fraction"],
+        "episodes": len(episodes),
+        "validation_f1": validation.get("f1"),
+    }
+    starts = [episode["start_s"] for episode in episodes]
+    positions = positions_at(info, values, starts) if info else {}
+    rows = [
+        {
+            **identity,
+            "start_utc": _utc(episode["start_s"]),
+            "start_s": episode["start_s"],
+            "duration_s": episode["end_s"] - episode["start_s"],
+            **{key: episode[key] for key in ("peak_risk", "predicted_mode", "predicted_frequency_hz", "max_growth_rate_db_s")},
+            **{column: positions[column][k] if column in positions else None for column in POSITION_COLUMNS},
+        }
+        for k, episode in enumerate(episodes)
+    ]
+    return {"run": run, "episodes": rows}
+
+
+def _failed_record(bag: FleetBag, values: dict, error: str) -> dict:
+    """The record of a bag that could not be replayed at all (nothing read)."""
+    return {"run": {**dict.fromkeys(RUN_COLUMNS), **_identity(bag, values), "complete": False, "error": error}, "episodes": []}
+
+
+def _write_atomically(path: Path, write: Callable[[str], None]) -> None:
+    """``write(temporary path)`` beside ``path``, then rename it onto ``path`` (removed on failure)."""
+    temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    try:
+        write(str(temporary))
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+
+
+def _write_text(path: Path, text: str) -> None:
+    def write(temporary: str) -> None:
+        with open(temporary, "x", encoding="utf-8", newline="") as file:
+            file.write(text)
+            file.flush()
+            os.fsync(file.fileno())
+
+    _write_atomically(path, write)
+
+
+def _remove_partial_outputs(bags: Sequence[FleetBag]) -> None:
+    """Remove the temporary files (``.<name><suffix>.*.tmp``) that stopped workers left for ``bags``."""
+    for bag in bags:
+        for suffix in (*OUTPUT_SUFFIXES, RECORD_SUFFIX):
+            for partial in Path(bag.output_dir).glob(f".{glob.escape(bag.name + suffix)}.*.tmp"):
+                partial.unlink(missing_ok=True)
+
+
+def process_bag(bag: FleetBag, config: ReplayConfig, fingerprint: str) -> dict:
+    """The fleet's task: replay one bag (:func:`replay_bag`), then store and return its record with ``fingerprint``.
+
+    A bag the replay refuses (not MCAP, empty, a topic missing) gets a record with that error.
+    """
+    folder = Path(bag.output_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        _folder, (plan,) = plan_bags([bag.path], config, folder)
+    except UsageError as error:
+        record = _failed_record(bag, config.values, str(error))
+    else:
+        record = _record(bag, config.values, plan.info, replay_bag(plan, config, folder))
+    record["parameters"] = fingerprint
+    _write_text(bag.output(RECORD_SUFFIX), json.dumps(record, allow_nan=False) + "\n")
+    return record
+
+
+# -- the fleet ----------------------------------------------------------------------------
+
+
+def start_local_cluster(workers: int):
+    """A Dask LocalCluster on 127.0.0.1 without dashboard: ``workers`` processes of one thread.
+
+    A bag whose worker died is retried :data:`ALLOWED_FAILURES` times; each worker holds one bag at a time.
+    """
+    import dask
+    from distributed import LocalCluster
+
+    settings = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES, "distributed.scheduler.worker-saturation": 1.0}
+    with dask.config.set(settings):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},  # its HTTP routes (no dashboard): any free port
+                            silence_logs=logging.ERROR, preload=[__name__])
+
+
+def dask_setup(worker) -> None:
+    """Dask preload hook of the local cluster's workers: Ctrl-C is for the fleet process, which stops them."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def iter_fleet(bags: Sequence[FleetBag], config: ReplayConfig, scheduler: str | None = None, workers: int | None = None,
+               force: bool = False) -> Iterator[tuple[FleetBag, dict, bool]]:
+    """``(bag, record, resumed)`` per bag as it is done: resumed ones first, then the others as the cluster finishes them.
+
+    The cluster is the one at ``scheduler``, else a local one of ``workers`` processes (default: one per core),
+    started only when a bag needs replaying. Closing the iterator, or an exception such as KeyboardInterrupt
+    while it waits, cancels the bags not done.
+    """
+    from distributed import Client, as_completed
+
+    fingerprint = parameters_fingerprint(config)
+    pending = []
+    for bag in bags:
+        record = None if force else resumable_record(bag, fingerprint)
+        if record is None:
+            pending.append(bag)
+        else:
+            yield bag, record, True
+    if not pending:
+        return
+    with contextlib.ExitStack() as stack:
+        if scheduler is None:
+            client = Client(stack.enter_context(start_local_cluster(workers or os.cpu_count() or 1)), set_as_default=False)
+        else:
+            try:
+                client = Client(scheduler, set_as_default=False)
+            except (OSError, TimeoutError, ValueError) as error:
+                raise UsageError(f"--scheduler {scheduler}: cannot connect ({error})") from None
+        stack.enter_context(client)
+        keys = [f"replay-{bag.name}-{uuid.uuid4().hex}" for bag in pending]
+        futures = client.map(process_bag, pending, config=config, fingerprint=fingerprint, key=keys, pure=False)
+        stack.callback(lambda: client.cancel([future for future in futures if not future.done()]))
+        bag_of = dict(zip(keys, pending))
+        # results are fetched as soon as they are done: a worker that dies later loses none
+        for future, result in as_completed(futures, loop=client.loop, with_results=True, raise_errors=False):
+            bag = bag_of[future.key]
+            yield bag, result if isinstance(result, dict) else _failed_record(bag, config.values, _failure(result)), False
+            future.release()
+
+
+def _failure(outcome) -> str:
+    """Why a task gave no record: its workers died, it raised, or the cluster cancelled it.
+
+    ``outcome`` is as_completed's (type, exception, traceback) of a failed task, or the CancelledError.
+    """
+    from distributed import KilledWorker
+
+    if not isinstance(outcome, tuple):
+        return f"task cancelled by the cluster ({outcome})"
+    error = outcome[1]
+    return f"worker died {error.allowed_failures + 1} times" if isinstance(error, KilledWorker) else f"{type(error).__name__}: {error}"
+
+
+# -- tables -------------------------------------------------------------------------------
+
+
+def _csv_text(rows: list[dict], columns: dict) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    writer.writerows([text(row[column]) for column in columns] for row in rows)
+    return buffer.getvalue()
+
+
+def _jsonl_text(rows: list[dict], columns: dict) -> str:
+    return "".join(json.dumps({column: row[column] for column in columns}, allow_nan=False) + "\n" for row in rows)
+
+
+def _write_parquet(path: Path, rows: list[dict], columns: dict) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    types = {str: pa.string(), float: pa.float64(), int: pa.int64(), bool: pa.bool_()}
+    schema = pa.schema([(column, types[kind]) for column, kind in columns.items()])
+    table = pa.Table.from_pylist([{column: row[column] for column in columns} for row in rows], schema=schema)
+    _write_atomically(path, lambda temporary: pq.write_table(table, temporary))
+
+
+def write_tables(records: Sequence[dict], output_dir: str) -> list[Path]:
+    """The ``runs`` and ``episodes`` tables of ``records`` in ``output_dir`` (CSV, JSON Lines, Parquet with pyarrow), each atomically.
+
+    Without pyarrow, a Parquet table left by an earlier run is removed (it would disagree with the others).
+    """
+    parquet = importlib.util.find_spec("pyarrow") is not None
+    written = []
+    for name, columns in (("runs", RUN_COLUMNS), ("episodes", EPISODE_COLUMNS)):
+        rows = [record["run"] for record in records] if name == "runs" else [row for record in records for row in record["episodes"]]
+        base = Path(output_dir, name)
+        for suffix, render in ((".csv", _csv_text), (".jsonl", _jsonl_text)):
+            _write_text(base.with_suffix(suffix), render(rows, columns))
+            written.append(base.with_suffix(suffix))
+        if parquet:
+            _write_parquet(base.with_suffix(".parquet"), rows, columns)
+            written.append(base.with_suffix(".parquet"))
+        else:
+            base.with_suffix(".parquet").unlink(missing_ok=True)
+    return written
+
+
+# -- command line -------------------------------------------------------------------------
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid integer {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be at least 1")
+    return value
+
+
+def configure_fleet_parser(parser) -> None:
+    """Arguments of ``squeal-ros fleet`` on an argparse parser (sets ``handler``)."""
+    parser.add_argument("paths", nargs="+", metavar="PATH", help="bag (rosbag2 directory or .mcap file) or folder searched for bags")
+    parser.add_argument("--params-file", metavar="FILE", help="ROS parameter YAML of the node (inputs, validation, position, ids)")
+    parser.add_argument("--output-dir", metavar="DIR", default=".", help="folder for the per-bag outputs and the fleet tables (default: .)")
+    cluster = parser.add_mutually_exclusive_group()
+    cluster.add_argument("--workers", type=_positive_int, metavar="N", help="local worker processes (default: one per core)")
+    cluster.add_argument("--scheduler", metavar="ADDRESS", help="existing Dask scheduler, e.g. tcp://host:8786, instead of local workers")
+    parser.add_argument("--json", action="store_true", help="one JSON line per bag as it completes, then one for the fleet")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar and no closing line")
+    parser.add_argument("--force", action="store_true", help="replay every bag, also those with complete outputs")
+    parser.set_defaults(handler=run_fleet_cli)
+
+
+def _fleet_total(records: Sequence[dict], bags: int, resumed: int, elapsed_s: float, interrupted: bool, tables: list[Path]) -> dict:
+    complete = sum(bool(record["run"]["complete"]) for record in records)
+    episodes = [row for record in records for row in record["episodes"]]
+    return {
+        "bags": bags,
+        "done": len(records),
+        "complete": complete,
+        "incomplete": len(records) - complete,
+        "resumed": resumed,
+        "episodes": len(episodes),
+        "duration_s": math.fsum(record["run"]["duration_s"] or 0.0 for record in records),
+        "time_at_risk_s": math.fsum(row["duration_s"] for row in episodes),
+        "elapsed_s": elapsed_s,
+        "interrupted": interrupted,
+        "tables": [str(path) for path in tables],
+    }
+
+
+def run_fleet_cli(args) -> int:
+    """``squeal-ros fleet``: 0 when every bag is complete, 3 when one is not, 130 on Ctrl-C; UsageError otherwise."""
+    if importlib.util.find_spec("distributed") is None:
+        raise UsageError("fleet needs Dask: pip install 'squeal_ros[fleet]'")
+    config = load_config(args.params_file)
+    bags = find_bags(args.paths, args.output_dir)
+    Path(args.output_dir).mkdir(parents=True, exist_ok=True)
+    records: dict[FleetBag, dict] = {}
+    resumed, interrupted, started = 0, False, time.perf_counter()
+    bar = ProgressBar(f"fleet of {len(bags)} bags", enabled=not args.quiet)
+    try:
+        with contextlib.closing(iter_fleet(bags, config, args.scheduler, args.workers, args.force)) as finished:
+            for bag, record, was_resumed in finished:
+                records[bag] = record
+                resumed += was_resumed
+                if args.json:
+                    print(json.dumps({**record["run"], "resumed": was_resumed}, allow_nan=False), flush=True)
+                bar(len(records) / len(bags))
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+    if interrupted:
+        _remove_partial_outputs([bag for bag in bags if bag not in records])
+    fingerprint = parameters_fingerprint(config)
+    done = [record for record in (records.get(bag) or resumable_record(bag, fingerprint) for bag in bags) if record]
+    tables = write_tables(done, args.output_dir)
+    total = _fleet_total(done, len(bags), resumed, time.perf_counter() - started, interrupted, tables)
+    for record in done:
+        if not record["run"]["complete"]:
+            print(f"squeal-ros: warning: {record['run']['bag']} is incomplete: {record['run']['error']}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(total, allow_nan=False), flush=True)
+    elif not args.quiet:
+        print(f"fleet: {total['done']} of {len(bags)} bags done ({total['resumed']} resumed), {total['complete']} complete, "
+              f"{total['incomplete']} incomplete; {total['episodes']} episodes, {total['time_at_risk_s']:.1f} s at risk "
+              f"in {total['duration_s']:.1f} s recorded; tables {Path(args.output_dir, '{runs,episodes}')}.*", flush=True)
+    if interrupted:
+        print(f"squeal-ros: interrupted after {total['done']} of {len(bags)} bags; run the same command again to resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return EXIT_INCOMPLETE if total["incomplete"] else 0
