@@ -100,6 +100,8 @@ def load_wheel(name: str) -> ModalBasis:
         if not isinstance(mode, dict):
             raise WheelFileError(f"{where}: mode #{number} must be a mapping")
         label = str(mode.get("name", f"#{number}"))
+        if not (label.strip() and label.isprintable()):
+            raise WheelFileError(f"{where}: mode #{number}: name {label!r} must be non-empty printable text")
         missing = [k for k in ("name", "natural_frequency_hz", "damping", "phi_y") if k not in mode]
         if missing:
             raise WheelFileError(f"{where}: mode {label}: missing {', '.join(missing)}")

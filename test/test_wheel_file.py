@@ -58,6 +58,7 @@ def test_tabulated_amplitudes_are_interpolated(tmp_path):
         ({"lateral_offsets_m": [0.0, 0.01], "modes": [GOOD_MODE]}, "phi_y must be a list of 2 values"),
         ({"lateral_offsets_m": [0.01, 0.0], "modes": [GOOD_MODE]}, "strictly ascending"),
         ("modes: [unclosed", "not valid YAML"),
+        ({"modes": [dict(GOOD_MODE, name="a\nb")]}, r"mode #1: name 'a\\nb' must be non-empty printable text"),
     ],
 )
 def test_malformed_files_name_file_mode_and_field(tmp_path, document, message):
