@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from dataclasses import dataclass, replace
 
@@ -358,14 +359,26 @@ def _cmd_params(args) -> int:
 
 
 def _cmd_make_bag(args) -> int:
-    import os
-
     from .offline.curve_run import CurveRun
     from .offline.make_bag import write_run_bag
 
     setup = load_setup(args)
     if os.path.exists(args.output):
         raise UsageError(f"{args.output} already exists; choose a new bag directory")
+    parent = os.path.dirname(os.path.abspath(args.output))
+    if not os.path.isdir(parent):
+        raise UsageError(f"{args.output}: folder {parent} does not exist")
+    for option, value, low, high, unit in (
+        ("--radius", args.radius, 1.0, 1e5, "m"), ("--curve-length", args.curve_length, 1.0, 1e5, "m"),
+        ("--transition-length", args.transition_length, 0.0, 1e5, "m"), ("--straight-length", args.straight_length, 0.0, 1e5, "m"),
+        ("--curve-speed", args.curve_speed, 0.1, 60.0, "m/s"), ("--straight-speed", args.straight_speed, 0.1, 60.0, "m/s"),
+        ("--lateral-play", args.lateral_play, 0.0, 0.05, "m"), ("--check-period", args.check_period, 0.01, 10.0, "s"),
+        ("--max-growth", args.max_growth, 0.01, 10.0, "s"), ("--seed", args.seed, 0, 2**32 - 1, ""),
+    ):
+        if not low <= value <= high:
+            raise UsageError(f"{option} = {value:g} must be within [{low:g}, {high:g}] {unit}".rstrip())
+    if setup.values["validation.topic"] and setup.values["validation.type"] != "std_msgs/msg/Bool":
+        raise UsageError("make-bag writes the observed squeal as std_msgs/msg/Bool: set validation.type to it (or validation.topic to '')")
     try:
         run = CurveRun(
             radius_m=args.radius, curve_length_m=args.curve_length, transition_length_m=args.transition_length,
@@ -457,11 +470,12 @@ def main(argv=None) -> int:
     parser = _build_parser()
     try:
         args = parser.parse_args(argv)
+        plot = getattr(args, "plot", None)
+        if plot and not os.path.isdir(os.path.dirname(os.path.abspath(plot))):
+            raise UsageError(f"--plot {plot}: folder {os.path.dirname(os.path.abspath(plot))} does not exist")
         return args.handler(args)
-    except UsageError as error:
-        print(f"squeal-ros: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
-    except ImportError as error:  # an optional extra that is not installed (plots, fleet)
+    except (UsageError, ImportError, ValueError, OSError) as error:
+        # bad usage, an optional extra that is not installed (plots, fleet), an invalid value or file
         print(f"squeal-ros: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:  # e.g. piped into head

@@ -42,6 +42,8 @@ def resolve_data_file(name: str, folder: str) -> Path:
     path = Path(name).expanduser()
     if path.is_file():
         return path
+    if path.is_dir():
+        raise FileNotFoundError(f"{name} is a directory, not a {folder[:-1]} file")
     candidates = [_PACKAGE_ROOT.parent / "config" / folder / name]  # source tree
     if len(_PACKAGE_ROOT.parents) > 3:  # <prefix>/lib/pythonX.Y/site-packages/squeal_ros -> <prefix>/share (pip, colcon)
         candidates.append(_PACKAGE_ROOT.parents[3] / "share" / "squeal_ros" / "config" / folder / name)

@@ -162,3 +162,13 @@ def test_params_command_prints_a_loadable_file(capsys, tmp_path):
     from squeal_ros import parameters
 
     assert parameters.load_params_file(path) == parameters.defaults()
+
+
+def test_plot_into_a_missing_folder_is_refused_before_computing(tmp_path, capsys):
+    assert main(["simulate", "--duration", "5", "--plot", str(tmp_path / "missing" / "x.png")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_wheel_given_as_a_directory(capsys, tmp_path):
+    assert main(["stability", "--wheel", str(tmp_path)]) == 2
+    assert "is a directory" in capsys.readouterr().err

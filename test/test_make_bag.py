@@ -97,3 +97,20 @@ def test_make_bag_command(tmp_path, capsys):
     assert description["observed_squeal_s"] == 0  # a wide curve does not squeal
     assert main(argv) == 2 and "already exists" in capsys.readouterr().err
     assert main(["make-bag", str(tmp_path / "x"), "--radius", "-1"]) == 2
+
+
+@pytest.mark.parametrize("extra,fragment", [
+    (["--check-period", "0"], "--check-period = 0 must be within"),
+    (["--max-growth", "-1"], "--max-growth = -1 must be within"),
+    (["--seed", "-1"], "--seed = -1 must be within"),
+    (["--curve-speed", "1e9"], "--curve-speed = 1e+09 must be within [0.1, 60] m/s"),
+])
+def test_make_bag_bad_options(tmp_path, capsys, extra, fragment):
+    assert main(["make-bag", str(tmp_path / "bag")] + extra) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and err.count("\n") == 1 and not (tmp_path / "bag").exists()
+
+
+def test_make_bag_needs_an_existing_folder(tmp_path, capsys):
+    assert main(["make-bag", str(tmp_path / "missing" / "bag")]) == 2
+    assert "does not exist" in capsys.readouterr().err
