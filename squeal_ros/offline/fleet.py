@@ -79,7 +79,7 @@ from ..bag.messages import normalize_type
 from ..cli import UsageError
 from ..monitor.outputs import text
 from ..progress import ProgressBar
-from .replay import (EXIT_INCOMPLETE, OUTPUT_SUFFIXES, RESULTS, SUMMARY, ReplayConfig, bag_name, sample_stamps_s, load_config, match_topic,
+from .replay import (EXIT_INCOMPLETE, AtomicText, OUTPUT_SUFFIXES, RESULTS, SUMMARY, ReplayConfig, bag_name, sample_stamps_s, load_config, match_topic,
                      plan_bags, replay_bag)
 
 __all__ = [
@@ -313,13 +313,13 @@ def _write_atomically(path: Path, write: Callable[[str], None]) -> None:
 
 
 def _write_text(path: Path, text: str) -> None:
-    def write(temporary: str) -> None:
-        with open(temporary, "x", encoding="utf-8", newline="") as file:
-            file.write(text)
-            file.flush()
-            os.fsync(file.fileno())
-
-    _write_atomically(path, write)
+    document = AtomicText(path)
+    try:
+        document.file.write(text)
+        document.commit()
+    except BaseException:
+        document.abort()
+        raise
 
 
 def _remove_partial_outputs(bags: Sequence[FleetBag]) -> None:

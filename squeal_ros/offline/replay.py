@@ -82,6 +82,7 @@ from ..wheel_file import WheelFileError
 from .validation import DEFAULT_TOLERANCE_S, EpisodeTracker, confusion_counts, match_episodes, rates
 
 __all__ = [
+    "AtomicText",
     "EXIT_INCOMPLETE",
     "OUTPUT_SUFFIXES",
     "RESULTS",
@@ -290,7 +291,7 @@ def _triggers(stamps_s: np.ndarray, clock_s: float, assessments: Sequence[Assess
     return index
 
 
-class _AtomicText:
+class AtomicText:
     """A text file written under a temporary name beside ``path`` and renamed onto it by :meth:`commit`."""
 
     def __init__(self, path: Path):
@@ -334,7 +335,7 @@ class _Replay:
         self.counts = dict.fromkeys(("tp", "fp", "fn", "tn"), 0)
         self.results, self.table = ResultsWriter(plan.output(folder, RESULTS)), None
         try:
-            self.table = _AtomicText(plan.output(folder, TABLE))
+            self.table = AtomicText(plan.output(folder, TABLE))
             for topic, type_name in OUTPUT_TYPES.items():
                 self.results.add_topic("/" + topic, type_name)
             self.results.add_topic(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray")
@@ -417,7 +418,7 @@ class _Replay:
         while self.next_tick_ns is not None and self.next_tick_ns <= self.last_log_ns:
             self._diagnostics()
         summary = self.summary(error)
-        document = _AtomicText(self.plan.output(self.folder, SUMMARY))
+        document = AtomicText(self.plan.output(self.folder, SUMMARY))
         try:
             document.file.write(json.dumps(summary, indent=2, allow_nan=False) + "\n")
             self.results.close()
