@@ -22,6 +22,7 @@ __all__ = [
     "creep_force",
     "critical_creepage",
     "friction_coefficient",
+    "lateral_damping",
     "linearise",
     "normal_force",
 ]
@@ -83,20 +84,46 @@ def linearise(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw
     speed = np.asarray(speed_m_s, dtype=float)
     load = np.asarray(load_n, dtype=float)
     magnitude = np.abs(alpha)
-    mu = np.maximum(mu_s + gamma_s_per_m * speed * magnitude, _TINY_MU)
-    creep_coefficient = contact.creep_coefficient(load)
-    x = creep_coefficient * magnitude / (mu * load)
+    mu = np.maximum(mu_s + gamma_s_per_m * (speed * magnitude), _TINY_MU)
+    x = contact.creep_coefficient(load) * magnitude / (mu * load)
     decay = np.exp(-x)
     saturated = -np.expm1(-x)
-    slope_creepage = gamma_s_per_m * speed * load * saturated + creep_coefficient * decay * mu_s / mu
     slope_normal = np.sign(alpha) * mu * (saturated - x * decay / 3.0)
     k_zz = 1.5 * load / contact.static_penetration(load)
     return ContactLinearisation(
         k_zz=k_zz,
-        c_yy=slope_creepage / speed,
+        c_yy=lateral_damping(alpha, speed, load, mu_s, gamma_s_per_m, contact),
         k_yz=k_zz * slope_normal,
         creep_force=np.sign(alpha) * mu * load * saturated,
     )
+
+
+def lateral_damping(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw):
+    """Lateral contact damping c_yy = (∂f_y/∂ξ) / V_x in N s/m (eq. 12); see :func:`linearise`.
+
+    ∂f_y/∂ξ = γ V_x N + e^−x (K μ_s/μ − γ V_x N). Broadcasts its arguments, in place: for
+    many friction draws per operating point pass the point's values with shape (P, 1) and
+    the draws' mu_s, gamma with shape (1, D), so that what depends on the point alone is
+    computed once per point.
+    """
+    magnitude = np.abs(np.asarray(alpha, dtype=float))
+    speed = np.asarray(speed_m_s, dtype=float)
+    load = np.asarray(load_n, dtype=float)
+    creep_coefficient = contact.creep_coefficient(load)
+    shape = np.broadcast_shapes(magnitude.shape, speed.shape, load.shape, np.shape(mu_s), np.shape(gamma_s_per_m))
+    mu = np.multiply(gamma_s_per_m, speed * magnitude, out=np.empty(shape))
+    mu += mu_s
+    np.maximum(mu, _TINY_MU, out=mu)  # eq. (7), floored
+    decay = np.divide(-(creep_coefficient * magnitude / load), mu, out=np.empty(shape))
+    np.exp(decay, out=decay)  # e^-x
+    slope = np.divide(mu_s, mu, out=mu)
+    slope *= creep_coefficient
+    weakening = np.multiply(gamma_s_per_m, speed * load, out=np.empty(shape))  # γ V_x N
+    slope -= weakening
+    slope *= decay
+    slope += weakening
+    slope /= speed
+    return slope if shape else float(slope)
 
 
 def critical_creepage(speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw):

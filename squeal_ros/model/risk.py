@@ -1,0 +1,51 @@
+"""Share of friction draws for which the approximate criterion (eq. 14) finds a mode unstable.
+
+Eq. (14) makes mode i grow when η_i ω_i + Φ_yi² c_yy < 0, so some mode grows exactly when
+c_yy lies below the operating point's instability limit max_i(−η_i ω_i / Φ_yi²): the risk
+of many (μ_s, γ) draws needs c_yy per draw (eq. 12) and one comparison, not growth rates.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .contact import ContactLaw
+from .creep import lateral_damping
+from .wheel import ModalBasis
+
+__all__ = ["instability_limit", "unstable_share"]
+
+_POINTS_PER_BLOCK = 128  # keeps the (points, draws) temporaries in cache
+
+
+def instability_limit(wheel: ModalBasis, phi_y) -> np.ndarray:
+    """c_yy (N s/m) below which at least one mode grows by eq. (14), per row of ``phi_y`` (..., n).
+
+    −inf where no mode moves at the contact (Φ_y = 0 for all).
+    """
+    phi_y = np.asarray(phi_y, dtype=float)
+    with np.errstate(divide="ignore"):
+        limits = np.where(phi_y != 0, -wheel.modal_damping / np.where(phi_y != 0, phi_y, 1.0) ** 2, -np.inf)
+    return limits.max(axis=-1)
+
+
+def unstable_share(wheel: ModalBasis, contact: ContactLaw, alpha_rad, speed_m_s, load_n, lateral_offset_m, mu_s, gamma_s_per_m):
+    """Share (P,) of the draws for which some mode is unstable by eq. (14), per operating point.
+
+    ``alpha_rad``, ``speed_m_s``, ``load_n``, ``lateral_offset_m``: shape (P,) (SI); ``mu_s``
+    and ``gamma_s_per_m`` (s/m): the D draws, shape (P, D) or (1, D) (a measured value
+    replaces the draws with a column of shape (P, 1)). A point's share depends on that
+    point alone, whatever the batch.
+    """
+    alpha, speed, load, offset = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (alpha_rad, speed_m_s, load_n, lateral_offset_m))
+    mu_s, gamma = np.atleast_2d(mu_s), np.atleast_2d(gamma_s_per_m)
+    draws = np.broadcast_shapes(mu_s.shape, gamma.shape)[1]
+    limit = instability_limit(wheel, wheel.amplitudes(offset)[0])
+    share = np.empty(alpha.shape)
+    for start in range(0, alpha.size, _POINTS_PER_BLOCK):
+        block = slice(start, start + _POINTS_PER_BLOCK)
+        c_yy = lateral_damping(
+            alpha[block, None], speed[block, None], load[block, None],
+            mu_s[block] if mu_s.shape[0] > 1 else mu_s, gamma[block] if gamma.shape[0] > 1 else gamma, contact,
+        )
+        share[block] = np.count_nonzero(c_yy < limit[block, None], axis=1) / draws
+    return share
