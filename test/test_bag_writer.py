@@ -17,7 +17,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from squeal_ros.bag import (SUPPORTED_OUTPUT_TYPES, BagError, ResultsWriter, Rosbag2Writer, iter_samples,
                             open_bag)
-from squeal_ros.bag.messages import schema_text
+from squeal_ros.bag.messages import encode, schema_text
 
 F64 = "std_msgs/msg/Float64"
 T0 = 1_700_000_000_000_000_000
@@ -303,3 +303,39 @@ def test_round_trip_through_our_reader_and_mcap(tmp_path, values, texts, chunk):
     assert [m.data for t, *_, m in got if t == "/t"] == texts
     assert [s.value for s in iter_samples(path, {"v": ("/v", F64, "data")})] == values
     assert open_bag(path).topics["/t"].message_count == len(texts)
+
+
+def test_write_rows_gives_the_messages_of_one_write_per_message(tmp_path):
+    rng = np.random.default_rng(2)
+    rows = 700
+    lt = T0 + np.arange(rows) * 1000
+    values = rng.standard_normal(rows)
+    labels = ["", "0L3", "0L10"]
+    pick = rng.integers(0, 3, rows)
+    present = rng.random((2, rows)) < 0.8
+    encoded = [encode("std_msgs/msg/String", label) for label in labels]
+    table = np.array([np.frombuffer(e.ljust(16, b"\0"), np.uint8) for e in encoded])
+    floats = np.frombuffer(b"".join(encode("std_msgs/msg/Float64", float(v)) for v in values), np.uint8).reshape(rows, -1)
+    bulk, one = tmp_path / "bulk.mcap", tmp_path / "one.mcap"
+    for path in (bulk, one):
+        with ResultsWriter(path, chunk_size=4096) as writer:  # many chunks: rows split across them
+            writer.add_topic("/f", "std_msgs/msg/Float64")
+            writer.add_topic("/s", "std_msgs/msg/String")
+            if path == bulk:
+                lengths = np.array([len(e) for e in encoded])[pick]
+                writer.write_rows(lt, [("/f", present[0], floats, None), ("/s", present[1], table[pick], lengths)])
+            else:
+                for k in range(rows):
+                    if present[0, k]:
+                        writer.write("/f", int(lt[k]), float(values[k]))
+                    if present[1, k]:
+                        writer.write("/s", int(lt[k]), labels[pick[k]])
+    def plain(path):
+        return [(topic, log_time, publish_time, message.data) for topic, log_time, publish_time, message in decoded(path, False)]
+
+    expected = plain(one)
+    assert plain(bulk) == expected and len(expected) == present.sum()
+    chunks = [r for r in records(bulk) if isinstance(r, Chunk)]
+    assert len(chunks) > 3 and all(c.message_start_time <= c.message_end_time for c in chunks)
+    assert all(a.message_end_time <= b.message_start_time for a, b in zip(chunks, chunks[1:]))  # rows in order: no overlap
+    check_summary_crc(bulk)

@@ -6,7 +6,7 @@ import pytest
 
 from squeal_ros.model.reference import REFERENCE
 from squeal_ros.monitor import Monitor, Sample, Status
-from squeal_ros.monitor.outputs import diagnostic_status, outputs
+from squeal_ros.monitor.outputs import OUTPUT_TYPES, diagnostic_status, output_columns, outputs
 from squeal_ros.monitor.status import StatusLatch, Thresholds
 from squeal_ros.parameters import ParameterError
 
@@ -292,3 +292,41 @@ def test_outputs_published_for_each_kind_of_assessment(wheel):
     assert keys["rejected.alpha"] == "0" and float(keys["risk"]) == 1.0
     stale_keys = {pair["key"]: pair["value"] for pair in diagnostic_status(stale, "/m", "w")["values"]}
     assert stale_keys["risk"] == "" and len(stale_keys) == len(keys)
+
+
+def as_arrays(monitor, samples):
+    """Samples as the arrays of Monitor.process_arrays."""
+    index = [monitor.inputs.index(sample.name) for sample in samples]
+    return [sample.stamp_s for sample in samples], index, [sample.value for sample in samples]
+
+
+def test_process_arrays_gives_the_assessments_of_process_as_columns(wheel):
+    samples = random_stream(900, seed=6)
+    columns = Monitor(FAST, wheel).process_arrays(*as_arrays(Monitor(FAST, wheel), samples))
+    assessments = Monitor(FAST, wheel).process(samples)
+    assert [columns.row(k) for k in range(len(columns))] == assessments
+    assert np.all(np.diff(columns.trigger) > 0)
+    assert [a.stamp_s for a in assessments] == [max(s.stamp_s for s in samples[: k + 1] if math.isfinite(s.stamp_s)) for k in columns.trigger]
+
+
+def test_output_columns_apply_the_rules_of_outputs(wheel):
+    monitor = Monitor(FAST, wheel)
+    samples = random_stream(900, seed=7)
+    columns = monitor.process_arrays(*as_arrays(monitor, samples))
+    expected = {}
+    for k in range(len(columns)):
+        for topic, content in outputs(columns.row(k)):
+            expected.setdefault(topic, []).append((k, content))
+    got = output_columns(columns)
+    assert set(expected) == set(got)
+    for topic, (published, values) in got.items():
+        rows, values = np.flatnonzero(published), values[published]
+        assert rows.tolist() == [k for k, _ in expected[topic]], topic
+        if topic == "squeal/predicted_mode":
+            values = [wheel.names[i] if i >= 0 else "" for i in values.tolist()]
+        elif topic == "squeal/growth_rates":
+            assert all(content["layout"]["dim"][0]["label"] == ",".join(wheel.names) for _, content in expected[topic])
+            expected[topic] = [(k, content["data"]) for k, content in expected[topic]]
+        assert [v for _, v in expected[topic]] == (values.tolist() if hasattr(values, "tolist") else values), topic
+    assert 0 < got["squeal/growth_rates"][0].sum() < got["squeal/risk"][0].sum() < len(columns)  # stationary and stale rows
+    assert list(got) == list(OUTPUT_TYPES)  # publishing order

@@ -15,9 +15,10 @@ from mcap_ros2.decoder import DecoderFactory
 from squeal_ros import cli
 from squeal_ros.bag import ResultsWriter, Rosbag2Writer
 from squeal_ros.model.reference import REFERENCE
-from squeal_ros.monitor import Monitor, Sample
+from squeal_ros.monitor import Monitor, Sample, Status
 from squeal_ros.offline import replay
-from squeal_ros.monitor.outputs import OUTPUT_TYPES as OUTPUT_TOPICS, text as value_text
+from squeal_ros.monitor.outputs import OUTPUT_TYPES as OUTPUT_TOPICS
+from squeal_ros.offline.table_format import cell_text
 from squeal_ros.offline.replay import add_replay_command, match_topic
 from squeal_ros.parameters import load_params_file
 
@@ -137,8 +138,8 @@ def test_round_trip_through_the_official_mcap_reader(curve, capsys):
     modes = [name.split(".", 1)[1] for name in header if name.startswith("growth_rate_db_s.")]
     rates = by_topic["/squeal/growth_rates"]
     assert rates[0][1].layout.dim[0].label == ",".join(modes) and rates[0][1].layout.dim[0].size == len(modes)
-    assert [list(m.data) for _t, m in rates] == [
-        [float(r[column[f"growth_rate_db_s.{mode}"]]) for mode in modes] for r in rows if r[column["growth_rate_db_s.0L0"]]
+    assert [[cell_text("real", x) for x in m.data] for _t, m in rates] == [
+        [r[column[f"growth_rate_db_s.{mode}"]] for mode in modes] for r in rows if r[column["growth_rate_db_s.0L0"]]
     ]
     unstable = [m.data for _t, m in by_topic["/squeal/predicted_frequency"] if m.data]
     assert unstable and all(abs(f - 1154) < 5 for f in unstable)
@@ -185,6 +186,19 @@ def test_two_replays_write_identical_summaries_and_tables(curve, folder):
     assert oct((again / "curve.summary.json").stat().st_mode & 0o777) != oct(0o600)  # not mkstemp's private mode
 
 
+def csv_text(name, value):
+    """A field of an assessment as the replay's CSV writes it (README: replay outputs)."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, Status):
+        return value.name
+    if isinstance(value, (int, str)):
+        return str(value)
+    return cell_text("fixed", value) if name == "stamp_s" else cell_text("real", value)
+
+
 def live_rows(mcap_path, values, wheel):
     """The assessment rows of Monitor.update fed message by message, read with mcap_ros2 (independent of the replay)."""
     monitor = Monitor(values, wheel)
@@ -202,7 +216,7 @@ def live_rows(mcap_path, values, wheel):
             stamp = header.stamp.sec + 1e-9 * header.stamp.nanosec if header else 1e-9 * message.log_time
             assessment = monitor.update(Sample(stamp, name, values[f"inputs.{name}.scale"] * value))
             if assessment is not None:
-                rows.append([str(message.log_time), *map(value_text, assessment.flat().values())])
+                rows.append([str(message.log_time), *(csv_text(name, value) for name, value in assessment.flat().items())])
     return rows
 
 
@@ -288,8 +302,10 @@ def test_without_the_validation_topic_there_is_no_validation(tmp_path):
 
 
 def test_memory_does_not_grow_with_bag_length(tmp_path, monkeypatch):
-    """Peak Python memory of a replay of 1500 vs 6000 samples, with 64 KiB result chunks (both bags span many)."""
+    """Peak Python memory of a replay of 1500 vs 6000 samples, with 64 KiB result chunks and CSV rows
+    formatted 512 at a time (both bags span many)."""
     monkeypatch.setattr(replay, "ResultsWriter", functools.partial(replay.ResultsWriter, chunk_size=1 << 16))
+    monkeypatch.setattr(replay, "_ROWS_PER_FORMAT", 512)
     config = replay.load_config(str(params_file(tmp_path / "p.yaml", **FLOAT_INPUTS, risk__samples=0)))
 
     def peak(ticks):

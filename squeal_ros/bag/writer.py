@@ -36,6 +36,7 @@ DEFAULT_QOS = [{"history": "unknown", "depth": 0, "reliability": "reliable",
                 "liveliness": "automatic", "liveliness_lease_duration": _INF,
                 "avoid_ros_namespace_conventions": False}]
 _CDR_U32 = struct.unpack("<I", CDR_HEADER)[0]
+_MESSAGE_HEAD = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("lt", "<u8"), ("pt", "<u8")])
 _NO_TIME = 2**63 - 1
 
 
@@ -168,6 +169,52 @@ class ResultsWriter:
         if cols is not None:
             t, lt, pt, vals = cols
             self._append(_records(t.rec_dtype, t.cid, lt, pt, vals))
+
+    def write_rows(self, log_times_ns, messages) -> None:
+        """Write R rows of messages in bulk: row r holds, in the order given, one message of each
+        topic that is present in it, all logged at ``log_times_ns[r]``.
+
+        ``messages``: (topic, present (R,) bool, payloads (R, L) uint8 CDR payloads with their
+        header, lengths (R,) of the payloads' used bytes or None for all L). Rows in log-time
+        order keep every chunk in order (nothing to sort when it is flushed).
+        """
+        lt = np.asarray(log_times_ns, dtype=np.int64).reshape(-1)
+        if len(lt) and lt.min() < 0:
+            raise ValueError("log times must be >= 0 ns")
+        blocks, keeps, sizes = [], [], []
+        for topic, present, payloads, lengths in messages:
+            t = self._topics.get(topic)
+            if t is None:
+                raise BagError(f"topic {topic} is not registered; call add_topic() first")
+            payloads = np.asarray(payloads, dtype=np.uint8)
+            if payloads.shape[:1] != lt.shape:
+                raise ValueError(f"{topic}: payloads must have one row per log time ({len(lt)}), got shape {payloads.shape}")
+            lengths = np.full(len(lt), payloads.shape[1], np.int64) if lengths is None else np.asarray(lengths, np.int64)
+            head = np.empty(len(lt), _MESSAGE_HEAD)
+            head["op"], head["len"], head["ch"], head["seq"], head["lt"], head["pt"] = mc.OP_MESSAGE, 22 + lengths, t.cid, 0, lt, lt
+            blocks += [head.view(np.uint8).reshape(len(lt), -1), payloads]
+            keeps.append(np.asarray(present, bool)[:, None] & (np.arange(_MESSAGE_HEAD.itemsize + payloads.shape[1])
+                                                            < _MESSAGE_HEAD.itemsize + lengths[:, None]))
+            sizes.append(np.where(present, _MESSAGE_HEAD.itemsize + lengths, 0))
+        if not blocks or not len(lt):
+            return
+        data = np.concatenate(blocks, axis=1)[np.concatenate(keeps, axis=1)]
+        sizes = np.stack(sizes, axis=1).reshape(-1)
+        sizes = sizes[sizes > 0]
+        self._append_bytes(data, np.cumsum(sizes) - sizes)
+
+    def _append_bytes(self, data: np.ndarray, offsets: np.ndarray) -> None:
+        """Append whole message records (bytes ``data``, record starts ``offsets``), chunk by chunk."""
+        done = 0
+        while done < len(offsets):
+            room = self._chunk_size - len(self._buf)
+            end = max(done + 1, int(np.searchsorted(offsets, offsets[done] + room, side="left")))
+            stop = offsets[end] if end < len(offsets) else len(data)
+            self._off.frombytes((offsets[done:end] - offsets[done] + len(self._buf)).astype(np.int64).tobytes())
+            self._buf += data[offsets[done]:stop].tobytes()
+            done = end
+            if len(self._buf) >= self._chunk_size:
+                self._flush_chunk()
 
     def write_batches(self, batches: Mapping[str, tuple]) -> None:
         """Write ``{topic: (log_times_ns, values)}`` for several topics, merged in log-time order

@@ -3,10 +3,13 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["InputChannel"]
+import numpy as np
+
+__all__ = ["InputChannel", "as_float"]
 
 
-def _as_float(value) -> float:
+def as_float(value) -> float:
+    """``float(value)``, NaN (an invalid sample) when it has none."""
     try:
         return float(value)
     except (TypeError, ValueError, OverflowError):
@@ -30,21 +33,28 @@ class InputChannel:
         self.rejected = 0  # samples with a non-finite stamp or an invalid value
         self.out_of_order = 0  # samples older than the last one seen
 
-    def offer(self, stamp_s, value, low: float, high: float) -> bool:
-        """Take a sample if it is valid; True when its stamp is in order (time advanced)."""
-        stamp_s, value = _as_float(stamp_s), _as_float(value)
-        if not math.isfinite(stamp_s):
-            self.rejected += 1
-            return False
-        if stamp_s < self.latest_stamp_s:
-            self.out_of_order += 1
-            return False
-        self.latest_stamp_s = stamp_s
-        if math.isfinite(value) and low <= value <= high:
-            self.value, self.stamp_s = value, stamp_s
-        else:
-            self.rejected += 1
-        return True
+    def offer(self, stamps_s: np.ndarray, values: np.ndarray, low: float, high: float) -> tuple[np.ndarray, ...]:
+        """Take samples in arrival order (float arrays: stamp s, SI value).
+
+        Returns boolean arrays, one entry per sample: in order (the stamp is not earlier than
+        any before it), good (kept as the value), rejected, out of order. The state is then
+        that after the last sample.
+        """
+        finite = np.isfinite(stamps_s)
+        latest = np.maximum.accumulate(np.where(finite, stamps_s, -np.inf))
+        previous = np.maximum(np.concatenate(([-np.inf], latest[:-1])), self.latest_stamp_s)
+        in_order = finite & (stamps_s >= previous)
+        good = in_order & np.isfinite(values) & (values >= low) & (values <= high)
+        rejected = ~good & (in_order | ~finite)
+        out_of_order = finite & ~in_order
+        if len(stamps_s):
+            self.latest_stamp_s = max(self.latest_stamp_s, float(latest[-1]))
+            self.rejected += int(np.count_nonzero(rejected))
+            self.out_of_order += int(np.count_nonzero(out_of_order))
+            kept = np.flatnonzero(good)
+            if kept.size:
+                self.value, self.stamp_s = float(values[kept[-1]]), float(stamps_s[kept[-1]])
+        return in_order, good, rejected, out_of_order
 
     def age_s(self, now_s: float) -> float:
         """Age of the last good value at ``now_s`` (s); inf when there is none."""

@@ -1,16 +1,19 @@
 """The squeal monitor: timestamped input samples in, squeal assessments out (no ROS).
 
 One :class:`Monitor` serves the ``squeal_monitor`` node (one sample per message, through
-:meth:`Monitor.update`) and the offline replay (whole streams, through
-:meth:`Monitor.process`, which evaluates the model in vectorised batches). Both run the
-same steps in the same order, so identical samples give identical assessments:
+:meth:`Monitor.update`) and the offline replay (whole streams as arrays, through
+:meth:`Monitor.process_arrays`, which gives :class:`AssessmentColumns`). There is one
+implementation: :meth:`Monitor.update` is :meth:`Monitor.process_arrays` on one sample,
+and every step gives a point's result from that point alone, so identical samples give
+identical assessments, bit for bit, however they are batched:
 
 1. ingest: validate the sample, keep the last good value per input, advance the
    monitor clock (the latest in-order stamp, s) and apply the rate limit;
 2. snapshot: the inputs at that instant, and whether they are stale, the wheel is
    stationary or the operating point is outside the model;
-3. model: the nominal analysis (``analysis.method``) and the risk, the share of the fixed
-   (mu_s, gamma) draws for which at least one mode is unstable (``risk.method``);
+3. model: the nominal analysis (``analysis.method``; coupled eigenvalues by the secular
+   solver) and the risk, the share of the fixed (mu_s, gamma) draws for which at least
+   one mode is unstable (``risk.method``);
 4. status: OK / WARN / ERROR from the risk with hysteresis; at once STALE (stale inputs),
    OK (stationary) or ERROR (outside the model).
 """
@@ -19,27 +22,29 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
-from ..model.reference import OperatingPoint
+from ..model.risk import unstable_share
 from ..model.stability import analyse_batch
 from ..model.wheel import ModalBasis
 from ..parameters import INPUTS, ParameterError, check_consistency, contact_law, defaults, spec, validate
 from ..wheel_file import load_wheel
-from .inputs import InputChannel
+from .inputs import InputChannel, as_float
 from .risk import FrictionDraws, unit_sobol
 from .status import Status, StatusLatch, Thresholds
 
-__all__ = ["Assessment", "Monitor", "Sample"]
+__all__ = ["Assessment", "AssessmentColumns", "Monitor", "Sample"]
 
 # Parameters giving the optional inputs when they have no topic.
 _FALLBACK = {"lateral_offset": "operating.lateral_offset_m", "mu_s": "friction.mu_s", "gamma": "friction.gamma_s_per_m"}
 # The model divides by V_x: speeds below this (m/s) always count as stationary.
 _MIN_MODEL_SPEED_M_S = 1e-3
-# Risk draws evaluated per analyse_batch call in process() (bounds memory).
+# Risk draws per analyse_batch call for risk.method "coupled" (bounds memory).
 _ROWS_PER_BATCH = 1 << 16
+# Assessments per model call in process_arrays (bounds memory).
+_POINTS_PER_CALL = 4096
 
 
 @dataclass(frozen=True)
@@ -87,11 +92,11 @@ class Assessment:
     out_of_order: dict[str, int]  # samples older than the previous one, per input
 
     def flat(self) -> dict[str, Any]:
-        """Every field by name, per-mode and per-input ones as ``growth_rate_db_s.<mode>``, ``rejected.<input>``."""
+        """Every field but the message by name, per-mode and per-input ones as ``growth_rate_db_s.<mode>``, ``rejected.<input>``."""
         flat = {}
         for field in fields(self):
             value = getattr(self, field.name)
-            if field.name == "mode_names":
+            if field.name in ("mode_names", "message"):
                 continue
             if field.name == "growth_rate_db_s":
                 value = dict(zip(self.mode_names, value or (None,) * len(self.mode_names)))
@@ -102,13 +107,125 @@ class Assessment:
         return flat
 
 
-class _Nominal(NamedTuple):
-    """The nominal analysis of one operating point, as the assessment reports it."""
+# What an assessment's inputs allowed (AssessmentColumns.condition).
+MODEL, STALE_INPUTS, STATIONARY, OUTSIDE = range(4)
 
-    alpha_c_rad: float | None
-    growth_rate_db_s: tuple[float, ...]
-    index: int | None  # predicted mode, None when stable
-    predicted_frequency_hz: float | None
+
+# The status each condition imposes (None: the risk decides).
+_IMPOSED = np.array([None, Status.STALE, Status.OK, Status.ERROR], dtype=object)
+
+
+def _friction(inputs: Mapping[str, Any]):
+    """μ_s + γ |V_x α| (eq. 7) of the inputs: the model needs it positive."""
+    return inputs["mu_s"] + inputs["gamma"] * np.abs(inputs["speed"]) * np.abs(inputs["alpha"])
+
+
+def _optional(value: float) -> float | None:
+    return None if math.isnan(value) else value
+
+
+@dataclass(frozen=True)
+class AssessmentColumns:
+    """Assessments as columns, row k being the k-th one (SI; growth rates in dB/s; NaN where None).
+
+    What :meth:`Monitor.process_arrays` gives; :meth:`row` is the :class:`Assessment`.
+    ``trigger`` is the index of the sample that brought each assessment; ``condition`` what
+    its inputs allowed (MODEL, STALE_INPUTS, STATIONARY, OUTSIDE); ``unstable`` is 1, 0 or
+    −1 (None) and ``predicted_index`` −1 when stable. Per-input columns (``rejected``,
+    ``out_of_order``, ``age_s``: the age of each input's last good value, inf when none)
+    follow ``input_names``.
+    """
+
+    mode_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    risk_samples: int
+    stale_timeout_s: float
+    stationary_limit_m_s: float
+    trigger: np.ndarray
+    stamp_s: np.ndarray
+    status: np.ndarray
+    condition: np.ndarray
+    inputs: dict[str, np.ndarray]  # every input of INPUTS by name
+    alpha_c_rad: np.ndarray
+    unstable: np.ndarray
+    risk: np.ndarray
+    predicted_index: np.ndarray
+    predicted_frequency_hz: np.ndarray
+    growth_rate_db_s: np.ndarray  # (A, modes)
+    rejected: np.ndarray  # (A, inputs)
+    out_of_order: np.ndarray
+    age_s: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.stamp_s)
+
+    @property
+    def margin_rad(self) -> np.ndarray:
+        return np.abs(self.inputs["alpha"]) - self.alpha_c_rad
+
+    @property
+    def max_growth_rate_db_s(self) -> np.ndarray:
+        if not self.growth_rate_db_s.shape[1]:
+            return np.full(len(self), np.nan)
+        return self.growth_rate_db_s.max(axis=1)
+
+    def row(self, k: int) -> Assessment:
+        """The k-th assessment."""
+        inputs = {name: _optional(float(column[k])) for name, column in self.inputs.items()}
+        growth = self.growth_rate_db_s[k]
+        modelled = self.condition[k] == MODEL
+        index = int(self.predicted_index[k])
+        alpha_c = _optional(float(self.alpha_c_rad[k]))
+        unstable = int(self.unstable[k])
+        results = dict(
+            alpha_c_rad=alpha_c,
+            margin_rad=abs(inputs["alpha"]) - alpha_c if alpha_c is not None else None,
+            unstable=None if unstable < 0 else bool(unstable),
+            risk=_optional(float(self.risk[k])),
+            predicted_mode=self.mode_names[index] if index >= 0 else None,
+            predicted_frequency_hz=_optional(float(self.predicted_frequency_hz[k])),
+            max_growth_rate_db_s=float(growth.max()) if modelled else None,
+        )
+        counts = (dict(zip(self.input_names, map(int, column[k]))) for column in (self.rejected, self.out_of_order))
+        return Assessment(
+            stamp_s=float(self.stamp_s[k]),
+            status=Status(int(self.status[k])),
+            message=self._message(k, inputs, results),
+            alpha_rad=inputs["alpha"],
+            speed_m_s=inputs["speed"],
+            load_n=inputs["load"],
+            lateral_offset_m=inputs["lateral_offset"],
+            mu_s=inputs["mu_s"],
+            gamma_s_per_m=inputs["gamma"],
+            stationary=bool(self.condition[k] == STATIONARY),
+            risk_samples=self.risk_samples,
+            mode_names=self.mode_names,
+            growth_rate_db_s=tuple(growth.tolist()) if modelled else None,
+            rejected=next(counts),
+            out_of_order=next(counts),
+            **results,
+        )
+
+    def _message(self, k: int, inputs: dict, results: dict) -> str:
+        condition = self.condition[k]
+        if condition == STALE_INPUTS:
+            stale = [
+                f"no valid {name} sample" if math.isinf(age) else f"{name} {age:.3g} s old"
+                for name, age in zip(self.input_names, self.age_s[k].tolist())
+                if age > self.stale_timeout_s
+            ]
+            return f"stale: {'; '.join(stale)} (timeout {self.stale_timeout_s:g} s)"
+        if condition == OUTSIDE:
+            return f"outside the model: friction mu_s + gamma |V_x alpha| = {_friction(inputs):.3g} <= 0"
+        if condition == STATIONARY:
+            return f"stationary: |V_x| = {abs(inputs['speed']):.3g} m/s below {self.stationary_limit_m_s:g} m/s"
+        r = results
+        margin = "no alpha_c (gamma >= 0)" if r["margin_rad"] is None else f"|alpha| - alpha_c = {1e3 * r['margin_rad']:+.2f} mrad"
+        if r["unstable"]:
+            verdict = f"{r['predicted_mode']} unstable at {r['predicted_frequency_hz']:.0f} Hz, {r['max_growth_rate_db_s']:+.3g} dB/s"
+        else:
+            verdict = f"stable, max growth {r['max_growth_rate_db_s']:+.3g} dB/s"
+        return f"risk {r['risk']:.2f}, {margin}, {verdict}"
 
 
 @dataclass(frozen=True)
@@ -118,44 +235,13 @@ class _Settings:
     ranges: dict[str, tuple[float, float]]
     fallback: dict[str, float]
     stale_timeout_s: float
-    stationary_speed_m_s: float
+    stationary_limit_m_s: float
     min_period_s: float
     analysis_method: str
     risk_method: str
     draws: FrictionDraws | None
     thresholds: Thresholds
     hold_s: float
-
-
-@dataclass(frozen=True)
-class _Snapshot:
-    """The inputs at one instant and what they allow."""
-
-    stamp_s: float
-    inputs: dict[str, float | None]
-    stale: str  # why the inputs are stale ("" when fresh)
-    stationary: bool
-    outside: str  # why the operating point is outside the model ("" when inside)
-    rejected: dict[str, int]
-    out_of_order: dict[str, int]
-
-    @property
-    def needs_model(self) -> bool:
-        return not (self.stale or self.stationary or self.outside)
-
-    @property
-    def forced_status(self) -> Status | None:
-        """The status these inputs impose at once (no hysteresis); None when the risk decides."""
-        if self.stale:
-            return Status.STALE
-        if self.outside:
-            return Status.ERROR
-        return Status.OK if self.stationary else None
-
-    @property
-    def operating_point(self) -> OperatingPoint:
-        i = self.inputs
-        return OperatingPoint(i["alpha"], abs(i["speed"]), i["load"], i["mu_s"], i["gamma"], i["lateral_offset"])
 
 
 class Monitor:
@@ -166,9 +252,9 @@ class Monitor:
     ``wheel`` defaults to the ``wheel_file`` parameter. Inputs in use are the required ones
     and the optional ones with a topic. ParameterError on invalid parameters.
 
-    :meth:`update` (one sample) and :meth:`process` (a stream) give assessments;
-    :meth:`current` reads the latest one as of a time without changing the state;
-    :meth:`reconfigure` changes parameters at run time.
+    :meth:`update` (one sample), :meth:`process` (many) and :meth:`process_arrays` (many,
+    as arrays) give assessments; :meth:`current` reads the latest one as of a time without
+    changing the state; :meth:`reconfigure` changes parameters at run time.
     """
 
     def __init__(self, values: Mapping[str, Any] | None = None, wheel: ModalBasis | None = None):
@@ -181,13 +267,14 @@ class Monitor:
         self._channels = {
             name: InputChannel() for name, (*_, required) in INPUTS.items() if required or merged[f"inputs.{name}.topic"]
         }
+        self._index = {name: k for k, name in enumerate(self._channels)}
         self._unit_points = unit_sobol(merged["risk.samples"], merged["risk.seed"])
         self._settings = self._derive(merged)
         self._values = merged
         self._clock_s = -math.inf
         self._last_due_s = -math.inf
         self._latch = StatusLatch()
-        self._last: Assessment | None = None
+        self._last: AssessmentColumns | Assessment | None = None  # materialised when first read
 
     @property
     def values(self) -> dict[str, Any]:
@@ -196,7 +283,7 @@ class Monitor:
 
     @property
     def inputs(self) -> tuple[str, ...]:
-        """Names of the inputs in use."""
+        """Names of the inputs in use (the order of :meth:`process_arrays`' input indices)."""
         return tuple(self._channels)
 
     def reconfigure(self, changes: Mapping[str, Any]) -> None:
@@ -217,175 +304,196 @@ class Monitor:
 
         ValueError when the input is unknown or not in use.
         """
-        if not self._ingest(sample):
+        columns = self.process_arrays(*self._arrays([sample]))
+        if not len(columns):
             return None
-        return self._conclude([self._snapshot(self._clock_s)])[0]
+        self._last = columns.row(0)
+        return self._last
 
     def process(self, samples: Iterable[Sample]) -> list[Assessment]:
-        """Take many samples: exactly the assessments :meth:`update` would give one by one.
+        """Take many samples: exactly the assessments :meth:`update` would give one by one."""
+        columns = self.process_arrays(*self._arrays(list(samples)))
+        return [columns.row(k) for k in range(len(columns))]
 
-        The model runs once per batch of assessments instead of once per assessment.
+    def process_arrays(self, stamps_s, input_index, values) -> AssessmentColumns:
+        """Take samples as arrays in arrival order: stamp (s), input (index into :attr:`inputs`), SI value.
+
+        Gives the assessments :meth:`update` would give sample by sample, as columns.
         """
-        draws = self._settings.draws
-        batch = max(1, _ROWS_PER_BATCH // (draws.count if draws else 1))
-        assessments, pending = [], []
-        for sample in samples:
-            if self._ingest(sample):
-                pending.append(self._snapshot(self._clock_s))
-                if len(pending) == batch:
-                    assessments += self._conclude(pending)
-                    pending = []
-        return assessments + self._conclude(pending)
+        stamps = np.asarray(stamps_s, dtype=float).reshape(-1)
+        index = np.asarray(input_index, dtype=np.intp).reshape(-1)
+        values = np.asarray(values, dtype=float).reshape(-1)
+        if not len(stamps) == len(index) == len(values):
+            raise ValueError(f"{len(stamps)} stamps, {len(index)} input indices and {len(values)} values")
+        if len(index) and not (0 <= index.min() and index.max() < len(self._channels)):
+            raise ValueError(f"input indices must be within [0, {len(self._channels) - 1}] (inputs {', '.join(self._channels)})")
+        clock, good_at, counts = self._ingest(stamps, index, values)
+        due = self._due(clock)
+        good = {name: (np.where(at[due] >= 0, values[at[due]], previous[0]), np.where(at[due] >= 0, stamps[at[due]], previous[1]))
+                for name, (at, previous) in good_at.items()}
+        columns = self._assess(due, clock[due], good, [column[due] for column in counts])
+        if len(columns):
+            self._last = columns
+        return columns
 
-    def current(self, now_s: float) -> Assessment:
+    def current(self, now_s: float) -> Assessment | None:
         """The latest assessment as of ``now_s`` (s): STALE when an input is stale by then.
 
         Read-only (for periodic diagnostics): the state, hysteresis included, is unchanged.
         """
-        snapshot = self._snapshot(now_s)
-        if snapshot.stale:
-            return self._assessment(snapshot, Status.STALE, None, None)
-        return self._last
+        channels = self._channels.values()
+        ages = [channel.age_s(now_s) for channel in channels]
+        if max(ages) <= self._settings.stale_timeout_s:
+            if isinstance(self._last, AssessmentColumns):
+                self._last = self._last.row(len(self._last) - 1)
+            return self._last
+        good = {
+            name: (np.array([math.nan if c.value is None else c.value]), np.array([math.nan if c.stamp_s is None else c.stamp_s]))
+            for name, c in self._channels.items()
+        }
+        counts = [np.array([[c.rejected for c in channels]]), np.array([[c.out_of_order for c in channels]])]
+        return self._assess(np.array([-1]), np.array([float(now_s)]), good, counts, follow=False).row(0)
 
     # -- 1. ingest ------------------------------------------------------------------------
 
-    def _ingest(self, sample: Sample) -> bool:
-        channel = self._channels.get(sample.name)
-        if channel is None:
-            raise ValueError(f"input {sample.name!r} is not in use; inputs in use: {', '.join(self._channels)}")
-        low, high = self._settings.ranges[sample.name]
-        if channel.offer(sample.stamp_s, sample.value, low, high):
-            self._clock_s = max(self._clock_s, channel.latest_stamp_s)
-        if not math.isfinite(self._clock_s) or self._clock_s - self._last_due_s < self._settings.min_period_s:
-            return False
-        self._last_due_s = self._clock_s
-        return True
+    def _arrays(self, samples: list[Sample]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        try:
+            index = [self._index[sample.name] for sample in samples]
+        except KeyError as error:
+            raise ValueError(f"input {error.args[0]!r} is not in use; inputs in use: {', '.join(self._channels)}") from None
+        stamps = [as_float(sample.stamp_s) for sample in samples]
+        return np.array(stamps, dtype=float), np.array(index, dtype=np.intp), np.array([as_float(s.value) for s in samples], dtype=float)
 
-    # -- 2. snapshot ----------------------------------------------------------------------
+    def _ingest(self, stamps, index, values):
+        """Validate the samples per input: the monitor clock after each sample (s); per input the
+        index of its last good sample at or before each one (−1: none yet in these arrays) with
+        the (value, stamp) held before them; the rejected and out-of-order counts after each."""
+        count = len(stamps)
+        in_order = np.zeros(count, dtype=bool)
+        good_at = {}
+        increments = np.zeros((2, count, len(self._channels)), dtype=np.int64)
+        for k, (name, channel) in enumerate(self._channels.items()):
+            mine = np.flatnonzero(index == k)
+            previous = (math.nan if channel.value is None else channel.value, math.nan if channel.stamp_s is None else channel.stamp_s)
+            base = (channel.rejected, channel.out_of_order)
+            ordered, good, rejected, out_of_order = channel.offer(stamps[mine], values[mine], *self._settings.ranges[name])
+            in_order[mine] = ordered
+            increments[0, mine, k], increments[1, mine, k] = rejected, out_of_order
+            increments[0, 0, k] += base[0]
+            increments[1, 0, k] += base[1]
+            at = np.full(count, -1, dtype=np.intp)
+            at[mine[good]] = mine[good]
+            good_at[name] = (np.maximum.accumulate(at), previous)
+        clock = np.maximum(np.maximum.accumulate(np.where(in_order, stamps, -np.inf)), self._clock_s)
+        if count:
+            self._clock_s = float(clock[-1])
+        return clock, good_at, np.cumsum(increments, axis=1)
 
-    def _snapshot(self, now_s: float) -> _Snapshot:
+    def _due(self, clock: np.ndarray) -> np.ndarray:
+        """Indices of the samples that bring an assessment: a finite clock at least
+        ``min_period_s`` after the previous assessment's."""
+        period = self._settings.min_period_s
+        start = int(np.searchsorted(clock, -np.inf, side="right"))  # the clock is finite from here on
+        if period == 0.0:
+            due = np.arange(start, len(clock))
+        else:
+            chosen, last = [], self._last_due_s
+            k = start
+            while k < len(clock):
+                j = max(k, int(np.searchsorted(clock, last + period, side="left")))
+                while j > k and clock[j - 1] - last >= period:
+                    j -= 1
+                while j < len(clock) and not clock[j] - last >= period:
+                    j += 1
+                if j == len(clock):
+                    break
+                chosen.append(j)
+                last, k = float(clock[j]), j + 1
+            due = np.array(chosen, dtype=np.intp)
+        if len(due):
+            self._last_due_s = float(clock[due[-1]])
+        return due
+
+    # -- 2. snapshot, 3. model, 4. status -------------------------------------------------
+
+    def _assess(self, trigger, now, good, counts, follow: bool = True) -> AssessmentColumns:
+        """Assessments at monitor times ``now`` (A,) from the inputs' last good (values, stamps)."""
         s = self._settings
-        inputs = {name: (self._channels[name].value if name in self._channels else s.fallback[name]) for name in INPUTS}
-        counts = (
-            {name: channel.rejected for name, channel in self._channels.items()},
-            {name: channel.out_of_order for name, channel in self._channels.items()},
+        count = len(now)
+        inputs = {name: good[name][0] if name in good else np.full(count, s.fallback[name]) for name in INPUTS}
+        ages = np.stack([now - good[name][1] for name in self._channels], axis=1) if count else np.empty((0, len(self._channels)))
+        ages = np.where(np.isnan(ages), np.inf, ages)
+        stale = np.any(ages > s.stale_timeout_s, axis=1)
+        speed = np.abs(inputs["speed"])
+        with np.errstate(invalid="ignore"):
+            stationary = ~stale & (speed < s.stationary_limit_m_s)
+            outside = ~stale & ~stationary & ~(_friction(inputs) > 0)
+        condition = np.select([stale, stationary, outside], [STALE_INPUTS, STATIONARY, OUTSIDE], MODEL).astype(np.int8)
+        n = self.wheel.size
+        alpha_c = np.full(count, np.nan)
+        risk = np.where(condition == STATIONARY, 0.0, np.nan)
+        unstable = np.where(condition == STATIONARY, 0, -1).astype(np.int8)
+        predicted = np.full(count, -1, dtype=np.int16)
+        frequency = np.full(count, np.nan)
+        growth = np.full((count, n), np.nan)
+        rows = np.flatnonzero(condition == MODEL)
+        for start in range(0, len(rows), _POINTS_PER_CALL):
+            part = rows[start:start + _POINTS_PER_CALL]
+            point = [inputs[name][part] for name in ("alpha", "speed", "load", "mu_s", "gamma", "lateral_offset")]
+            point[1] = np.abs(point[1])
+            batch = analyse_batch(self.wheel, self._contact, *point, s.analysis_method, solver="secular")
+            alpha_c[part] = batch.alpha_c_rad
+            growth[part] = batch.growth_rate_db_s
+            index = batch.predicted_index
+            predicted[part] = index
+            unstable[part] = index >= 0
+            frequency[part] = np.where(index >= 0, batch.frequency_hz[np.arange(len(part)), index], np.nan)
+            risk[part] = self._risk(point) if s.draws else (index >= 0)
+        if follow:
+            forced = _IMPOSED[condition].tolist()
+            statuses = self._latch.run(forced, risk.tolist(), now.tolist(), s.thresholds, s.hold_s)
+        else:
+            statuses = [Status.STALE] * count
+        return AssessmentColumns(
+            mode_names=self.wheel.names,
+            input_names=self.inputs,
+            risk_samples=s.draws.count if s.draws else 0,
+            stale_timeout_s=s.stale_timeout_s,
+            stationary_limit_m_s=s.stationary_limit_m_s,
+            trigger=np.asarray(trigger, dtype=np.intp),
+            stamp_s=now,
+            status=np.array(statuses, dtype=np.int8),
+            condition=condition,
+            inputs=inputs,
+            alpha_c_rad=alpha_c,
+            unstable=unstable,
+            risk=risk,
+            predicted_index=predicted,
+            predicted_frequency_hz=frequency,
+            growth_rate_db_s=growth,
+            rejected=counts[0],
+            out_of_order=counts[1],
+            age_s=ages,
         )
-        stale = []
-        for name, channel in self._channels.items():
-            age = channel.age_s(now_s)
-            if age > s.stale_timeout_s:
-                stale.append(f"no valid {name} sample" if math.isinf(age) else f"{name} {age:.3g} s old")
-        if stale:
-            return _Snapshot(now_s, inputs, "; ".join(stale) + f" (timeout {s.stale_timeout_s:g} s)", False, "", *counts)
-        speed = abs(inputs["speed"])
-        stationary = speed < max(s.stationary_speed_m_s, _MIN_MODEL_SPEED_M_S)
-        friction = inputs["mu_s"] + inputs["gamma"] * speed * abs(inputs["alpha"])
-        outside = "" if stationary or friction > 0 else f"friction mu_s + gamma |V_x alpha| = {friction:.3g} <= 0"
-        return _Snapshot(now_s, inputs, "", stationary, outside, *counts)
 
-    # -- 3. model -------------------------------------------------------------------------
-
-    def _analyse(self, snapshots: list[_Snapshot]) -> list[tuple[_Nominal, float] | None]:
-        """(nominal result, risk) per snapshot that needs the model, else None.
-
-        One call of the batch API for all the snapshots, live (one) and offline (many) alike,
-        with the dense solver: its result for a point does not depend on the others.
-        """
-        s = self._settings
-        todo = [snapshot.operating_point for snapshot in snapshots if snapshot.needs_model]
-        if not todo:
-            return [None] * len(snapshots)
-        columns = np.array([(p.alpha_rad, p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, p.lateral_offset_m) for p in todo]).T
-        batch = analyse_batch(self.wheel, self._contact, *columns, s.analysis_method, solver="dense")
-        alpha_c = [None if math.isnan(a) else a for a in batch.alpha_c_rad.tolist()]
-        growth = batch.growth_rate_db_s.tolist()
-        frequency = batch.frequency_hz.tolist()
-        index = batch.predicted_index.tolist()
-        nominal = [
-            _Nominal(alpha_c[k], tuple(growth[k]), None if index[k] < 0 else index[k], frequency[k][index[k]] if index[k] >= 0 else None)
-            for k in range(len(todo))
-        ]
-        risks = self._risks(todo) if s.draws else [float(n.index is not None) for n in nominal]
-        results = iter(zip(nominal, risks))
-        return [next(results) if snapshot.needs_model else None for snapshot in snapshots]
-
-    def _risks(self, points: list[OperatingPoint]) -> list[float]:
+    def _risk(self, point: list[np.ndarray]) -> np.ndarray:
         """Share of the draws with an unstable mode, per point; measured mu_s/gamma replace their draws."""
         draws = self._settings.draws
-        rows = [(p.alpha_rad, p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, p.lateral_offset_m) for p in points]
-        alpha, speed, load, mu, gamma, offset = np.repeat(np.array(rows), draws.count, axis=0).T
-        if "mu_s" not in self._channels:
-            mu = np.tile(draws.mu_s, len(points))
-        if "gamma" not in self._channels:
-            gamma = np.tile(draws.gamma_s_per_m, len(points))
-        batch = analyse_batch(self.wheel, self._contact, alpha, speed, load, mu, gamma, offset, self._settings.risk_method)
-        return (np.count_nonzero(batch.unstable.reshape(len(points), draws.count), axis=1) / draws.count).tolist()
-
-    # -- 4. status ------------------------------------------------------------------------
-
-    def _conclude(self, snapshots: list[_Snapshot]) -> list[Assessment]:
-        s = self._settings
-        assessments = []
-        for snapshot, result in zip(snapshots, self._analyse(snapshots)):
-            nominal, risk = result or (None, 0.0 if snapshot.stationary else None)
-            forced = snapshot.forced_status
-            if forced is None:
-                status = self._latch.follow(risk, snapshot.stamp_s, s.thresholds, s.hold_s)
-            else:
-                status = self._latch.force(forced, snapshot.stamp_s)
-            assessments.append(self._assessment(snapshot, status, nominal, risk))
-        if assessments:
-            self._last = assessments[-1]
-        return assessments
-
-    def _assessment(self, snapshot: _Snapshot, status: Status, nominal: _Nominal | None, risk: float | None):
-        inputs = snapshot.inputs
-        alpha_c = nominal.alpha_c_rad if nominal else None
-        growth = nominal.growth_rate_db_s if nominal else None
-        index = nominal.index if nominal else None
-        results = dict(
-            alpha_c_rad=alpha_c,
-            margin_rad=abs(inputs["alpha"]) - alpha_c if alpha_c is not None else None,
-            unstable=index is not None if nominal else (False if snapshot.stationary else None),
-            risk=risk,
-            predicted_mode=self.wheel.names[index] if index is not None else None,
-            predicted_frequency_hz=nominal.predicted_frequency_hz if nominal else None,
-            max_growth_rate_db_s=max(growth) if growth else None,
-        )
-        return Assessment(
-            stamp_s=snapshot.stamp_s,
-            status=status,
-            message=self._message(snapshot, results),
-            alpha_rad=inputs["alpha"],
-            speed_m_s=inputs["speed"],
-            load_n=inputs["load"],
-            lateral_offset_m=inputs["lateral_offset"],
-            mu_s=inputs["mu_s"],
-            gamma_s_per_m=inputs["gamma"],
-            stationary=snapshot.stationary,
-            risk_samples=self._settings.draws.count if self._settings.draws else 0,
-            mode_names=self.wheel.names,
-            growth_rate_db_s=growth,
-            rejected=snapshot.rejected,
-            out_of_order=snapshot.out_of_order,
-            **results,
-        )
-
-    def _message(self, snapshot: _Snapshot, results: dict[str, Any]) -> str:
-        if snapshot.stale:
-            return f"stale: {snapshot.stale}"
-        if snapshot.outside:
-            return f"outside the model: {snapshot.outside}"
-        if snapshot.stationary:
-            limit = max(self._settings.stationary_speed_m_s, _MIN_MODEL_SPEED_M_S)
-            return f"stationary: |V_x| = {abs(snapshot.inputs['speed']):.3g} m/s below {limit:g} m/s"
-        r = results
-        margin = "no alpha_c (gamma >= 0)" if r["margin_rad"] is None else f"|alpha| - alpha_c = {1e3 * r['margin_rad']:+.2f} mrad"
-        if r["unstable"]:
-            verdict = f"{r['predicted_mode']} unstable at {r['predicted_frequency_hz']:.0f} Hz, {r['max_growth_rate_db_s']:+.3g} dB/s"
-        else:
-            verdict = f"stable, max growth {r['max_growth_rate_db_s']:+.3g} dB/s"
-        return f"risk {r['risk']:.2f}, {margin}, {verdict}"
+        alpha, speed, load, mu, gamma, offset = point
+        mu = mu[:, None] if "mu_s" in self._channels else draws.mu_s[None, :]
+        gamma = gamma[:, None] if "gamma" in self._channels else draws.gamma_s_per_m[None, :]
+        if self._settings.risk_method == "approximate":
+            return unstable_share(self.wheel, self._contact, alpha, speed, load, offset, mu, gamma)
+        shape = (len(alpha), draws.count)
+        columns = [np.broadcast_to(v[:, None], shape) for v in (alpha, speed, load, offset)]
+        columns += [np.broadcast_to(mu, shape), np.broadcast_to(gamma, shape)]
+        alpha, speed, load, offset, mu, gamma = (c.reshape(-1) for c in columns)
+        unstable = np.empty(alpha.size, dtype=bool)
+        for start in range(0, alpha.size, _ROWS_PER_BATCH):
+            part = slice(start, start + _ROWS_PER_BATCH)
+            batch = analyse_batch(self.wheel, self._contact, alpha[part], speed[part], load[part], mu[part], gamma[part], offset[part], "coupled")
+            unstable[part] = batch.unstable
+        return np.count_nonzero(unstable.reshape(shape), axis=1) / draws.count
 
     # -- parameters -----------------------------------------------------------------------
 
@@ -403,7 +511,7 @@ class Monitor:
             ranges=ranges,
             fallback={name: values[parameter] for name, parameter in _FALLBACK.items()},
             stale_timeout_s=values["monitor.stale_timeout_s"],
-            stationary_speed_m_s=values["monitor.stationary_speed_m_s"],
+            stationary_limit_m_s=max(values["monitor.stationary_speed_m_s"], _MIN_MODEL_SPEED_M_S),
             min_period_s=1.0 / rate if rate > 0 else 0.0,
             analysis_method=values["analysis.method"],
             risk_method=values["risk.method"],

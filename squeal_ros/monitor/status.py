@@ -38,9 +38,10 @@ class Thresholds:
 class StatusLatch:
     """The current status and when it was entered (s, monitor time).
 
-    Risk-driven changes (:meth:`follow`) wait until the status has been held ``hold_s``,
-    except the first one after STALE; statuses the inputs impose (:meth:`force`: STALE,
-    OK when stationary, ERROR outside the model) apply at once.
+    Risk-driven changes wait until the status has been held ``hold_s``, except the first
+    one after STALE; statuses the inputs impose (STALE, OK when stationary, ERROR outside
+    the model) apply at once. :meth:`run` takes a whole sequence (one implementation for
+    the live monitor, one assessment at a time, and the replay, many at once).
     """
 
     __slots__ = ("status", "since_s")
@@ -49,13 +50,28 @@ class StatusLatch:
         self.status = Status.STALE
         self.since_s = -math.inf
 
+    def run(self, forced, risks, stamps_s, thresholds: Thresholds, hold_s: float) -> list[Status]:
+        """Statuses of a sequence of assessments, in order.
+
+        ``forced``: the imposed status or None per assessment; ``risks``: the risk where
+        none is imposed; ``stamps_s``: the monitor time of each (s).
+        """
+        status, since, level = self.status, self.since_s, thresholds and thresholds.level
+        statuses = []
+        for imposed, risk, now in zip(forced, risks, stamps_s):
+            if imposed is not None:
+                if imposed is not status:
+                    status, since = imposed, now
+            else:
+                target = level(status, risk)
+                if target is not status and (status is Status.STALE or now - since >= hold_s):
+                    status, since = target, now
+            statuses.append(status)
+        self.status, self.since_s = status, since
+        return statuses
+
     def force(self, status: Status, now_s: float) -> Status:
-        if status is not self.status:
-            self.status, self.since_s = status, now_s
-        return self.status
+        return self.run([status], [None], [now_s], None, 0.0)[0]
 
     def follow(self, risk: float, now_s: float, thresholds: Thresholds, hold_s: float) -> Status:
-        target = thresholds.level(self.status, risk)
-        if target is not self.status and (self.status is Status.STALE or now_s - self.since_s >= hold_s):
-            self.status, self.since_s = target, now_s
-        return self.status
+        return self.run([None], [risk], [now_s], thresholds, hold_s)[0]

@@ -28,8 +28,9 @@ a path of an input), ``<name>`` being the bag directory's name or the .mcap file
   (:func:`diagnostic_array`) every ``diagnostics.period_s`` of log time from the first input
   message on, reflecting every input message logged until then (the node's timer).
 * ``<name>.assessments.csv``: one row per assessment with a header: ``log_time_ns``, then the
-  fields of :meth:`Assessment.flat` (stamps in s, SI units; empty for None, booleans as
-  true/false, the status by name).
+  fields of :meth:`Assessment.flat` (every field but the message, which /diagnostics carries):
+  ``stamp_s`` as ``%.9f`` (s), other reals as ``%.12g`` (SI units), integers, booleans as
+  true/false, the status and mode by name, empty for None (:mod:`.table_format`).
 * ``<name>.summary.json``: bag (as given), complete, error (null or why the bag is incomplete),
   duration_s (log time of the first to the last input sample), samples / rejected /
   out_of_order per input (messages read; the monitor's counts), assessments,
@@ -55,7 +56,6 @@ is replayed and its outputs are written with ``"complete": false`` and the reaso
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -71,14 +71,16 @@ import numpy as np
 from .. import parameters as params
 from ..bag import (NO_STAMP, BagCorruptError, BagEmptyError, BagError, BagInfo, ResultsWriter, SampleBatch, iter_sample_batches,
                    open_bag, validate_field_path)
-from ..bag.messages import normalize_type
+from ..bag.messages import CDR_HEADER, encode, normalize_type
 from ..bag.writer import apply_default_mode
 from ..cli import UsageError
 from ..model.wheel import ModalBasis
-from ..monitor import Assessment, Monitor, Sample, Status
-from ..monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diagnostic_status, outputs, text
+from ..monitor import Assessment, AssessmentColumns, Monitor, Status
+from ..monitor.monitor import STATIONARY
+from ..monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diagnostic_status, growth_rates_layout, output_columns
 from ..progress import ProgressBar
 from ..wheel_file import WheelFileError
+from .table_format import Column, boolean, category, fixed, format_rows, integer, real
 from .validation import DEFAULT_TOLERANCE_S, EpisodeTracker, confusion_counts, match_episodes, rates
 
 __all__ = [
@@ -108,7 +110,8 @@ VALIDATION_TYPES = ("std_msgs/msg/Bool", "std_msgs/msg/Float64", "std_msgs/msg/F
 NODE_NAME = "/squeal_monitor"  # fully qualified name of the node in the root namespace
 OUTPUT_SUFFIXES = RESULTS, TABLE, SUMMARY = (".results.mcap", ".assessments.csv", ".summary.json")
 _ALARM = (Status.WARN, Status.ERROR)
-_SAMPLES_PER_CALL = 1024  # samples per Monitor.process call (bounds the assessments held at once)
+_ROWS_PER_FORMAT = 1 << 14  # CSV rows formatted per call
+_FLOAT64_PAYLOAD = np.dtype([("cdr", "V4"), ("data", "<f8")])  # std_msgs/msg/Float64 in CDR
 
 
 def diagnostic_array(assessment: Assessment, stamp_ns: int, hardware_id: str, node_name: str = NODE_NAME) -> dict:
@@ -276,28 +279,16 @@ def sample_stamps_s(batch: SampleBatch) -> np.ndarray:
     return np.where(batch.stamp_ns != NO_STAMP, header, 1e-9 * batch.log_time_ns.astype(np.float64))
 
 
-def _triggers(stamps_s: np.ndarray, clock_s: float, assessments: Sequence[Assessment]) -> np.ndarray:
-    """Index of the sample that brought each assessment, from the monitor clock (the latest stamp so far).
-
-    An assessment's stamp is the clock after its sample; samples are assessed in order, at most
-    once each, so each one comes from the first later sample at which the clock has its stamp.
-    """
-    clock = np.maximum(np.maximum.accumulate(stamps_s), clock_s)
-    stamps = np.array([a.stamp_s for a in assessments])
-    order = np.arange(len(stamps))
-    index = np.maximum.accumulate(np.maximum(np.searchsorted(clock, stamps, side="left") - order, 0)) + order
-    if len(index) and (index[-1] >= len(clock) or not np.array_equal(clock[index], stamps)):
-        raise RuntimeError("assessment stamps do not follow the monitor clock: Monitor semantics changed")
-    return index
-
-
 class AtomicText:
-    """A text file written under a temporary name beside ``path`` and renamed onto it by :meth:`commit`."""
+    """A file written under a temporary name beside ``path`` and renamed onto it by :meth:`commit`.
 
-    def __init__(self, path: Path):
+    ``file`` takes text (UTF-8), or bytes when ``binary``.
+    """
+
+    def __init__(self, path: Path, binary: bool = False):
         self.path = path
         descriptor, self._temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        self.file = os.fdopen(descriptor, "w", encoding="utf-8", newline="")
+        self.file = os.fdopen(descriptor, "wb") if binary else os.fdopen(descriptor, "w", encoding="utf-8", newline="")
 
     def commit(self) -> None:
         self.file.flush()
@@ -310,6 +301,25 @@ class AtomicText:
         self.file.close()
         if os.path.exists(self._temporary):
             os.remove(self._temporary)
+
+
+def table_columns(columns: AssessmentColumns, log_ns: np.ndarray) -> list:
+    """The CSV columns of assessments in the order of the header: log_time_ns, then :meth:`Assessment.flat`."""
+    c = columns
+    table = [integer(log_ns), fixed(c.stamp_s), category(c.status, [status.name for status in Status])]
+    table += [real(c.inputs[name]) for name in ("alpha", "speed", "load", "lateral_offset", "mu_s", "gamma")]
+    table += [boolean((c.condition == STATIONARY).astype(np.int8)), real(c.alpha_c_rad), real(c.margin_rad), boolean(c.unstable),
+              real(c.risk), integer(np.full(len(c), c.risk_samples)), category(c.predicted_index, c.mode_names),
+              real(c.predicted_frequency_hz), real(c.max_growth_rate_db_s)]
+    table += [real(c.growth_rate_db_s[:, mode]) for mode in range(len(c.mode_names))]
+    table += [integer(counts[:, k]) for counts in (c.rejected, c.out_of_order) for k in range(len(c.input_names))]
+    return table
+
+
+def _payload_prefix(type_name: str, template: dict, tail_bytes: int) -> np.ndarray:
+    """The CDR bytes of a message before its last ``tail_bytes`` (the part that varies)."""
+    payload = encode(type_name, template)
+    return np.frombuffer(payload[:len(payload) - tail_bytes], np.uint8)
 
 
 class _Replay:
@@ -329,18 +339,25 @@ class _Replay:
         self.first_log_ns: int | None = None
         self.last_log_ns: int | None = None
         self.assessments = 0
-        self.last: Assessment | None = None
+        self.last: AssessmentColumns | None = None
+        self.pending: list[list[Column]] = []  # CSV columns not yet formatted
+        self.pending_rows = 0
+        labels = [encode("std_msgs/msg/String", name) for name in ("", *config.wheel.names)]  # "" when stable
+        self.mode_lengths = np.array([len(label) for label in labels])
+        self.mode_payloads = np.array([np.frombuffer(label.ljust(self.mode_lengths.max(), b"\0"), np.uint8) for label in labels])
+        self.rates_prefix = _payload_prefix("std_msgs/msg/Float64MultiArray",
+                                            {"layout": growth_rates_layout(config.wheel.names), "data": [0.0] * config.wheel.size},
+                                            8 * config.wheel.size)
         self.alarms = EpisodeTracker()
         self.details: list[list] = []  # per episode: [peak risk, (max growth dB/s, mode, frequency Hz) at the largest growth]
         self.counts = dict.fromkeys(("tp", "fp", "fn", "tn"), 0)
         self.results, self.table = ResultsWriter(plan.output(folder, RESULTS)), None
         try:
-            self.table = AtomicText(plan.output(folder, TABLE))
+            self.table = AtomicText(plan.output(folder, TABLE), binary=True)
             for topic, type_name in OUTPUT_TYPES.items():
                 self.results.add_topic("/" + topic, type_name)
             self.results.add_topic(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray")
-            self.rows = csv.writer(self.table.file, lineterminator="\n")
-            self.rows.writerow(["log_time_ns", *self.monitor.current(0.0).flat()])
+            self.table.file.write((",".join(["log_time_ns", *self.monitor.current(0.0).flat()]) + "\n").encode())
         except BaseException:
             self.abort()
             raise
@@ -361,13 +378,12 @@ class _Replay:
         self.last_log_ns = int(log_ns[-1])
         stamps = sample_stamps_s(batch)
         values = self.scales[batch.input_index] * batch.value
-        names = np.array(self.names, dtype=object)[batch.input_index]
         start = 0
         while (cut := int(np.searchsorted(log_ns, self.next_tick_ns, side="right"))) < len(log_ns):
-            self._assess(log_ns[start:cut], stamps[start:cut], names[start:cut], values[start:cut])
+            self._assess(log_ns[start:cut], stamps[start:cut], batch.input_index[start:cut], values[start:cut])
             self._diagnostics()
             start = cut
-        self._assess(log_ns[start:], stamps[start:], names[start:], values[start:])
+        self._assess(log_ns[start:], stamps[start:], batch.input_index[start:], values[start:])
 
     def _diagnostics(self) -> None:
         """The /diagnostics message of the next tick (log time), then the tick after it."""
@@ -376,42 +392,68 @@ class _Replay:
         self.results.write(DIAGNOSTICS_TOPIC, now_ns, message)
         self.next_tick_ns += self.period_ns
 
-    def _assess(self, log_ns, stamps, names, values) -> None:
-        for start in range(0, len(stamps), _SAMPLES_PER_CALL):
-            part = slice(start, start + _SAMPLES_PER_CALL)
-            samples = list(map(Sample, stamps[part].tolist(), names[part].tolist(), values[part].tolist()))
-            assessments = self.monitor.process(samples)
-            brought_by = _triggers(stamps[part], self.clock_s, assessments)
-            self.clock_s = max(self.clock_s, float(stamps[part].max()))
-            if assessments:
-                self._record(assessments, log_ns[part][brought_by])
+    def _assess(self, log_ns, stamps, input_index, values) -> None:
+        columns = self.monitor.process_arrays(stamps, input_index, values)
+        if len(columns):
+            self._record(columns, log_ns[columns.trigger])
 
-    def _record(self, assessments: list[Assessment], log_ns: np.ndarray) -> None:
-        write, row = self.results.write, self.rows.writerow
-        for assessment, log_time_ns in zip(assessments, log_ns.tolist()):
-            for topic, content in outputs(assessment):
-                write("/" + topic, log_time_ns, content)
-            row([log_time_ns, *map(text, assessment.flat().values())])
-        stamps = np.array([a.stamp_s for a in assessments])
-        alarm = np.array([a.risk is not None and a.status in _ALARM for a in assessments], dtype=bool)
-        for assessment, episode in zip(assessments, self.alarms.add(stamps, alarm).tolist()):
-            if episode >= 0:
-                self._note(episode, assessment)
+    def _record(self, columns: AssessmentColumns, log_ns: np.ndarray) -> None:
+        self._publish(columns, log_ns)
+        self._tabulate(table_columns(columns, log_ns))
+        alarm = ~np.isnan(columns.risk) & np.isin(columns.status, _ALARM)
+        episodes = self.alarms.add(columns.stamp_s, alarm)
+        self._note(columns, episodes)
         if self.observed is not None:
-            for key, count in confusion_counts(alarm, self.observed.state_at(stamps)).items():
+            for key, count in confusion_counts(alarm, self.observed.state_at(columns.stamp_s)).items():
                 self.counts[key] += count
-        self.assessments += len(assessments)
-        self.last = assessments[-1]
+        self.assessments += len(columns)
+        self.last = columns
 
-    def _note(self, episode: int, assessment: Assessment) -> None:
-        """Fold an assessment into its episode's peak risk and the prediction at its largest growth rate."""
-        peak = (assessment.max_growth_rate_db_s, assessment.predicted_mode, assessment.predicted_frequency_hz)
-        if episode == len(self.details):
-            self.details.append([assessment.risk, peak])
-        detail = self.details[episode]
-        detail[0] = max(detail[0], assessment.risk)
-        if peak[0] > detail[1][0]:
-            detail[1] = peak
+    def _tabulate(self, table: list[Column] | None = None) -> None:
+        """CSV rows, formatted a few thousand at a time (the formatting costs per call as well as per row)."""
+        if table is not None:
+            self.pending.append(table)
+            self.pending_rows += len(table[0])
+        if self.pending and (table is None or self.pending_rows >= _ROWS_PER_FORMAT):
+            joined = [Column(first.kind, np.concatenate([part[k].values for part in self.pending]), first.name, **first.options)
+                      for k, first in enumerate(self.pending[0])]
+            self.table.file.write(format_rows(joined))
+            self.pending, self.pending_rows = [], 0
+
+    def _publish(self, columns: AssessmentColumns, log_ns: np.ndarray) -> None:
+        """The node's output topics (the rules of output_columns), in bulk and in publishing order."""
+        messages = []
+        for topic, (published, contents) in output_columns(columns).items():
+            lengths = None
+            if topic == "squeal/predicted_mode":
+                lengths = self.mode_lengths[contents + 1]
+                payloads = self.mode_payloads[contents + 1]
+            elif topic == "squeal/growth_rates":
+                data = np.ascontiguousarray(contents, dtype="<f8").view(np.uint8)
+                payloads = np.concatenate([np.broadcast_to(self.rates_prefix, (len(data), self.rates_prefix.size)), data], axis=1)
+            else:
+                payloads = np.empty(len(contents), _FLOAT64_PAYLOAD)
+                payloads["cdr"], payloads["data"] = CDR_HEADER, contents
+                payloads = payloads.view(np.uint8).reshape(len(contents), -1)
+            messages.append(("/" + topic, published, payloads, lengths))
+        self.results.write_rows(log_ns, messages)
+
+    def _note(self, columns: AssessmentColumns, episodes: np.ndarray) -> None:
+        """Fold the assessments of each episode into its peak risk and the prediction at its largest growth rate."""
+        growth = columns.max_growth_rate_db_s
+        for episode in np.unique(episodes[episodes >= 0]).tolist():
+            rows = np.flatnonzero(episodes == episode)
+            top = rows[np.argmax(growth[rows])]
+            index = int(columns.predicted_index[top])
+            peak = (float(growth[top]), columns.mode_names[index] if index >= 0 else None,
+                    None if index < 0 else float(columns.predicted_frequency_hz[top]))
+            risk = float(columns.risk[rows].max())
+            if episode == len(self.details):
+                self.details.append([risk, peak])
+            detail = self.details[episode]
+            detail[0] = max(detail[0], risk)
+            if peak[0] > detail[1][0]:
+                detail[1] = peak
 
     def finish(self, error: str | None) -> dict:
         """Emit the remaining diagnostics, write every file and return the summary."""
@@ -420,6 +462,7 @@ class _Replay:
         summary = self.summary(error)
         document = AtomicText(self.plan.output(self.folder, SUMMARY))
         try:
+            self._tabulate()
             document.file.write(json.dumps(summary, indent=2, allow_nan=False) + "\n")
             self.results.close()
             self.table.commit()
@@ -441,8 +484,8 @@ class _Replay:
             "error": error,
             "duration_s": None if self.first_log_ns is None else 1e-9 * (self.last_log_ns - self.first_log_ns),
             "samples": self.samples,
-            "rejected": dict(self.last.rejected) if self.last else zeros,
-            "out_of_order": dict(self.last.out_of_order) if self.last else zeros,
+            "rejected": self._last_counts(self.last.rejected) if self.last else zeros,
+            "out_of_order": self._last_counts(self.last.out_of_order) if self.last else zeros,
             "assessments": self.assessments,
             "time_at_risk_fraction": at_risk / covered if covered > 0 else None,
             "episodes": [
@@ -458,6 +501,9 @@ class _Replay:
             ],
             "validation": None if self.observed is None else self._validation(episodes),
         }
+
+    def _last_counts(self, counts: np.ndarray) -> dict[str, int]:
+        return dict(zip(self.last.input_names, map(int, counts[-1])))
 
     def _validation(self, predicted) -> dict:
         observed = self.observed

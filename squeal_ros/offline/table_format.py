@@ -1,0 +1,660 @@
+"""Vectorised CSV text for large numeric tables: numpy only, no Python loop over the values.
+
+:func:`format_rows` joins equal-length columns into CSV rows: fields separated by ``,``, every
+row ended by ``\\n`` (the last one too), ``b""`` for zero rows. A column is made by one of the
+constructors below, and each field is written exactly by the rule of its kind:
+
+* :func:`integer`: decimal digits, ``-`` for negatives, no leading zeros; the whole int64 range
+  (``INT64_MIN`` included) and, for uint64 arrays, the whole uint64 range.
+* :func:`real`: byte-identical to Python's ``'%.{digits}g' % x`` for every float64
+  (1 <= digits <= 15, default 12): the exact binary value correctly rounded (half to even) to
+  ``digits`` significant digits, trailing zeros and a bare ``.`` dropped; positional when the
+  decimal exponent E of the rounded value has ``-4 <= E < digits`` (``0.0001``, ``123456789012``),
+  else ``d.ddde-05`` / ``d.ddde+12`` (two exponent digits at least, three when needed).
+  ``0.0`` is ``0`` and ``-0.0`` is ``-0`` (as ``%g``), ``inf``/``-inf`` are ``inf``/``-inf``,
+  NaN is an empty field.
+* :func:`fixed`: byte-identical to ``'%.{decimals}f' % x`` (0 <= decimals <= 15, default 9):
+  the exact binary value rounded half to even to ``decimals`` decimals (floor and fraction of a
+  float64 are exact, so a stamp in s keeps its ns); a negative value that rounds to zero keeps
+  its sign (``-0.000000000``, as ``%f``); NaN empty, ``inf``/``-inf``; ``|x| >= 2**63`` is
+  refused (ValueError).
+* :func:`boolean`: int8 codes -1 (missing) / 0 / 1 as ``""`` / ``false`` / ``true``.
+* :func:`category`: ``labels[index]``, index -1 an empty field; labels are printable ASCII
+  without ``,`` or ``"`` (no CSV quoting is ever needed).
+
+:func:`cell_text` gives the text of one value exactly as a table writes it.
+
+How (all of it array arithmetic on whole columns): every field becomes a few little-endian
+uint64 words holding its leading separator (``\\n`` for the first column: it ends the previous
+row) and its characters, NUL-padded; digits come from a 10000-entry table of 4-character
+groups, the decimal point is put in by masks and shifts, lengths by table masks. The words of
+all columns fill one ``(rows, words)`` matrix whose non-NUL bytes, taken row-major by one
+boolean mask, are the table (less its first ``\\n``, plus a final one).
+
+Exact mantissas: ``|x| * 10**s`` (or ``|x| / 10**-s``) with an exactly representable power of
+ten, rounded by ``rint``, is correctly rounded unless the product is exactly a half, and then
+the error-free (Dekker) product's low part decides. That covers exponents s in -22..22
+(1e-11 <= |x| < 1e34 for 12 digits); beyond, the power is a double-double and a value that
+still lies within ~2**-40 of a half (none in 10**7 random floats) is rounded with Python's
+exact fractions (the only Python loop, over those values alone). E comes from ``log10`` and is
+corrected both ways: a mantissa of 10**digits moves it up, one below 10**(digits-1) down, and
+one of exactly 10**(digits-1) is retried one lower (the smallest E that fits is %e's).
+
+Speed (2 cores, noisy VM, numpy 2.4): 10**5 rows of 30 real columns, ~3.6-4.2 us per row
+(Python ``'%.12g'`` and join: 14-21 us); about 2 us of it renders the words, 1.1 us is the
+boolean-mask join (~0.9 ns per matrix byte plus a branch miss per field), 0.5 us filling the
+matrix. Rows are rendered 8192 at a time: temporaries of 64 KiB stay below malloc's mmap
+threshold (larger ones cost a page fault per 4 KiB on every operation).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from fractions import Fraction
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = ["Column", "boolean", "category", "cell_text", "fixed", "format_rows", "integer", "real"]
+
+_U64 = np.uint64
+_CHUNK = 8192  # rows rendered at a time: 64 KiB temporaries stay in cache and below malloc's mmap threshold
+_BLOCK = 1024  # rows joined at a time
+_ZERO, _DOT, _MINUS, _COMMA, _NEWLINE = 0x30, 0x2E, 0x2D, 0x2C, 0x0A
+
+# ---------------------------------------------------------------------------- lookup tables
+_V4 = np.arange(10000, dtype=np.int64)
+_DIGITS4 = np.stack([_V4 // 1000, _V4 // 100 % 10, _V4 // 10 % 10, _V4 % 10], axis=1)  # (10000, 4)
+_T4 = ((_DIGITS4 + _ZERO).astype(np.uint64) << (np.arange(4, dtype=np.uint64) * _U64(8))).sum(axis=1).astype(np.uint64)
+_T4HI = _T4 << _U64(32)  # the same 4 characters in bytes 4..7
+_NONZERO4 = _DIGITS4 != 0
+_LAST_NZ4 = np.where(_NONZERO4.any(axis=1), 4 - np.argmax(_NONZERO4[:, ::-1], axis=1), 0)  # 1 + last non-zero digit
+_FIRST_NZ4 = np.where(_NONZERO4.any(axis=1), np.argmax(_NONZERO4, axis=1), 4)  # first non-zero digit
+# for group q of a rendering: characters up to its last non-zero digit (0: none) / its first non-zero digit (99: none)
+_LAST_NZ_Q = [np.where(_LAST_NZ4 > 0, _LAST_NZ4 + 4 * q, 0).astype(np.intp) for q in range(5)]
+_FIRST_NZ_Q = [np.where(_FIRST_NZ4 < 4, _FIRST_NZ4 + 4 * q, 99).astype(np.intp) for q in range(5)]
+_P10F = np.array([10.0 ** k for k in range(23)])  # the exactly representable powers of ten
+_SPLIT = 134217729.0  # 2**27 + 1 (Dekker's split)
+_FAR_UNSURE = 2.0 ** -40  # double-double rounding decisions closer to a half than this are redone exactly
+
+
+def _words_of(table: np.ndarray) -> list[np.ndarray]:
+    """uint8 (rows, 8*nwords) -> one uint64 table per word (byte 0 lowest)."""
+    words = np.ascontiguousarray(table).view("<u8")
+    return [np.ascontiguousarray(words[:, j]).astype(np.uint64) for j in range(words.shape[1])]
+
+
+def _byte_table(rows: int, nwords: int, fill) -> list[np.ndarray]:
+    """Per-word tables of ``fill(k, byte_index) -> uint8 array`` for k in 0..rows-1."""
+    k = np.arange(rows)[:, None]
+    b = np.arange(8 * nwords)[None, :]
+    return _words_of(np.broadcast_to(fill(k, b), (rows, 8 * nwords)).astype(np.uint8))
+
+
+@lru_cache(maxsize=None)
+def _prefix_masks(nwords: int) -> list[np.ndarray]:
+    """Word j of the mask of the bytes below k, for k in 0..8*nwords."""
+    return _byte_table(8 * nwords + 1, nwords, lambda k, b: np.where(b < k, 0xFF, 0))
+
+
+def _groups(n: np.ndarray, ngroups: int) -> list[np.ndarray]:
+    """4-digit groups (intp, most significant first) of integers 0 <= n < 10**(4*ngroups)."""
+    if ngroups == 5:  # n may exceed int64: split off the top group in uint64
+        n = n.astype(np.uint64, copy=False)
+        top = n // _U64(10 ** 16)
+        return [top.astype(np.intp)] + _groups((n - top * _U64(10 ** 16)).astype(np.int64), 4)
+    n = n.astype(np.int64)  # a copy: worked on in place
+    if ngroups == 4:
+        hi = n // 100000000
+        n -= hi * 100000000
+        g0 = hi // 10000
+        hi -= g0 * 10000
+        g2 = n // 10000
+        n -= g2 * 10000
+        return [g0, hi, g2, n]
+    out = []
+    for _ in range(ngroups - 1):
+        hi = n // 10000
+        n -= hi * 10000
+        out.append(n)
+        n = hi
+    out.append(n)
+    return out[::-1]
+
+
+def _group_words(groups: list[np.ndarray]) -> list[np.ndarray]:
+    """Characters of the groups, group q at bytes 4q..4q+3."""
+    words = []
+    for j in range(0, len(groups), 2):
+        w = np.take(_T4, groups[j])
+        if j + 1 < len(groups):
+            w |= np.take(_T4HI, groups[j + 1])
+        words.append(w)
+    return words
+
+
+def _shift_bytes(words: list[np.ndarray], nbytes: int, nout: int) -> list[np.ndarray]:
+    """Multi-word little-endian shift by a constant number of bytes (> 0: towards higher bytes)."""
+    out = []
+    for j in range(nout):
+        acc = None
+        for i, w in enumerate(words):
+            shift = 8 * (8 * (i - j) + nbytes)  # bits by which word i moves up into word j
+            if -64 < shift < 64:
+                part = w << _U64(shift) if shift >= 0 else w >> _U64(-shift)
+                acc = part if acc is None else acc.__ior__(part)
+        out.append(acc if acc is not None else np.zeros_like(words[0]))
+    return out
+
+
+def _or_at(words: list[np.ndarray], rows: np.ndarray, value: np.ndarray, pos: np.ndarray) -> None:
+    """words[j][rows] |= value put at byte ``pos`` >= 0 (a value of at most 8 bytes, top bit clear)."""
+    q = pos >> 3
+    r = (pos & 7).astype(np.uint64) << _U64(3)
+    low = value << r  # the part in word q
+    high = (value >> _U64(1)) >> (_U64(63) - r)  # the part in word q + 1 (none when r == 0)
+    zero = _U64(0)
+    for j, w in enumerate(words):
+        w[rows] |= np.where(q == j, low, zero) | np.where(q == j - 1, high, zero)
+
+
+# ------------------------------------------------------------------ exact decimal mantissas
+def _two_product(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """p, e with p = fl(a*b) and a*b = p + e exactly (Dekker; no FMA needed)."""
+    p = a * b
+    c = _SPLIT * a
+    ah = c - (c - a)
+    al = a - ah
+    c = _SPLIT * b
+    bh = c - (c - b)
+    bl = b - bh
+    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    return p, e
+
+
+@lru_cache(maxsize=None)
+def _pow10_dd() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For s in -400..400: 10**s = (hi + lo) * 2**g, hi in [1, 2) and lo its rounding error."""
+    his, los, gs = [], [], []
+    for s in range(-400, 401):
+        exact = Fraction(10) ** s
+        g = exact.numerator.bit_length() - exact.denominator.bit_length()
+        scaled = exact / Fraction(2) ** g
+        while scaled >= 2:
+            g, scaled = g + 1, scaled / 2
+        while scaled < 1:
+            g, scaled = g - 1, scaled * 2
+        hi = float(scaled)
+        his.append(hi)
+        los.append(float(scaled - Fraction(hi)))
+        gs.append(g)
+    return np.array(his), np.array(los), np.array(gs, dtype=np.int64)
+
+
+def _settle_ties(m: np.ndarray, t: np.ndarray, low: np.ndarray, rows: np.ndarray) -> None:
+    """m[rows] was rint(p) with p - m = t = +-0.5 exactly; the true value is p + low."""
+    m[rows] += (t == 0.5) & (low > 0)
+    m[rows] -= (t == -0.5) & (low < 0)
+
+
+def _round_scaled(a: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """round_half_even(a * 10**s) as float64 (exactly), a > 0 finite, results below 2**52."""
+    smin, smax = int(s.min()), int(s.max())
+    near = smin >= 0 and smax <= 22
+    sc = s if near else np.clip(s, 0, 22)
+    p = a * np.take(_P10F, sc)
+    m = np.rint(p)
+    t = p - m  # exact
+    if t.max() == 0.5 or t.min() == -0.5:  # p is exactly a half: the product's rounding error decides
+        ties = np.flatnonzero(np.abs(t) == 0.5)
+        if not near:
+            ties = ties[(s[ties] >= 0) & (s[ties] <= 22)]
+        _settle_ties(m, t[ties], _two_product(a[ties], np.take(_P10F, sc[ties]))[1], ties)
+    if near:
+        return m
+    div = np.flatnonzero((s < 0) & (s >= -22))
+    if div.size:  # a / 10**u, one rounding; an exact half is settled by the sign of a - p * 10**u
+        ad, d = a[div], np.take(_P10F, -s[div])
+        p = ad / d
+        md = np.rint(p)
+        t = p - md
+        half = np.flatnonzero(np.abs(t) == 0.5)
+        if half.size:
+            hi, lo = _two_product(p[half], d[half])
+            rest = ad[half] - hi  # exact (Sterbenz); a - p * 10**u = rest - lo
+            low = np.where(rest > lo, 1.0, np.where(rest < lo, -1.0, 0.0))
+            _settle_ties(md, t[half], low, half)
+        m[div] = md
+    far = np.flatnonzero((s < -22) | (s > 22))
+    if far.size:
+        m[far] = _round_far(a[far], s[far])
+    return m
+
+
+def _round_far(a: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """round_half_even(a * 10**s) for |s| > 22, where no exact tie exists (10**s needs more
+    than 53 bits): a double-double power of ten, and exact fractions for the few values that
+    lie too close to a half for it to tell."""
+    his, los, gs = _pow10_dd()
+    k = s + 400
+    big = np.ldexp(a, np.take(gs, k))  # exact: only the exponent changes
+    p, e = _two_product(big, np.take(his, k))
+    e += big * np.take(los, k)  # a * 10**s = p + e within ~2**-104 relative
+    m = np.rint(p)
+    t = p - m
+    up = (t - 0.5) + e  # t - 0.5 and t + 0.5 are exact
+    down = (t + 0.5) + e
+    m += up > 0
+    m -= down < 0
+    for i in np.flatnonzero((np.abs(up) < _FAR_UNSURE) | (np.abs(down) < _FAR_UNSURE)):
+        m[i] = round(Fraction(float(a[i])) * Fraction(10) ** int(s[i]))  # practically never
+    return m
+
+
+def _decimal_mantissa(a: np.ndarray, digits: int) -> tuple[np.ndarray, np.ndarray]:
+    """(M, E) for finite a > 0: M = round_half_even(a / 10**(E - digits + 1)) with
+    10**(digits-1) <= M < 10**digits (float64, exact) and E the rounded value's exponent."""
+    e = np.floor(np.log10(a)).astype(np.int64)
+    m = _round_scaled(a, (digits - 1) - e)
+    lo, hi = 10.0 ** (digits - 1), 10.0 ** digits
+    for _ in range(4):
+        low = m.min()
+        if low >= lo and m.max() < hi:
+            break
+        bad = np.flatnonzero((m >= hi) | (m < lo))  # log10 off by one, or rounded up to 10**digits
+        e[bad] += np.where(m[bad] >= hi, 1, -1)
+        m[bad] = _round_scaled(a[bad], (digits - 1) - e[bad])
+    else:  # pragma: no cover
+        raise AssertionError("decimal exponent did not settle")
+    if m.min() == lo:  # 10**(digits-1) may come from an E one too high (log10 rounded up to E + 1):
+        edge = np.flatnonzero(m == lo)  # the value's own exponent is the smallest that fits
+        finer = _round_scaled(a[edge], digits - e[edge])
+        fits = np.flatnonzero(finer < hi)
+        m[edge[fits]] = finer[fits]
+        e[edge[fits]] -= 1
+    return m, e
+
+
+# -------------------------------------------------------------------------------- columns
+class Column:
+    """One column of a table: kind, values and options; made by the constructors below."""
+
+    __slots__ = ("kind", "name", "values", "options")
+
+    def __init__(self, kind: str, values: np.ndarray, name: str = "", **options):
+        if values.ndim != 1:
+            raise ValueError(f"{kind} column {name!r}: values must be one-dimensional, got shape {values.shape}")
+        self.kind, self.name, self.values, self.options = kind, name, values, options
+
+    def __len__(self) -> int:
+        return self.values.shape[0]
+
+    def __repr__(self) -> str:
+        return f"<{self.kind} column {self.name!r}: {len(self)} values>"
+
+
+def _integer_array(values, what: str) -> np.ndarray:
+    v = np.asarray(values)
+    if v.size == 0 and v.dtype.kind not in "iu":
+        v = v.astype(np.int64)
+    if v.dtype.kind not in "iu":
+        raise TypeError(f"{what}: needs integers, got {v.dtype}")
+    return v
+
+
+def integer(values, name: str = "") -> Column:
+    """Decimal integers (any integer dtype; int64 and uint64 in full)."""
+    v = _integer_array(values, f"integer column {name!r}")
+    return Column("integer", v.astype(np.uint64 if v.dtype.kind == "u" else np.int64, copy=False), name)
+
+
+def real(values, digits: int = 12, name: str = "") -> Column:
+    """Floats as ``'%.{digits}g' % x`` (NaN: empty); 1 <= digits <= 15."""
+    if isinstance(digits, bool) or not isinstance(digits, (int, np.integer)) or not 1 <= digits <= 15:
+        raise ValueError(f"real column {name!r}: digits must be an integer in 1..15, got {digits!r}")
+    return Column("real", np.asarray(values, dtype=np.float64), name, digits=int(digits))
+
+
+def fixed(values, decimals: int = 9, name: str = "") -> Column:
+    """Floats as ``'%.{decimals}f' % x`` (NaN: empty); 0 <= decimals <= 15, |x| < 2**63."""
+    if isinstance(decimals, bool) or not isinstance(decimals, (int, np.integer)) or not 0 <= decimals <= 15:
+        raise ValueError(f"fixed column {name!r}: decimals must be an integer in 0..15, got {decimals!r}")
+    v = np.asarray(values, dtype=np.float64)
+    if np.any((np.abs(v) >= 2.0 ** 63) & np.isfinite(v)):
+        raise ValueError(f"fixed column {name!r}: a value with |x| >= 2**63; write it with real()")
+    return Column("fixed", v, name, decimals=int(decimals))
+
+
+_BOOLEAN_LABELS = ("false", "true")
+
+
+def boolean(values, name: str = "") -> Column:
+    """int8 codes: -1 missing (empty field), 0 ``false``, 1 ``true`` (a bool array also works)."""
+    v = np.asarray(values)
+    v = _integer_array(v.astype(np.int8) if v.dtype == np.bool_ else v, f"boolean column {name!r}")
+    if v.size and (v.min() < -1 or v.max() > 1):
+        raise ValueError(f"boolean column {name!r}: codes must be -1, 0 or 1")
+    return Column("category", v.astype(np.intp), name, labels=_BOOLEAN_LABELS)
+
+
+def category(index, labels: Sequence[str], name: str = "") -> Column:
+    """``labels[index]``, index -1 an empty field; labels: printable ASCII without , or "."""
+    labels = tuple(labels)
+    for label in labels:
+        if not isinstance(label, str) or not label.isascii() or not label.isprintable() or "," in label or '"' in label:
+            raise ValueError(f"category column {name!r}: label {label!r} is not printable ASCII without , or \"")
+    v = _integer_array(index, f"category column {name!r}")
+    if v.size and (v.min() < -1 or v.max() >= len(labels)):
+        raise ValueError(f"category column {name!r}: an index outside -1..{len(labels) - 1}")
+    return Column("category", v.astype(np.intp), name, labels=labels)
+
+
+# ---------------------------------------------------------------------------- real fields
+# A real field: bytes 0-1 are NUL and the separator (positive) or the separator and '-'
+# (negative), the characters follow from byte 2; NULs after them.
+
+class _RealLayout:
+    """Tables of the real fields of one number of digits and one separator.
+
+    The digit string is the ``width``-character rendering of M * mult[c] (c = clip(E, -5,
+    digits) + 5, the exponent class): M's digits, led by the zeros of ``0.000ddd`` when
+    -4 <= E < 0. ``ipos[c]`` of them stand before the point."""
+
+    def __init__(self, digits: int, sep: int):
+        self.width = width = max(16, digits + 4)
+        self.ngroups = -(-width // 4)
+        self.lead = 4 * self.ngroups - width  # characters of the rendering that are always zeros
+        e = np.arange(-5, digits + 1)
+        self.sci = (e < -4) | (e >= digits)
+        shift = np.where(~self.sci & (e < 0), width - digits + e, width - digits)
+        self.mult = (10 ** shift.astype(object)).astype(np.uint64 if self.ngroups == 5 else np.int64)
+        self.ipos2 = (2 * np.where(self.sci | (e < 0), 1, e + 1)).astype(np.intp)  # 2 * ipos; + 1 when negative
+        self.nwords = 3
+        ns = -(-width // 8)
+        # indexed by k = 2 * ipos + negative: the bytes of the digit string before the point
+        self.before = _byte_table(2 * width + 2, ns, lambda k, b: np.where(b < k // 2, 0xFF, 0))
+        # and the point at byte ipos + 2 with the sign slot
+        def point_and_slot(k, b):
+            negative = k % 2 == 1
+            return (np.where(b == k // 2 + 2, _DOT, 0) + np.where((b == 0) & negative, sep, 0)
+                    + np.where(b == 1, np.where(negative, _MINUS, sep), 0))
+
+        self.point = _byte_table(2 * width + 2, self.nwords, point_and_slot)
+        self.keep = _prefix_masks(self.nwords)
+        self.slot = [_U64(sep << 8), _U64(sep | _MINUS << 8)]  # positive, negative
+        self.inf = _U64(int.from_bytes(b"inf", "little") << 16)
+        texts = [b"e%+03d" % ex for ex in range(-400, 401)]
+        self.suffix = np.array([int.from_bytes(t, "little") for t in texts], dtype=np.uint64)
+        self.suffix_len = np.array([len(t) for t in texts], dtype=np.intp)
+
+
+@lru_cache(maxsize=None)
+def _real_layout(digits: int, sep: int) -> _RealLayout:
+    return _RealLayout(digits, sep)
+
+
+def _render_real(col: Column, x: np.ndarray, sep: int) -> list[np.ndarray]:
+    digits = col.options["digits"]
+    lay = _real_layout(digits, sep)
+    neg = np.signbit(x)
+    a = np.abs(x)
+    special = regular = None
+    if not (a.min() > 0 and a.max() < np.inf):  # zeros, infinities or NaN (NaN fails both)
+        regular = (a > 0) & (a < np.inf)
+        a = np.where(regular, a, 1.0)
+    m, e = _decimal_mantissa(a, digits)
+    if regular is not None:
+        irregular = np.flatnonzero(~regular)
+        m[irregular] = 0.0  # zero: digits "0", E = 0
+        e[irregular] = 0
+        special = irregular[x[irregular] != 0]  # NaN and inf, written below
+    emin, emax = int(e.min()), int(e.max())
+    c = e + 5
+    if emin < -5 or emax > digits:
+        np.clip(c, 0, digits + 5, out=c)
+    n = m.astype(lay.mult.dtype)
+    n *= np.take(lay.mult, c)
+    groups = _groups(n, lay.ngroups)
+    s = _group_words(groups)
+    lsig = np.take(_LAST_NZ_Q[0], groups[0])
+    for q in range(1, lay.ngroups):
+        np.maximum(lsig, np.take(_LAST_NZ_Q[q], groups[q]), out=lsig)
+    if lay.lead:  # the first characters of the rendering are zeros that are never shown
+        s = _shift_bytes(s, -lay.lead, len(s))
+        lsig -= lay.lead
+        np.maximum(lsig, 0, out=lsig)
+    k = np.take(lay.ipos2, c)
+    k += neg
+    ipos = k >> 1
+    length = np.maximum(lsig, ipos)
+    length += lsig > ipos
+    length += 2
+    sci = np.flatnonzero(np.take(lay.sci, c)) if emin < -4 or emax >= digits else None
+    total = length
+    if sci is not None and sci.size:
+        total = length.copy()
+        total[sci] += np.take(lay.suffix_len, e[sci] + 400)
+    if special is not None and special.size:
+        total = total.copy() if total is length else total
+        total[special] = np.where(np.isnan(x[special]), 2, 5)
+    nw = (int(total.max()) + 7) // 8
+    # the point goes in after ipos digits: [slot][digits < ipos]['.'][digits >= ipos]
+    ipos_max = int(ipos.max())
+    y = [np.take(lay.point[j], k) if j == 0 or ipos_max + 2 >= 8 * j else None for j in range(nw)]
+    tmp = np.empty_like(s[0])
+    for j, w in enumerate(s):
+        if ipos_max > 8 * j:  # some points fall in this word: split it
+            lo = np.take(lay.before[j], k)
+            lo &= w
+            hi = np.bitwise_xor(w, lo, out=w)
+        else:
+            lo, hi = None, w
+        for dst, part, shift in ((j, lo, 16), (j, hi, 24), (j + 1, lo, -48), (j + 1, hi, -40)):
+            if dst >= nw or part is None:
+                continue
+            if shift > 0:
+                np.left_shift(part, _U64(shift), out=tmp)
+            else:
+                np.right_shift(part, _U64(-shift), out=tmp)
+            if y[dst] is None:
+                y[dst] = tmp.copy()
+            else:
+                y[dst] |= tmp
+    keep = [np.take(lay.keep[j], length) for j in range(nw)]
+    for j in range(nw):
+        if y[j] is None:
+            y[j] = np.zeros_like(s[0])
+    if sci is None or not sci.size:
+        if special is None or not special.size:
+            return list(zip(y, keep))  # the mask is applied while the words are stored
+    for w, kp in zip(y, keep):
+        w &= kp
+    if sci is not None and sci.size:
+        _or_at(y, sci, np.take(lay.suffix, e[sci] + 400), length[sci])
+    if special is not None and special.size:
+        for w in y:
+            w[special] = 0
+        nan = np.isnan(x[special])
+        y[0][special] = np.where(nan, lay.slot[0], np.where(neg[special], lay.slot[1] | lay.inf, lay.slot[0] | lay.inf))
+    return y
+
+
+# ----------------------------------------------------------------------- right-aligned fields
+def _right_aligned(groups: list[np.ndarray], neg: np.ndarray, tail: list[np.ndarray] | None, tail_len: int,
+                   sep: int) -> list[np.ndarray]:
+    """[NUL padding][separator][-][digits without leading zeros][tail], ending at the last byte.
+
+    groups: 4-digit groups of the integer part; tail: ``tail_len`` characters at bytes 0..."""
+    ndigits = 4 * len(groups)
+    first = np.take(_FIRST_NZ_Q[0], groups[0])
+    for q in range(1, len(groups)):
+        np.minimum(first, np.take(_FIRST_NZ_Q[q], groups[q]), out=first)
+    nd = ndigits - first
+    np.maximum(nd, 1, out=nd)  # zero: one digit
+    widest = int(nd.max(initial=1))
+    nw = (widest + tail_len + 2 + 7) // 8
+    end = 8 * nw - tail_len  # the digits end here
+    words = _shift_bytes(_group_words(groups), end - ndigits, nw)
+    tables = _right_tables(nw, end, sep)
+    code = nd * 2
+    code += neg
+    for w, keep, lead in zip(words, tables[0], tables[1]):
+        w &= np.take(keep, code)
+        w |= np.take(lead, code)
+    if tail is not None:
+        for w, t in zip(words, _shift_bytes(tail, end, nw)):
+            w |= t
+    return words
+
+
+@lru_cache(maxsize=None)
+def _right_tables(nw: int, end: int, sep: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """By code = 2 * shown digits + negative: the mask of the shown digits before byte ``end``
+    and the separator and sign before them."""
+    rows = 2 * (end + 1)
+
+    def keep(code, b):
+        return np.where((b >= end - code // 2) & (b < end), 0xFF, 0)
+
+    def lead(code, b):
+        start = end - code // 2  # first shown digit
+        neg = code % 2
+        return np.where(b == start - 1 - neg, sep, 0) + np.where((neg == 1) & (b == start - 1), _MINUS, 0)
+
+    return _byte_table(rows, nw, keep), _byte_table(rows, nw, lead)
+
+
+def _ngroups_for(maximum: int) -> int:
+    return max(1, -(-len(str(int(maximum))) // 4))
+
+
+def _render_integer(col: Column, v: np.ndarray, sep: int) -> list[np.ndarray]:
+    if v.dtype == np.uint64:
+        neg = np.zeros(v.shape, dtype=bool)
+        mag = v
+    else:
+        neg = v < 0
+        u = v.view(np.uint64)
+        mag = np.where(neg, ~u + _U64(1), u)  # |INT64_MIN| = 2**63 fits
+    return _right_aligned(_groups(mag, _ngroups_for(mag.max(initial=0))), neg, None, 0, sep)
+
+
+def _render_fixed(col: Column, x: np.ndarray, sep: int) -> list[np.ndarray]:
+    decimals = col.options["decimals"]
+    neg = np.signbit(x)
+    a = np.abs(x)
+    finite = np.isfinite(a)
+    special = None if finite.all() else np.flatnonzero(~finite)
+    if special is not None:
+        a = np.where(finite, a, 0.0)
+    tail, tail_len = None, 0
+    if decimals == 0:  # rint is exact and sends halves to the even integer
+        ip = np.rint(a).astype(np.uint64)
+    else:
+        whole = np.floor(a)
+        fr = a - whole  # exact
+        scale = _P10F[decimals]
+        p = fr * scale
+        f = np.rint(p)  # the last decimal's parity is f's
+        t = p - f
+        if t.max() == 0.5 or t.min() == -0.5:  # p is exactly a half: the product's error decides
+            ties = np.flatnonzero(np.abs(t) == 0.5)
+            _settle_ties(f, t[ties], _two_product(fr[ties], np.full(ties.size, scale))[1], ties)
+        carry = f >= scale
+        ip = whole.astype(np.uint64)
+        ip += carry
+        f[carry] = 0.0
+        fgroups = -(-decimals // 4)
+        fwords = _group_words(_groups(f.astype(np.int64), fgroups))
+        skip = 4 * fgroups - decimals  # leading zeros of the rendering that are not decimals
+        tail = _shift_bytes(fwords, 1 - skip, (decimals + 1 + 7) // 8)  # room for the point at byte 0
+        if skip:
+            tail[0] &= ~_U64(0xFF)
+        tail[0] |= _U64(_DOT)
+        tail_len = decimals + 1
+    words = _right_aligned(_groups(ip, _ngroups_for(ip.max(initial=0))), neg, tail, tail_len, sep)
+    if special is not None:
+        for w in words:
+            w[special] = 0
+        xs = x[special]
+        texts = [bytes([sep]), bytes([sep]) + b"inf", bytes([sep]) + b"-inf"]
+        which = np.where(np.isnan(xs), 0, np.where(xs > 0, 1, 2))
+        value = np.array([int.from_bytes(t, "little") for t in texts], dtype=np.uint64)[which]
+        start = 8 * len(words) - np.array([len(t) for t in texts])[which]
+        _or_at(words, special, value, start)
+    return words
+
+
+# ---------------------------------------------------------------------------- label fields
+@lru_cache(maxsize=None)
+def _label_words(labels: tuple[str, ...], sep: int) -> list[np.ndarray]:
+    """Word j of the separator followed by '' (row 0: missing) or a label."""
+    texts = [bytes([sep])] + [bytes([sep]) + label.encode("ascii") for label in labels]
+    nw = (max(map(len, texts)) + 7) // 8
+    table = np.zeros((len(texts), 8 * nw), dtype=np.uint8)
+    for i, t in enumerate(texts):
+        table[i, :len(t)] = np.frombuffer(t, dtype=np.uint8)
+    return _words_of(table)
+
+
+def _render_category(col: Column, index: np.ndarray, sep: int) -> list[np.ndarray]:
+    index = index + 1
+    return [np.take(t, index) for t in _label_words(col.options["labels"], sep)]
+
+
+_RENDER = {"real": _render_real, "integer": _render_integer, "fixed": _render_fixed, "category": _render_category}
+
+
+# ---------------------------------------------------------------------------------- tables
+def format_rows(columns: Sequence[Column]) -> bytes:
+    """CSV text of the rows of equal-length columns: fields joined by ``,``, every row ended
+    by ``\\n`` (``b""`` for zero rows). ValueError when the lengths differ or there is no column."""
+    columns = list(columns)
+    if not columns:
+        raise ValueError("format_rows needs at least one column")
+    for i, col in enumerate(columns):
+        if not isinstance(col, Column):
+            raise TypeError(f"column {i} is not a Column (make it with integer(), real(), fixed(), boolean() or category())")
+    n = len(columns[0])
+    for i, col in enumerate(columns):
+        if len(col) != n:
+            raise ValueError(f"column {i} {col.name!r} has {len(col)} values, column 0 {columns[0].name!r} has {n}")
+    if n == 0:
+        return b""
+    seps = [_NEWLINE] + [_COMMA] * (len(columns) - 1)  # a field's separator leads it
+    pieces = []
+    matrix = mask = None  # reused from block to block: fresh large arrays cost page faults
+    for start in range(0, n, _CHUNK):
+        stop = min(n, start + _CHUNK)
+        words = [w for col, sep in zip(columns, seps) for w in _RENDER[col.kind](col, col.values[start:stop], sep)]
+        if matrix is None or matrix.size < _BLOCK * len(words):
+            matrix = np.empty(_BLOCK * len(words) * 5 // 4, dtype=np.uint64)
+            mask = np.empty(8 * matrix.size, dtype=bool)
+        for b0 in range(0, stop - start, _BLOCK):  # blocks of rows small enough to stay in cache
+            b1 = min(stop - start, b0 + _BLOCK)
+            block = matrix[:(b1 - b0) * len(words)].reshape(b1 - b0, len(words))
+            for j, w in enumerate(words):
+                if isinstance(w, tuple):  # (word, mask)
+                    np.bitwise_and(w[0][b0:b1], w[1][b0:b1], out=block[:, j])
+                else:
+                    block[:, j] = w[b0:b1]
+            chars = block.view(np.uint8)
+            keep = mask[:chars.size].reshape(chars.shape)
+            np.not_equal(chars, 0, out=keep)
+            pieces.append(chars[keep])
+    pieces[0] = pieces[0][1:]  # the first row has no previous one to end
+    pieces.append(b"\n")
+    return b"".join(pieces)
+
+
+_CONSTRUCTORS = {"integer": integer, "real": real, "fixed": fixed, "boolean": boolean, "category": category}
+
+
+def cell_text(kind, value, **options) -> str:
+    """The text of one value exactly as :func:`format_rows` writes it in a column of that kind.
+
+    ``kind``: a constructor (``real``) or its name (``"real"``); options as the constructor's,
+    e.g. ``cell_text("real", 0.1)``, ``cell_text(category, 1, labels=("OK", "STALE"))``."""
+    make = _CONSTRUCTORS.get(kind) if isinstance(kind, str) else kind
+    if make not in _CONSTRUCTORS.values():
+        raise ValueError(f"unknown column kind {kind!r}")
+    return format_rows([make([value], **options)])[:-1].decode("ascii")
