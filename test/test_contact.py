@@ -8,6 +8,7 @@ from scipy.integrate import quad
 from squeal_ros.model.contact import (
     ContactGeometry,
     ContactLaw,
+    elliptic_integrals,
     hertz_coefficients,
     hertz_contact,
     kalker_c22,
@@ -129,3 +130,23 @@ def test_shear_modulus_is_the_elastic_relation():
 def test_invalid_geometry_is_a_clear_error(geometry):
     with pytest.raises(ValueError):
         hertz_contact(geometry, 45e3)
+
+
+@pytest.mark.parametrize("m", [0.0, 1e-12, 1e-3, 0.3, 0.7, 0.99, 1 - 1e-9, 1 - 1e-15])
+def test_elliptic_integrals_against_scipy(m):
+    from scipy.special import ellipe, ellipk
+
+    k, e = elliptic_integrals(m)
+    assert k == pytest.approx(ellipk(m), rel=1e-14) and e == pytest.approx(ellipe(m), rel=1e-14)
+
+
+def test_kalker_interpolation_is_scipy_pchip_in_log_axis_ratio():
+    from scipy.interpolate import PchipInterpolator
+
+    from squeal_ros.model import contact
+
+    x = np.linspace(contact._LOG_AOB[0], contact._LOG_AOB[-1], 301)
+    for k in range(3):
+        reference = PchipInterpolator(contact._LOG_AOB, contact._C22_TABLE[:, k])(x)
+        ours = [contact._pchip(contact._LOG_AOB, contact._C22_TABLE[:, k], contact._C22_SLOPES[k], v) for v in x]
+        assert np.allclose(ours, reference, rtol=1e-14, atol=0)

@@ -18,9 +18,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
-from scipy.optimize import brentq
-from scipy.special import ellipe, ellipk
 
 __all__ = [
     "ContactGeometry",
@@ -74,9 +71,40 @@ def _kalker_table():
     return np.log(a_over_b), c22
 
 
+def _pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Node derivatives of the shape-preserving piecewise cubic (Fritsch and Carlson 1980; as
+    scipy's PchipInterpolator): weighted harmonic means of the neighbouring secants, zero at
+    extrema, and the three-point end formula kept monotone."""
+    h = np.diff(x)
+    secant = np.diff(y) / h
+    slopes = np.zeros_like(y)
+    w1, w2 = 2.0 * h[1:] + h[:-1], h[1:] + 2.0 * h[:-1]
+    same_sign = secant[:-1] * secant[1:] > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        harmonic = (w1 + w2) / (w1 / secant[:-1] + w2 / secant[1:])
+    slopes[1:-1] = np.where(same_sign, harmonic, 0.0)
+    for end, (h0, h1, m0, m1) in ((0, (h[0], h[1], secant[0], secant[1])), (-1, (h[-1], h[-2], secant[-1], secant[-2]))):
+        d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+        if np.sign(d) != np.sign(m0):
+            d = 0.0
+        elif np.sign(m0) != np.sign(m1) and abs(d) > 3.0 * abs(m0):
+            d = 3.0 * m0
+        slopes[end] = d
+    return slopes
+
+
+def _pchip(x: np.ndarray, y: np.ndarray, slopes: np.ndarray, at: float) -> float:
+    """The cubic Hermite interpolant through (x, y) with node derivatives ``slopes``, at ``at``."""
+    k = min(max(int(np.searchsorted(x, at, side="right")) - 1, 0), len(x) - 2)
+    h = x[k + 1] - x[k]
+    t = (at - x[k]) / h
+    return float((2 * t**3 - 3 * t**2 + 1) * y[k] + (t**3 - 2 * t**2 + t) * h * slopes[k]
+                 + (-2 * t**3 + 3 * t**2) * y[k + 1] + (t**3 - t**2) * h * slopes[k + 1])
+
+
 _LOG_AOB, _C22_TABLE = _kalker_table()
-# Shape-preserving interpolation in log(a/b) of each Poisson column.
-_C22_INTERP = [PchipInterpolator(_LOG_AOB, _C22_TABLE[:, k]) for k in range(3)]
+# Shape-preserving interpolation in log(a/b) of each Poisson column: node derivatives.
+_C22_SLOPES = [_pchip_slopes(_LOG_AOB, _C22_TABLE[:, k]) for k in range(3)]
 
 
 def kalker_c22(a_over_b: float, poisson_ratio: float) -> float:
@@ -95,7 +123,7 @@ def kalker_c22(a_over_b: float, poisson_ratio: float) -> float:
     if not (0.0 <= poisson_ratio <= 0.5):
         raise ValueError(f"poisson_ratio = {poisson_ratio!r} must be within [0, 0.5]")
     x = math.log(a_over_b)
-    inverse = [1.0 / float(interp(x)) for interp in _C22_INTERP]
+    inverse = [1.0 / _pchip(_LOG_AOB, _C22_TABLE[:, k], _C22_SLOPES[k], x) for k in range(3)]
     nu0, nu1, nu2 = _KALKER_NU
     nu = poisson_ratio
     lagrange = (
@@ -115,23 +143,49 @@ def shear_modulus(young_modulus: float, poisson_ratio: float) -> float:
     return young_modulus / (2.0 * (1.0 + poisson_ratio))
 
 
+def elliptic_integrals(m: float) -> tuple[float, float]:
+    """Complete elliptic integrals K(m), E(m) of parameter m = e² in [0, 1), by the
+    arithmetic-geometric mean: K = π / (2 AGM(1, √(1−m))), E = K (1 − Σ 2^(n−1) c_n²)
+    with c_0² = m, c_(n+1) = (a_n − b_n)/2 (Abramowitz and Stegun 17.6)."""
+    if not 0.0 <= m < 1.0:
+        raise ValueError(f"elliptic parameter m = {m!r} must be within [0, 1)")
+    a, b = 1.0, math.sqrt(1.0 - m)
+    total, weight = 0.5 * m, 0.5
+    for _ in range(12):  # quadratic convergence: 6 steps reach the last bit for m ≤ 1 − 1e-16
+        a, b, c = 0.5 * (a + b), math.sqrt(a * b), 0.5 * (a - b)
+        weight *= 2.0
+        total += weight * c * c
+        if c <= 1e-17 * a:
+            break
+    k = math.pi / (2.0 * a)
+    return k, k * (1.0 - total)
+
+
 def _eccentricity_squared(curvature_ratio: float) -> float:
     """e² of the Hertz ellipse for curvature sums with ratio B/A ≥ 1.
 
     Solves B/A = ((a/b)² E(e) − K(e)) / (K(e) − E(e)) with (b/a)² = 1 − e²
     (Johnson, Contact Mechanics, eq. 4.39), for a the semi-axis along the direction
-    of the smaller curvature sum.
+    of the smaller curvature sum. The right side increases with e² from 1 (e = 0)
+    to ∞ (e → 1): bisection in log(1 − e²) to the last bit.
     """
     if curvature_ratio <= 1.0 + 1e-12:
         return 0.0
 
-    def residual(m):  # m = e²
-        k, e = ellipk(m), ellipe(m)
-        return ((e / (1.0 - m)) - k) / (k - e) - curvature_ratio
+    def ratio(m):  # m = e²
+        k, e = elliptic_integrals(m)
+        return ((e / (1.0 - m)) - k) / (k - e)
 
-    # residual → 0 as m → 0 (ratio 1) and → ∞ as m → 1; bracket in log(1 − m).
-    upper = 1.0 - 1e-15
-    return brentq(residual, 1e-14, upper, xtol=1e-15, rtol=1e-13, maxiter=200)
+    low, high = math.log(1.0 - 1e-14), math.log(1e-15)  # log(1 − m) from m = 1e-14 to 1 − 1e-15
+    for _ in range(200):
+        middle = 0.5 * (low + high)
+        if middle in (low, high):
+            break
+        if ratio(-math.expm1(middle)) < curvature_ratio:
+            low = middle
+        else:
+            high = middle
+    return -math.expm1(0.5 * (low + high))
 
 
 def hertz_coefficients(theta: float) -> tuple[float, float, float]:
@@ -149,7 +203,7 @@ def hertz_coefficients(theta: float) -> tuple[float, float, float]:
     cos_theta = math.cos(theta)
     ratio = (1.0 + cos_theta) / (1.0 - cos_theta)  # B/A with B ≥ A
     m_ecc = _eccentricity_squared(ratio)
-    k, e = ellipk(m_ecc), ellipe(m_ecc)
+    k, e = elliptic_integrals(m_ecc)
     m = (2.0 * e / (math.pi * (1.0 - m_ecc))) ** (1.0 / 3.0)
     n = m * math.sqrt(1.0 - m_ecc)
     r = m * m * (1.0 - m_ecc) * k / e

@@ -421,7 +421,8 @@ class Monitor:
         s = self._settings
         count = len(now)
         inputs = {name: good[name][0] if name in good else np.full(count, s.fallback[name]) for name in INPUTS}
-        ages = np.stack([now - good[name][1] for name in self._channels], axis=1) if count else np.empty((0, len(self._channels)))
+        with np.errstate(over="ignore"):  # hostile stamps (±1e308): an infinite age is stale
+            ages = np.stack([now - good[name][1] for name in self._channels], axis=1) if count else np.empty((0, len(self._channels)))
         ages = np.where(np.isnan(ages), np.inf, ages)
         stale = np.any(ages > s.stale_timeout_s, axis=1)
         speed = np.abs(inputs["speed"])
