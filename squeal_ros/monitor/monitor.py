@@ -452,7 +452,7 @@ class Monitor:
             risk[part] = self._risk(point) if s.draws else (index >= 0)
         if follow:
             forced = _IMPOSED[condition].tolist()
-            statuses = self._latch.run(forced, risk.tolist(), now.tolist(), s.thresholds, s.hold_s)
+            statuses = self._latch.run(forced, risk, now.tolist(), s.thresholds, s.hold_s)
         else:
             statuses = [Status.STALE] * count
         return AssessmentColumns(

@@ -5,6 +5,8 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 
+import numpy as np
+
 __all__ = ["Status", "StatusLatch", "Thresholds"]
 
 
@@ -26,13 +28,12 @@ class Thresholds:
     error_on: float
     error_off: float
 
-    def level(self, current: Status, risk: float) -> Status:
-        """The level a risk calls for, given the current status (STALE starts afresh)."""
-        if risk >= (self.error_off if current is Status.ERROR else self.error_on):
-            return Status.ERROR
-        if risk >= (self.warn_off if current in (Status.WARN, Status.ERROR) else self.warn_on):
-            return Status.WARN
-        return Status.OK
+    def level(self, current: Status, risk):
+        """The level a risk (a float, or an array of them) calls for, given the current status (STALE starts afresh)."""
+        error_at = self.error_off if current is Status.ERROR else self.error_on
+        warn_at = self.warn_off if current in (Status.WARN, Status.ERROR) else self.warn_on
+        levels = np.where(np.asarray(risk) >= error_at, Status.ERROR, np.where(np.asarray(risk) >= warn_at, Status.WARN, Status.OK))
+        return Status(int(levels)) if levels.ndim == 0 else levels
 
 
 class StatusLatch:
@@ -50,28 +51,29 @@ class StatusLatch:
         self.status = Status.STALE
         self.since_s = -math.inf
 
-    def run(self, forced, risks, stamps_s, thresholds: Thresholds, hold_s: float) -> list[Status]:
-        """Statuses of a sequence of assessments, in order.
+    def run(self, forced, risks, stamps_s, thresholds: Thresholds | None, hold_s: float) -> list[int]:
+        """Statuses (Status values) of a sequence of assessments, in order.
 
         ``forced``: the imposed status or None per assessment; ``risks``: the risk where
         none is imposed; ``stamps_s``: the monitor time of each (s).
         """
-        status, since, level = self.status, self.since_s, thresholds and thresholds.level
+        status, since = self.status, self.since_s
+        targets = [thresholds.level(current, np.asarray(risks, dtype=float)).tolist() for current in Status] if thresholds else None
         statuses = []
-        for imposed, risk, now in zip(forced, risks, stamps_s):
+        for k, (imposed, now) in enumerate(zip(forced, stamps_s)):
             if imposed is not None:
-                if imposed is not status:
+                if imposed != status:
                     status, since = imposed, now
             else:
-                target = level(status, risk)
-                if target is not status and (status is Status.STALE or now - since >= hold_s):
+                target = targets[status][k]
+                if target != status and (status == Status.STALE or now - since >= hold_s):
                     status, since = target, now
             statuses.append(status)
-        self.status, self.since_s = status, since
+        self.status, self.since_s = Status(status), since
         return statuses
 
     def force(self, status: Status, now_s: float) -> Status:
-        return self.run([status], [None], [now_s], None, 0.0)[0]
+        return Status(self.run([status], [math.nan], [now_s], None, 0.0)[0])
 
     def follow(self, risk: float, now_s: float, thresholds: Thresholds, hold_s: float) -> Status:
-        return self.run([None], [risk], [now_s], thresholds, hold_s)[0]
+        return Status(self.run([None], [risk], [now_s], thresholds, hold_s)[0])
