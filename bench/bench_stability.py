@@ -1,9 +1,11 @@
 """Benchmark of the linear stability analysis (prints figures; no thresholds).
 
-Single operating point, coupled analysis (eq. 10), for the 8-mode reference wheel and a
-40-mode synthetic wheel: median and p99 latency of `analyse`. Batch: 10^4 random points
-(half below, half above alpha_c) through `analyse_batch` against a loop of `analyse`
-calls over the same points, side by side in one run.
+Eigenvalues of eq. (10) for the 8-mode reference wheel: `batch_eigenvalues` (root locus
+and Newton) against dense `coupled_eigenvalues`, side by side in one run, for 10^4
+points (half alpha 0-10 mrad, the creep regime; half 15-30 mrad, slip) and for single
+points (latency of one call, cycling over points of the same mix); medians. Then the
+single-point latency of `analyse` (8-mode reference and 40-mode synthetic wheels), and
+`analyse_batch` over 10^4 random points against a loop of `analyse` calls.
 
     python bench/bench_stability.py
 """
@@ -12,9 +14,11 @@ import time
 
 import numpy as np
 
+from squeal_ros.model import stability
 from squeal_ros.model.contact import ContactGeometry, ContactLaw
-from squeal_ros.model.reference import REFERENCE, OperatingPoint
-from squeal_ros.model.stability import analyse, analyse_batch
+from squeal_ros.model.creep import ContactLinearisation, linearise
+from squeal_ros.model.reference import KMH, REFERENCE, OperatingPoint
+from squeal_ros.model.stability import analyse, analyse_batch, batch_eigenvalues, coupled_eigenvalues
 from squeal_ros.model.wheel import ModalBasis
 from squeal_ros.wheel_file import load_wheel
 
@@ -43,10 +47,47 @@ def random_points(count, seed=0):
             rng.uniform(0.3, 0.5, count), rng.uniform(-0.5, -0.05, count))
 
 
+def regime_mix(count, seed=4):
+    """Half creep (alpha 0-10 mrad), half slip (15-30 mrad); other parameters over Table 1."""
+    rng = np.random.default_rng(seed)
+    alpha = np.concatenate([rng.uniform(0.0, 0.010, count // 2), rng.uniform(0.015, 0.030, count - count // 2)])
+    return (alpha, rng.uniform(10 * KMH, 40 * KMH, count), rng.uniform(25e3, 62.5e3, count),
+            rng.uniform(0.3, 0.5, count), rng.uniform(-0.5, -0.05, count))
+
+
+def eigenvalue_benchmark(wheel, contact, count=10_000, runs=7, singles=300, rounds=7):
+    lin = linearise(*regime_mix(count), contact)
+    phi_y, phi_z = wheel.amplitudes(np.zeros(count))
+    stability._LOCUS_CACHE.clear()
+    start = time.perf_counter()
+    stability._root_locus(wheel, 0)
+    print(f"root locus of the 8-mode wheel (built on first use): {time.perf_counter() - start:.2f} s")
+    solvers = {"batch_eigenvalues": batch_eigenvalues, "coupled_eigenvalues (dense)": coupled_eigenvalues}
+    one = [ContactLinearisation(*(np.asarray(v)[i : i + 1] for v in (lin.k_zz, lin.c_yy, lin.k_yz, lin.creep_force)))
+           for i in np.linspace(0, count - 1, singles).astype(int)]
+    batch = {name: [] for name in solvers}
+    single = {name: [] for name in solvers}
+    for _ in range(max(runs, rounds)):  # interleaved, so that both see the same machine load
+        for name, solver in solvers.items():
+            start = time.perf_counter()
+            solver(wheel, lin, phi_y, phi_z)
+            batch[name].append((time.perf_counter() - start) / count)
+            for point in one:
+                start = time.perf_counter()
+                solver(wheel, point, phi_y[:1], phi_z[:1])
+                single[name].append(time.perf_counter() - start)
+    for name in solvers:
+        print(f"{name}: batch of {count} points (half creep, half slip) {1e6 * np.median(batch[name]):.2f} us/point; "
+              f"one point per call {1e6 * np.median(single[name]):.0f} us (p99 {1e6 * np.percentile(single[name], 99):.0f} us)")
+    fast, dense = (np.median(batch[name]) for name in solvers)
+    print(f"batch speed-up over dense eig: {dense / fast:.1f}x")
+
+
 def main():
     print(f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, numpy {np.__version__}")
     contact = ContactLaw.from_geometry(ContactGeometry())
     wheels = {"8-mode reference": load_wheel("metro_0p85.yaml"), "40-mode synthetic": synthetic_wheel(40)}
+    eigenvalue_benchmark(wheels["8-mode reference"], contact)
     for label, wheel in wheels.items():
         for method in ("coupled", "approximate"):
             analyse(wheel, contact, REFERENCE, method)

@@ -28,9 +28,9 @@
       # Poisson ratio of wheel and rail steel (within [0, 0.5]) [read-only]
       poisson_ratio: 0.3
       # Creep coefficient K = G a b C22 in N at contact.reference_load_n (contact.model = creep_coefficient) (within [1000, 1e+10]) [read-only]
-      creep_coefficient_n: 7699479.27091403
+      creep_coefficient_n: 7699479.270914029
       # Static penetration delta_s in m at contact.reference_load_n (contact.model = creep_coefficient) (within [1e-07, 0.01]) [read-only]
-      static_penetration_m: 5.597267978648544e-05
+      static_penetration_m: 5.5972679786485436e-05
       # Load in N at which contact.creep_coefficient_n and contact.static_penetration_m hold (both scale as N^(2/3)) (within [1, 1e+07]) [read-only]
       reference_load_n: 45000.0
     friction:

@@ -6,8 +6,10 @@
   vertical dynamics), each matched to the wheel mode it comes from by participation.
 * :func:`batch_eigenvalues` — the same for many operating points at once, using the
   structure of eq. (10): diagonal modal matrices plus rank-1/rank-2 contact terms,
-  so that det(s²I + sC + K) = Π Λ_i(s) · S(s) with a 2×2 secular determinant S(s)
-  whose 2n roots are found together by the Ehrlich–Aberth iteration.
+  so that det(s²I + sC + K) = Π Λ_i(s) · S(s) with a 2×2 secular determinant S(s).
+  Without vertical amplitudes the roots depend on c_yy alone: tabulated once against
+  it, they take one Newton step per point; otherwise the Ehrlich–Aberth iteration
+  finds all 2n together. A point's result never depends on the batch around it.
 * :func:`loop_gains` — Appendix B, eq. (B.6)–(B.9).
 * :func:`analyse` / :func:`analyse_batch` — everything for operating points.
 
@@ -15,11 +17,11 @@ Growth rates Re(λ) are in 1/s; :func:`growth_rate_db_s` gives Δ = 10 Re(λ)/ln
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.optimize import brentq, linear_sum_assignment
 
 from .contact import ContactLaw
 from .creep import ContactLinearisation, critical_creepage, linearise
@@ -82,13 +84,44 @@ def state_matrix(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z) -> 
     return matrix
 
 
+def _fold_sum(x):
+    """Σ over the first axis in a fixed pairwise order, by elementwise adds.
+
+    Each element of the result is the same function of its own column whatever the
+    array's other columns, shape or memory layout (``x.sum(axis)`` may change its
+    summation order with those), so a batch gives the single-point results bit for bit.
+    """
+    size = len(x)
+    while size > 1:
+        half = size // 2
+        head = x[:half] + x[half : 2 * half]
+        if size % 2:
+            head[-1] += x[-1]
+        x, size = head, half
+    return x[0]
+
+
+def _shares(energy):
+    """Participation shares from energies with the modes on the first axis: (n, ...) → (..., n)."""
+    return np.moveaxis(energy / np.maximum(_fold_sum(energy), np.finfo(float).tiny), 0, -1)
+
+
+def _linear_sum_assignment(cost):
+    """scipy's Hungarian algorithm, imported on use (scipy.optimize takes 0.3 s to import; the
+    monitor needs it only for ambiguous attributions)."""
+    from scipy.optimize import linear_sum_assignment
+
+    return linear_sum_assignment(cost)
+
+
 def _participation(displacements, roots, omega):
     """Share of each mode in each eigenvector: |w_i|² (ω_i² + |s|²), normalised per root.
 
     ``displacements`` (..., roots, modes) complex; ``roots`` (..., roots).
     """
-    energy = np.abs(displacements) ** 2 * (omega**2 + np.abs(roots)[..., None] ** 2)
-    return energy / np.maximum(energy.sum(axis=-1, keepdims=True), np.finfo(float).tiny)
+    modal = np.moveaxis(displacements, -1, 0)
+    stiffness = (omega**2).reshape((-1,) + (1,) * roots.ndim)
+    return _shares((modal.real**2 + modal.imag**2) * (stiffness + (roots.real**2 + roots.imag**2)))
 
 
 def _assign_owners(share):
@@ -104,7 +137,7 @@ def _assign_owners(share):
     flat_share = share.reshape(-1, share.shape[-2], n)
     for j in np.flatnonzero(~np.all(counts.reshape(-1, n) == 2, axis=1)):
         cost = -np.log(np.maximum(np.repeat(flat_share[j], 2, axis=1), 1e-300))
-        rows, cols = linear_sum_assignment(cost)
+        rows, cols = _linear_sum_assignment(cost)
         flat_owner[j, rows] = cols // 2
     return flat_owner.reshape(owner.shape)
 
@@ -208,7 +241,7 @@ def _aberth(roots, d, w2, u, z, c, kzz, kyz, max_iterations, tol):
         log_derivative = _secular_log_derivative(
             s, d[active], w2[active], u[active], z[active], c[active], kzz[active], kyz[active]
         )
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):  # NaN steps fail the checks below
             newton = 1.0 / log_derivative
         gaps = s[:, :, None] - s[:, None, :]
         gaps[:, diagonal, diagonal] = 1.0
@@ -230,35 +263,414 @@ def _aberth(roots, d, w2, u, z, c, kzz, kyz, max_iterations, tol):
     return roots, converged
 
 
+# --- Φ_z = 0: root locus in c_yy, then Newton -------------------------------------------
+#
+# Without vertical amplitudes the 2n roots of eq. (10) are those of
+#   P(s) = Π Λ_i(s) · f(s),  f = 1 + s c a(s),  a = Σ u_i² / Λ_i,  Λ_i = s² + d_i s + ω_i²
+# (u = Φ_y, d = 2ΞΩ, c = c_yy): for one Φ_y row, functions of the scalar c alone. They are
+# tabulated once against c, and each point takes (nearly always) one Newton step on P
+# from the tabulated roots interpolated to its c. P is real, so of each conjugate pair
+# only the root in the upper half-plane is iterated; real (overdamped) roots stay real.
+
+_LOCUS_DECADES = 10  # starting nodes |c| = 10^(k / _LOCUS_PER_DECADE) N s/m from 1 to 10^10, both signs, and 0
+_LOCUS_PER_DECADE = 10
+_LOCUS_TOL = 1e-8  # relative error of the interpolated roots aimed at, checked at each interval's midpoint
+_LOCUS_MIN_WIDTH = 1e-9  # relative width under which an interval still missing is left to dense eig
+_NEWTON_TOL = 1e-7  # last step ≤ this × |s|: quadratic convergence leaves an error ~ 1e-14 |s|
+_VIETA_TOL = 1e-9  # Σ roots = −trace C within this × max |root| (catches two roots converged onto one)
+_LOCUS_CACHE: dict = {}  # (f, η, Φ_y row) bytes → _RootLocus or None, least recently used first
+_LOCUS_CACHE_SIZE = 8
+_LOCUS_LOCK = threading.Lock()
+
+
+def _locus_roots(d, w2, u, c):
+    """Roots (K, 2n) of P at the values c (K,), by dense eig; at c = 0 each mode's own, −d_i/2 ± j (ω_i² − d_i²/4)^½."""
+    n = d.size
+    matrix = np.zeros((c.size, 2 * n, 2 * n))
+    matrix[:, :n, n:] = np.eye(n)
+    matrix[:, n:, :n] = -np.diag(w2)
+    matrix[:, n:, n:] = -np.diag(d) - c[:, None, None] * np.outer(u, u)
+    roots = np.linalg.eigvals(matrix).astype(complex)
+    upper = -0.5 * d + 1j * np.sqrt(w2 - 0.25 * d * d)
+    roots[c == 0] = np.concatenate([upper, upper.conj()])
+    return roots
+
+
+def _locus_polish(d, w2, u, c, roots, iterations=8):
+    """Newton on P from roots (K, 2n) close to those at c (K,): the roots, and where they converged and Vieta holds (K,)."""
+    x, y = roots.real.T.copy(), roots.imag.T.copy()
+    modes = tuple(v[:, None, None] for v in (d, w2, u**2))
+    active, converged = np.arange(c.size), np.zeros(c.size, dtype=bool)
+    with np.errstate(all="ignore"):
+        for _ in range(iterations):
+            xa, ya = x.take(active, axis=1), y.take(active, axis=1)
+            sx, sy, _ = _newton_step(xa, ya, *modes, c[active])
+            x[:, active], y[:, active] = xa - sx, ya - sy
+            done = (sx * sx + sy * sy <= 1e-13**2 * np.maximum(xa * xa + ya * ya, 1.0)).all(axis=0)
+            converged[active[done]] = True
+            active = active[~done]
+        trace = np.sum(d) + c * np.sum(u**2)
+        vieta = np.abs(x.sum(axis=0) + trace) + np.abs(y.sum(axis=0)) <= 1e-12 * (np.abs(x) + np.abs(y)).sum(axis=0)
+    return (x + 1j * y).T, converged & vieta
+
+
+def _locus_slopes(d, w2, u, c, roots):
+    """Slopes ds/dc (K, 2n) of the roots (K, 2n) of P at c (K,).
+
+    On f(s, c) = 0: ds/dc = −(∂f/∂c) / (∂f/∂s) = −s a / (c (a + s a')); at c = 0, where
+    the roots are each mode's own, ds/dc = −s u_i² / Λ_i'(s).
+    """
+    s = roots[..., None]
+    with np.errstate(all="ignore"):
+        inverse = 1.0 / ((s + d) * s + w2)
+        a = (u**2 * inverse).sum(axis=-1)
+        da = -(u**2 * (2.0 * s + d) * inverse**2).sum(axis=-1)
+        slopes = -roots * a / (c[:, None] * (a + roots * da))
+    zero = c == 0
+    slopes[zero] = -roots[zero] * np.tile(u**2, 2) / (2.0 * roots[zero] + np.tile(d, 2))
+    return slopes
+
+
+def _continuation(s0, g0, s1, g1):
+    """Order of the roots s1 at the right ends of intervals (M, 2n) that continues s0 at the left ends.
+
+    g = h ds/dc are the slopes times the widths; linear predictions from both ends are
+    matched, by the nearest root or, where that is not one-to-one, the Hungarian algorithm.
+    """
+    cost = np.abs(s1[:, None, :] - (s0 + g0)[:, :, None]) / (np.abs(s0) + 1.0)[:, :, None]
+    cost += np.abs((s1 - g1)[:, None, :] - s0[:, :, None]) / (np.abs(s1) + 1.0)[:, None, :]
+    cost = np.nan_to_num(cost, nan=np.inf)
+    order = np.argmin(cost, axis=2)
+    for k in np.flatnonzero(np.any(np.sort(order, axis=1) != np.arange(s0.shape[1]), axis=1)):
+        order[k] = _linear_sum_assignment(np.minimum(cost[k], 1e300))[1]
+    return order
+
+
+def _miss(guess, exact):
+    """(M,) largest relative distance from either root set (M, 2n) to the nearest root of the other."""
+    distance = np.abs(guess[:, :, None] - exact[:, None, :]) / (np.abs(exact) + 1.0)[:, None, :]
+    return np.maximum(distance.min(axis=2).max(axis=1), distance.min(axis=1).max(axis=1))
+
+
+@dataclass(frozen=True)
+class _RootLocus:
+    """The 2n roots of P against c, by intervals starting at ``left`` (K,), ascending.
+
+    In each interval R representative roots (the upper one of each conjugate pair, and
+    the real ones) are cubics in t = (c − left) · scale with real and imaginary
+    coefficients ``coefficients`` (2, 4, R, K), each standing for ``multiplicity``
+    (R, K) roots (2, 1, or 0 for padding); the 2n roots are ``expand`` (2n, K) of
+    [representatives, their conjugates]. ``members`` (2n, K) are the representatives
+    of the two roots of mode 0, of mode 1, … at the interval's midpoint (the owners
+    there), ``prices`` (n, K) their dual prices (:func:`_owner_prices`). ``scale`` (K,)
+    is 1/(right − left), NaN for intervals left to dense eig.
+    ``modes`` holds 2ΞΩ, Ω², Φ_y² (each (n, 1, 1)) and ``sums`` Σ 2ξω and Σ Φ_y²
+    (trace C = Σ 2ξω + c Σ Φ_y²) of the n modes with Φ_y ≠ 0, ``coupled`` (all modes,)
+    which those are, and ``alone`` the growth and ω_d of every mode on its own.
+    """
+
+    left: np.ndarray
+    scale: np.ndarray
+    coefficients: np.ndarray
+    multiplicity: np.ndarray
+    expand: np.ndarray
+    members: np.ndarray
+    prices: np.ndarray
+    modes: tuple
+    sums: tuple
+    coupled: np.ndarray
+    alone: tuple
+
+    @classmethod
+    def build(cls, d, w2, u):
+        """Cubic Hermite interpolants between the roots at nodes (dense eig at the
+        starting ones), each interval halved until its midpoint is within _LOCUS_TOL of
+        the roots there (Newton from the interpolant, or dense eig where that fails);
+        where that fails down to _LOCUS_MIN_WIDTH (two real roots merging into a pair:
+        ds/dc infinite) the interval is left to dense eig. Modes without lateral
+        amplitude keep their own roots, −d_i/2 ± j (ω_i² − d_i²/4)^½, and are left out."""
+        coupled, alone = u != 0, (-0.5 * d, np.sqrt(w2 - 0.25 * d * d))
+        d, w2, u = d[coupled], w2[coupled], u[coupled]
+        n = d.size
+        magnitudes = 10.0 ** (np.arange(_LOCUS_DECADES * _LOCUS_PER_DECADE + 1) / _LOCUS_PER_DECADE)
+        c = np.concatenate([-magnitudes[::-1], [0.0], magnitudes])
+        s = _locus_roots(d, w2, u, c)
+        ds = _locus_slopes(d, w2, u, c, s)
+        left, right = (c[:-1], s[:-1], ds[:-1]), (c[1:], s[1:], ds[1:])
+        kept = []
+        while left[0].size:
+            (c0, s0, ds0), (c1, s1, ds1) = left, right
+            h = (c1 - c0)[:, None]
+            order = _continuation(s0, h * ds0, s1, h * ds1)
+            s1, g1, g0 = np.take_along_axis(s1, order, 1), h * np.take_along_axis(ds1, order, 1), h * ds0
+            cubic = np.stack([s0, g0, 3.0 * (s1 - s0) - 2.0 * g0 - g1, 2.0 * (s0 - s1) + g0 + g1])  # (4, M, 2n)
+            # exact symmetry: a real root at the left end stays real, a lower root is its partner's conjugate
+            partner = np.argmax(s0[:, :, None] == s0.conj()[:, None, :], axis=2)
+            cubic = np.where(s0.imag < 0, np.take_along_axis(cubic, partner[None], 2).conj(), cubic)
+            cubic = np.where(s0.imag == 0, cubic.real, cubic)
+            middle = 0.5 * (c0 + c1)
+            guess = cubic[0] + cubic[1] / 2 + cubic[2] / 4 + cubic[3] / 8
+            sm, polished = _locus_polish(d, w2, u, middle, guess)  # the roots there; by eig where Newton fails
+            sm[~polished] = _locus_roots(d, w2, u, middle[~polished])
+            dsm = _locus_slopes(d, w2, u, middle, sm)
+            with np.errstate(invalid="ignore"):
+                good = np.all(np.isfinite(cubic), axis=(0, 2)) & (_miss(guess, sm) <= _LOCUS_TOL)
+            narrow = ~good & (c1 - c0 <= _LOCUS_MIN_WIDTH * np.maximum(np.abs(c0), np.abs(c1)))
+            keep = good | narrow
+            kept.append((c0[keep], c1[keep], cubic[:, keep].swapaxes(0, 1), s0[keep], partner[keep], good[keep]))
+            split = ~keep
+            node = (middle[split], sm[split], dsm[split])
+            left = tuple(np.concatenate([a[split], b]) for a, b in zip(left, node))
+            right = tuple(np.concatenate([b, a[split]]) for a, b in zip(right, node))
+        c0, c1, cubic, s0, partner, good = (np.concatenate(parts) for parts in zip(*kept))
+        by_c = np.argsort(c0)
+        c0, c1, cubic, s0, partner, good = c0[by_c], c1[by_c], cubic[by_c], s0[by_c], partner[by_c], good[by_c]
+        # representatives first (in root order), then the lower roots; padded with the first
+        lower = s0.imag < 0
+        count = 2 * n - lower.sum(axis=1)
+        size = int(count[good].max(initial=n))
+        order = np.argsort(lower, axis=1, kind="stable")
+        position = np.argsort(order, axis=1)
+        padded = np.arange(size) >= count[:, None]
+        representatives = np.where(padded, order[:, :1], order[:, :size])
+        expand = np.where(lower, size + np.take_along_axis(position, partner, 1), position)
+        cubic = np.take_along_axis(cubic, representatives[:, None, :], 2)  # (K, 4, R)
+        multiplicity = np.where(padded, 0.0, np.where(cubic[:, 0].imag == 0, 1.0, 2.0))
+        # owners at the midpoints, which _optimal_owners checks point by point
+        guess = cubic[:, 0] + cubic[:, 1] / 2 + cubic[:, 2] / 4 + cubic[:, 3] / 8
+        guess = np.take_along_axis(np.concatenate([guess, guess.conj()], axis=1), expand, 1)[..., None]
+        with np.errstate(all="ignore"):
+            energy = u**2 * (w2 + np.abs(guess) ** 2) / np.abs((guess + d) * guess + w2) ** 2
+        share = np.where(good[:, None, None], energy / energy.sum(axis=-1, keepdims=True), 1.0)
+        owners = _assign_owners(share)
+        members = np.argsort(owners, axis=1, kind="stable")  # mode 0's two roots, mode 1's, …
+        members = np.take_along_axis(expand, members, 1) % size
+        return cls(
+            left=c0,
+            scale=np.where(good, 1.0 / (c1 - c0), np.nan),
+            coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(0, 2, 3, 1)),
+            multiplicity=np.ascontiguousarray(multiplicity.T),
+            expand=np.ascontiguousarray(expand.T),
+            members=np.ascontiguousarray(members.T),
+            prices=np.ascontiguousarray(_owner_prices(share, owners).T),
+            modes=tuple(v[:, None, None] for v in (d, w2, u**2)),
+            sums=(_fold_sum(d), _fold_sum(u**2)),
+            coupled=coupled,
+            alone=alone,
+        )
+
+    def start(self, c):
+        """Interpolated representatives at c (P,): real and imaginary parts (R, P) each,
+        the interval of each point (P,) and whether it has one that is not left to eig."""
+        k = np.searchsorted(self.left, c, side="right") - 1  # −1 below the first: t < 0 in the last
+        t = (c - self.left[k]) * self.scale[k]
+        usable = (t >= 0.0) & (t <= 1.0)  # False for NaN
+        p = self.coefficients.take(k, axis=-1)  # take, not [..., k]: keeps the points axis contiguous
+        s = ((p[:, 3] * t + p[:, 2]) * t + p[:, 1]) * t + p[:, 0]
+        return s[0], s[1], k, usable
+
+
+def _repeated_modes(d, w2):
+    """Whether two modes share ω and 2ξω (to 1e-9): their roots then sit on poles of
+    the secular form, where Λ⁻¹ Φ_y is no eigenvector, so dense eig has to decide."""
+    w = np.sqrt(w2)
+    close = (np.abs(w[:, None] - w) <= 1e-9 * w) & (np.abs(d[:, None] - d) <= 1e-9 * w)
+    return np.count_nonzero(close) > w.size
+
+
+def _root_locus(wheel: ModalBasis, row: int):
+    """The locus of wheel table row ``row`` (Φ_z = 0), built on first use (a few are
+    cached); None where there is none (no mode with Φ_y ≠ 0, or repeated modes)."""
+    key = (wheel.natural_frequency_hz.tobytes(), wheel.damping.tobytes(), wheel.phi_y[row].tobytes())
+    with _LOCUS_LOCK:
+        if key in _LOCUS_CACHE:
+            locus = _LOCUS_CACHE.pop(key)
+        else:
+            d, w2, u = wheel.modal_damping, wheel.omega**2, wheel.phi_y[row]
+            coupled = u != 0
+            possible = coupled.any() and not _repeated_modes(d[coupled], w2[coupled])
+            locus = _RootLocus.build(d, w2, u) if possible else None
+        _LOCUS_CACHE[key] = locus
+        while len(_LOCUS_CACHE) > _LOCUS_CACHE_SIZE:
+            del _LOCUS_CACHE[next(iter(_LOCUS_CACHE))]
+    return locus
+
+
+def _locus_rows(wheel: ModalBasis, u, z):
+    """The wheel table row equal to each point's Φ_y where its Φ_z is 0, else −1 (u, z (..., n) → (...))."""
+    equal = (u[..., None, :] == wheel.phi_y).all(axis=-1)
+    return np.where(equal.any(axis=-1) & ~z.any(axis=-1), equal.argmax(axis=-1), -1)
+
+
+def _newton_step(x, y, d, w2, u2, c):
+    """Newton step P/P' at s = x + jy (each (R, P)), in real arithmetic.
+
+    With Λ_i' = 2s + d_i, a = Σ u_i²/Λ_i and a' = −Σ u_i² Λ_i'/Λ_i²: P'/P = G + f'/f,
+    G = Σ Λ_i'/Λ_i, f = 1 + c s a, f' = c (a + s a'), so the step is f / (G f + f').
+    d, w2, u2 (n, 1, 1), c (P,). Returns the step's real and imaginary parts (R, P) and
+    the weights u_i²/|Λ_i|² (n, R, P): |w_i|² of the root's displacement w = Λ⁻¹ Φ_y.
+    """
+    t, y2 = 2.0 * x + d, 2.0 * y  # Λ' = t + j y2
+    lr = (x * x - y * y + w2) + d * x  # Λ = lr + j li
+    li = y * t
+    q = 1.0 / (lr * lr + li * li)
+    w = u2 * q
+    terms = np.empty((6,) + lr.shape)
+    gr = np.multiply(t * lr + y2 * li, q, out=terms[0])  # Λ'/Λ = gr + j gi
+    gi = np.multiply(y2 * lr - t * li, q, out=terms[1])
+    np.multiply(w, lr, out=terms[2])  # u²/Λ = w (lr − j li)
+    np.multiply(w, li, out=terms[3])
+    np.multiply(w, gr * lr + gi * li, out=terms[4])  # u² Λ'/Λ² = w (gr + j gi)(lr − j li)
+    np.multiply(w, gi * lr - gr * li, out=terms[5])
+    g_r, g_i, a_r, a_i, b_r, b_i = _fold_sum(terms.swapaxes(0, 1))  # G; a = a_r − j a_i; a' = −(b_r + j b_i)
+    f_r, f_i = 1.0 + c * (x * a_r + y * a_i), c * (y * a_r - x * a_i)
+    p_r, p_i = c * (a_r - (x * b_r - y * b_i)), -c * (a_i + (x * b_i + y * b_r))  # f'
+    d_r, d_i = (g_r * f_r - g_i * f_i) + p_r, (g_r * f_i + g_i * f_r) + p_i  # G f + f'
+    m = 1.0 / (d_r * d_r + d_i * d_i)
+    return (f_r * d_r + f_i * d_i) * m, (f_i * d_r - f_r * d_i) * m, w
+
+
+def _owner_prices(share, owners):
+    """Dual prices μ (..., n) of owners (..., 2n) optimal for shares (..., 2n roots, n modes).
+
+    The owners maximise Σ log share over the assignments of two roots per mode if and
+    only if prices exist under which each root's owner maximises share × μ (LP duality).
+    With the loss of log-share in moving a root from mode a to mode b as the length of
+    a → b, log μ = φ for any φ with φ_b − φ_a ≤ d(a, b), the shortest distance; the mean
+    of the distances from, and minus those to, every mode is one well inside that set,
+    so that the prices still hold for the points around the one they were found at.
+    """
+    n = share.shape[-1]
+    log = np.log(np.maximum(share, 1e-300))
+    move = np.take_along_axis(log, owners[..., None], -1) - log  # moving each root to each mode
+    members = np.argsort(owners, axis=-1, kind="stable")[..., None]  # mode 0's two roots, mode 1's, …
+    length = np.take_along_axis(move, members, -2).reshape(move.shape[:-2] + (n, 2, n)).min(axis=-2)
+    for m in range(n):
+        length = np.minimum(length, length[..., :, m : m + 1] + length[..., m : m + 1, :])
+    return np.exp(0.5 * (length.mean(axis=-2) - length.mean(axis=-1)))
+
+
+def _optimal_owners(energy, members, prices):
+    """Whether the owners ``members`` maximise the total log-participation, and whether the shares are finite (P,).
+
+    ``energy`` (n modes, R, P) the representatives' participation before normalising
+    per root; ``members`` (2n, P) the representatives of mode 0's two roots, mode 1's,
+    …; ``prices`` (n, P) their dual prices. They are the optimum of
+    :func:`_assign_owners` where each root's owner maximises its share × price
+    (:func:`_owner_prices`).
+    """
+    n, size, points = energy.shape
+    priced = energy * prices[:, None, :]
+    best = priced.max(axis=0)  # NaN where any is
+    finite = ((best > 0.0) & (best < np.inf)).all(axis=0)
+    flat = members * points + np.arange(points)
+    own = priced.reshape(-1)[flat + np.repeat(np.arange(n) * (size * points), 2)[:, None]]  # (2n, P)
+    return (own >= best.reshape(-1)[flat]).all(axis=0) & finite, finite
+
+
+def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
+    """Eq. (10) with Φ_z = 0 at points c (P,) on one locus: growth and ω_d (P, n), and which points were solved (P,).
+
+    Newton from the interpolated roots, each point until its own steps are below
+    _NEWTON_TOL; solved where that happened, the pairs stayed off the real axis and
+    Vieta's Σ roots = −trace C holds (the caller's dense eig does the rest). Roots
+    belong to the modes owning them at the interval's midpoint where that is optimal
+    for the point, else to those the Hungarian algorithm gives.
+    """
+    x, y, k, usable = locus.start(c)
+    n, (size, points) = len(locus.modes[0]), x.shape
+    active = usable.nonzero()[0]
+    weights = np.zeros((n, size, points))  # u_i²/|Λ_i|² at the last iterate
+    converged = np.zeros(points, dtype=bool)
+    with np.errstate(all="ignore"):
+        for _ in range(max_iterations):
+            if active.size == 0:
+                break
+            xa, ya = x.take(active, axis=1), y.take(active, axis=1)  # take, not [:, active]: contiguous
+            sx, sy, w = _newton_step(xa, ya, *locus.modes, c[active])
+            if active.size == points:  # all points (the first step, mostly): no copy
+                weights = w
+            else:
+                weights[:, :, active] = w
+            x[:, active], y[:, active] = xa - sx, ya - sy
+            # NaN counts as done here, and fails the checks below
+            done = ~(sx * sx + sy * sy > _NEWTON_TOL**2 * np.maximum(xa * xa + ya * ya, 1.0)).any(axis=0)
+            converged[active[done]] = True
+            active = active[~done]
+        multiplicity = locus.multiplicity.take(k, axis=1)
+        trace = locus.sums[0] + c * locus.sums[1]
+        converged &= np.abs(_fold_sum(multiplicity * x) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
+        converged &= ((y > 0) | (multiplicity < 2)).all(axis=0)
+        energy = weights * (locus.modes[1] + (x * x + y * y))  # participation, not normalised
+        members = locus.members.take(k, axis=1)
+        optimal, finite = _optimal_owners(energy, members, locus.prices.take(k, axis=1))
+        converged &= finite
+    flat = members * points + np.arange(points)
+    growth = x.reshape(-1)[flat].reshape(n, 2, points).max(axis=1).T
+    omega_d = np.abs(y.reshape(-1)[flat]).reshape(n, 2, points).max(axis=1).T
+    for j in (converged & ~optimal).nonzero()[0]:
+        expand = locus.expand[:, k[j]]
+        roots = np.concatenate([x[:, j] + 1j * y[:, j], x[:, j] - 1j * y[:, j]])[expand]
+        share = energy[:, expand % size, j].T
+        growth[j], omega_d[j] = _per_mode(roots, _assign_owners(share / share.sum(axis=1, keepdims=True)))
+    if not locus.coupled.all():  # the modes without lateral amplitude, on their own
+        full = [np.repeat(alone[None], points, axis=0) for alone in locus.alone]
+        full[0][:, locus.coupled], full[1][:, locus.coupled] = growth, omega_d
+        growth, omega_d = full
+    return growth, omega_d, converged
+
+
 _BLOCK = 256  # points per block: keeps the (points, n, n) complex temporaries in cache
+_LOCUS_BLOCK = 512  # points per block on a locus: (n, R, points) temporaries against per-call overhead
 
 
 def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z, max_iterations=30, tol=1e-11):
     """Eigenvalues of eq. (10) for P operating points at once.
 
-    ``lin`` holds arrays of shape (P,), ``phi_y``/``phi_z`` shape (P, n). Where the
-    contact damping is weak against the lowest mode (|c_yy| Σ Φ_y² < min ω — the slip
-    regime past α_c, where squeal is decided), det(s²I + sC + K) = Π Λ_i(s) · S(s) with
-    the 2×2 secular determinant S, and its roots are found together by the
-    Ehrlich–Aberth iteration started from each mode's own roots: O(n²) per point.
-    Elsewhere (the creep regime, where the contact pins the wheel) and where that does
-    not converge, stacked dense eig. Roots are attributed to modes by participation,
-    exactly as in :func:`coupled_eigenvalues`. Returns (growth 1/s, damped ω rad/s),
+    ``lin`` holds arrays of shape (P,), ``phi_y``/``phi_z`` shape (P, n). Points whose
+    Φ_z is 0 and whose Φ_y is a row of the wheel's table (always, for a wheel without
+    offset-dependent amplitudes) take the root locus of that row: det(s²I + sC + K)
+    depends on c_yy alone, its 2n roots are tabulated once against c_yy (on first use,
+    a few tenths of a second), and a point takes a Newton step from the roots
+    interpolated to its c_yy, in every regime (real, overdamped roots included).
+    Other points, where the contact damping is weak against the lowest mode
+    (|c_yy| Σ Φ_y² < min ω), use the 2×2 secular determinant S(s) of
+    det(s²I + sC + K) = Π Λ_i(s) · S(s) and the Ehrlich–Aberth iteration (steps below
+    ``tol``); the rest, and any point that does not converge within ``max_iterations``,
+    stacked dense eig. Roots are attributed to modes by participation as in
+    :func:`coupled_eigenvalues`. Each point's result depends on its own inputs only,
+    bit for bit, whatever the batch around it. Returns (growth 1/s, damped ω rad/s),
     each of shape (P, n).
     """
     n = wheel.size
     c = np.atleast_1d(np.asarray(lin.c_yy, dtype=float))
-    kzz = np.broadcast_to(np.asarray(lin.k_zz, dtype=float), c.shape)
-    kyz = np.broadcast_to(np.asarray(lin.k_yz, dtype=float), c.shape)
-    u = np.broadcast_to(phi_y, c.shape + (n,))
-    z = np.broadcast_to(phi_z, c.shape + (n,))
+    phi_y, phi_z = np.asarray(phi_y, dtype=float), np.asarray(phi_z, dtype=float)
+    rows = _locus_rows(wheel, phi_y, phi_z)
+    rows = rows if rows.shape == c.shape else np.broadcast_to(rows, c.shape)
     growth = np.empty(c.shape + (n,))
     omega_d = np.empty(c.shape + (n,))
-    for start in range(0, c.shape[0], _BLOCK):
-        block = slice(start, start + _BLOCK)
-        growth[block], omega_d[block] = _block_eigenvalues(
-            wheel, c[block], kzz[block], kyz[block], u[block], z[block], max_iterations, tol
-        )
+    solved = np.zeros(c.shape, dtype=bool)
+    for row in range(len(wheel.phi_y)):
+        points = (rows == row).nonzero()[0]
+        locus = _root_locus(wheel, row) if points.size else None
+        for start in range(0, points.size if locus else 0, _LOCUS_BLOCK):
+            block = points[start : start + _LOCUS_BLOCK]
+            growth[block], omega_d[block], solved[block] = _locus_eigenvalues(locus, c[block], max_iterations)
+    rest = (~solved).nonzero()[0]
+    if rest.size:  # off the loci (Φ_z ≠ 0, or Φ_y between table rows), or not solved on one
+        kzz = np.broadcast_to(np.asarray(lin.k_zz, dtype=float), c.shape)
+        kyz = np.broadcast_to(np.asarray(lin.k_yz, dtype=float), c.shape)
+        u = np.broadcast_to(phi_y, c.shape + (n,))
+        z = np.broadcast_to(phi_z, c.shape + (n,))
+        failed, others = rest[rows[rest] >= 0], rest[rows[rest] < 0]
+        if failed.size:
+            stack = ContactLinearisation(kzz[failed], c[failed], kyz[failed], np.nan)
+            growth[failed], omega_d[failed] = coupled_eigenvalues(wheel, stack, u[failed], z[failed])
+        for start in range(0, others.size, _BLOCK):
+            block = others[start : start + _BLOCK]
+            growth[block], omega_d[block] = _block_eigenvalues(
+                wheel, c[block], kzz[block], kyz[block], u[block], z[block], max_iterations, tol
+            )
     return growth, omega_d
 
 
@@ -275,16 +687,19 @@ def _block_eigenvalues(wheel, c, kzz, kyz, u, z, max_iterations, tol):
     q = w2 + kzz[:, None] * z**2 + kyz[:, None] * u * z
     disc = np.sqrt((b * b - 4.0 * q).astype(complex))
     weak = ((c <= 0) | (c * (u * u).sum(axis=1) < wheel.omega.min())) & np.all(disc.imag > 0, axis=1)
+    # no contact amplitude, or repeated modes: roots on the secular form's poles, left to eig
+    weak &= (u.any(axis=1) | z.any(axis=1)) & (not _repeated_modes(wheel.modal_damping, wheel.omega**2))
     secular = np.flatnonzero(weak)
     solved = np.zeros(points, dtype=bool)
     if secular.size:
         args = (a[secular] for a in (d, w2, u, z, c, kzz, kyz))
         roots, ok = _aberth((-b[secular] + disc[secular]) / 2.0, *args, max_iterations, tol)
         idx, roots = secular[ok], roots[ok]
-        vectors = _eigenvectors(roots, d[idx], w2[idx], u[idx], z[idx], c[idx], kzz[idx], kyz[idx])
-        owner = _assign_owners(_participation(vectors, roots, wheel.omega))
-        growth[idx], omega_d[idx] = _per_mode(roots, owner)
-        solved[idx] = True
+        if idx.size:
+            vectors = _eigenvectors(roots, d[idx], w2[idx], u[idx], z[idx], c[idx], kzz[idx], kyz[idx])
+            owner = _assign_owners(_participation(vectors, roots, wheel.omega))
+            growth[idx], omega_d[idx] = _per_mode(roots, owner)
+            solved[idx] = True
     dense = np.flatnonzero(~solved)
     if dense.size:
         stack = ContactLinearisation(kzz[dense], c[dense], kyz[dense], np.nan)
@@ -338,6 +753,8 @@ def loop_gain_crossing(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_
     changes = np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)
     best, best_real = None, -np.inf
     for k in changes:
+        from scipy.optimize import brentq  # imported on use: scipy.optimize takes 0.3 s to import
+
         root = brentq(imaginary, grid[k], grid[k + 1], xtol=1e-9)
         real = float(loop_gains(wheel, lin, phi_y, phi_z, root)[0].real)
         if real > best_real:
@@ -477,9 +894,10 @@ def analyse_batch(
 ) -> BatchStability:
     """Vectorised :func:`analyse` over P operating points given as broadcastable arrays (SI).
 
-    ``solver`` for the coupled method: "secular" (:func:`batch_eigenvalues`, fastest for
-    many points) or "dense" (stacked eig as in :func:`analyse`: the same numbers as
-    :func:`analyse` point by point, and the cheaper for one or a few points).
+    ``solver`` for the coupled method: "secular" (:func:`batch_eigenvalues`: much the
+    fastest for many points, about as fast as "dense" for one, and each point's result
+    the same bit for bit whatever the batch) or "dense" (stacked eig as in
+    :func:`analyse`: the same numbers as :func:`analyse` point by point).
     """
     _check_method(method)
     if solver not in SOLVERS:

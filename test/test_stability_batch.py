@@ -1,0 +1,167 @@
+"""batch_eigenvalues (eq. 10 for many points): accuracy against dense eig, and batch invariance bit for bit."""
+import numpy as np
+import pytest
+
+from squeal_ros.model import stability
+from squeal_ros.model.creep import ContactLinearisation, critical_creepage, linearise
+from squeal_ros.model.reference import TABLE1_RANGES
+from squeal_ros.model.stability import analyse_batch, batch_eigenvalues, coupled_eigenvalues, state_matrix
+from squeal_ros.model.wheel import ModalBasis
+
+
+def table1_points(contact, count=300, seed=7):
+    """Operating points over Table 1: α from 0 to 30 mrad, plus α = 0, α near α_c, γ = 0 and negative α."""
+    rng = np.random.default_rng(seed)
+
+    def uniform(field):
+        low, _, high = TABLE1_RANGES[field]
+        return rng.uniform(min(low, high), max(low, high), count)
+
+    speed, load, mu, gamma = uniform("speed_m_s"), uniform("load_n"), uniform("mu_s"), uniform("gamma_s_per_m")
+    alpha = rng.uniform(0.0, 0.030, count)
+    alpha[:20] = 0.0  # c_yy = K / V, the largest
+    gamma[20:40] = 0.0  # no weakening: c_yy > 0 for every α
+    alpha_c = critical_creepage(speed[40:80], load[40:80], mu[40:80], gamma[40:80], contact)
+    alpha[40:80] = alpha_c * (1.0 + rng.choice([-1e-3, -1e-6, 0.0, 1e-6, 1e-3], 40))  # c_yy ≈ 0
+    alpha[80:100] *= -1.0
+    return alpha, speed, load, mu, gamma
+
+
+@pytest.fixture(scope="module")
+def points(contact):
+    return table1_points(contact)
+
+
+@pytest.fixture(scope="module")
+def lin(contact, points):
+    return linearise(*points, contact)
+
+
+def stack(lin, index):
+    return ContactLinearisation(*(np.asarray(v)[index] for v in (lin.k_zz, lin.c_yy, lin.k_yz, lin.creep_force)))
+
+
+def amplitudes(wheel, count):
+    return wheel.amplitudes(np.zeros(count))
+
+
+def test_points_cover_every_regime(wheel, lin):
+    phi_y, phi_z = amplitudes(wheel, lin.c_yy.size)
+    roots = np.linalg.eigvals(state_matrix(wheel, lin, phi_y, phi_z))
+    assert np.sum(lin.c_yy * np.sum(wheel.phi_y[0] ** 2) >= wheel.omega.min()) > 50  # creep: strongly coupled
+    assert np.sum(np.any(roots.imag == 0, axis=1)) > 30  # overdamped: real roots
+    assert np.sum(lin.c_yy < 0) > 50  # slip past α_c
+    assert np.sum(np.abs(lin.c_yy) < 1.0) >= 10  # around α_c
+
+
+def test_agrees_with_dense_eig(wheel, lin):
+    phi_y, phi_z = amplitudes(wheel, lin.c_yy.size)
+    growth, omega_d = batch_eigenvalues(wheel, lin, phi_y, phi_z)
+    dense_growth, dense_omega = coupled_eigenvalues(wheel, lin, phi_y, phi_z)
+    assert np.allclose(growth, dense_growth, rtol=1e-7, atol=1e-7)
+    assert np.allclose(omega_d, dense_omega, rtol=1e-7, atol=1e-7)
+
+
+def test_common_case_needs_no_dense_eig(wheel, lin):
+    """Φ_z = 0, one Φ_y row: every point of the set is solved on the root locus (Newton, no fallback)."""
+    locus = stability._root_locus(wheel, 0)
+    _, _, solved = stability._locus_eigenvalues(locus, np.asarray(lin.c_yy, dtype=float), 30)
+    assert solved.all()
+
+
+@pytest.mark.parametrize("c_yy", [0.0, -0.0, 1e-300, 1e12, -1e12])
+def test_edge_values_of_the_contact_damping(wheel, c_yy):
+    lin = ContactLinearisation(np.zeros(1), np.array([c_yy]), np.zeros(1), np.nan)
+    phi_y, phi_z = amplitudes(wheel, 1)
+    growth, omega_d = batch_eigenvalues(wheel, lin, phi_y, phi_z)
+    dense_growth, dense_omega = coupled_eigenvalues(wheel, lin, phi_y, phi_z)
+    assert np.allclose(growth, dense_growth, rtol=1e-7, atol=1e-7)
+    assert np.allclose(omega_d, dense_omega, rtol=1e-7, atol=1e-7)
+    if c_yy == 0:  # each mode alone: −η ω / 2 ± j ω (1 − η²/4)^½
+        assert np.allclose(growth, -0.5 * wheel.modal_damping, rtol=1e-12)
+        assert np.allclose(omega_d, wheel.omega * np.sqrt(1 - wheel.damping**2 / 4), rtol=1e-12)
+
+
+def assert_batch_invariant(function, count, seed=3):
+    """function(index) → arrays for the points ``index``: one batch, singles, odd shuffled sub-batches agree bit for bit."""
+    whole = function(np.arange(count))
+    singles = [function(np.array([i])) for i in range(count)]
+    for part, expected in enumerate(whole):
+        assert np.array_equal(np.concatenate([s[part] for s in singles]), expected, equal_nan=True)
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(count)
+    sizes = rng.choice([1, 3, 5, 7, 17, 31, 257], size=count)
+    pieces, start = [], 0
+    while start < count:
+        pieces.append(order[start : start + sizes[start]])
+        start += sizes[start]
+    for piece in pieces:
+        for part, result in enumerate(function(piece)):
+            assert np.array_equal(result, whole[part][piece], equal_nan=True)
+
+
+def test_batch_invariant_bit_for_bit(wheel, lin):
+    phi_y, phi_z = amplitudes(wheel, lin.c_yy.size)
+    assert_batch_invariant(lambda i: batch_eigenvalues(wheel, stack(lin, i), phi_y[i], phi_z[i]), lin.c_yy.size)
+
+
+def test_analyse_batch_invariant_bit_for_bit(wheel, contact, points):
+    def analysed(i):
+        batch = analyse_batch(wheel, contact, *(p[i] for p in points))
+        return batch.growth_rate_db_s, batch.frequency_hz
+
+    assert_batch_invariant(analysed, points[0].size)
+
+
+def offset_wheel(wheel, vertical):
+    """The reference wheel tabulated over lateral offsets, with Φ_y varying, and Φ_z = 0 or not."""
+    offsets = np.linspace(-0.02, 0.02, 5)
+    phi_y = np.array([wheel.phi_y[0] * (1.0 + 2.0 * u) for u in offsets])
+    phi_z = np.array([wheel.phi_y[0] * 0.3 * (0.07 + u) / 0.07 for u in offsets]) if vertical else np.zeros_like(phi_y)
+    return ModalBasis(wheel.names, wheel.natural_frequency_hz, wheel.damping, offsets, phi_y, phi_z)
+
+
+@pytest.mark.parametrize("vertical", [False, True])
+def test_offset_dependent_amplitudes(wheel, lin, vertical):
+    """Table rows (Φ_z = 0) take the locus, other points the secular/dense path: all agree with dense eig, batch invariant."""
+    basis = offset_wheel(wheel, vertical)
+    count = lin.c_yy.size
+    offsets = np.random.default_rng(5).choice([-0.02, -0.013, 0.0, 0.004, 0.01, 0.02], count)
+    phi_y, phi_z = basis.amplitudes(offsets)
+    growth, omega_d = batch_eigenvalues(basis, lin, phi_y, phi_z)
+    dense_growth, dense_omega = coupled_eigenvalues(basis, lin, phi_y, phi_z)
+    assert np.allclose(growth, dense_growth, rtol=1e-7, atol=1e-6)
+    assert np.allclose(omega_d, dense_omega, rtol=1e-7, atol=1e-6)
+    assert_batch_invariant(lambda i: batch_eigenvalues(basis, stack(lin, i), phi_y[i], phi_z[i]), count)
+
+
+def test_fallbacks_agree_with_dense(wheel, lin, monkeypatch):
+    """No Newton step: every point goes to dense eig; owners not certified: the Hungarian algorithm decides."""
+    phi_y, phi_z = amplitudes(wheel, lin.c_yy.size)
+    dense = coupled_eigenvalues(wheel, lin, phi_y, phi_z)
+    assert all(np.array_equal(a, b) for a, b in zip(batch_eigenvalues(wheel, lin, phi_y, phi_z, max_iterations=0), dense))
+    uncertified = stability._optimal_owners
+    monkeypatch.setattr(stability, "_optimal_owners", lambda *args: (np.zeros_like(uncertified(*args)[0]), uncertified(*args)[1]))
+    for result, expected in zip(batch_eigenvalues(wheel, lin, phi_y, phi_z), dense):
+        assert np.allclose(result, expected, rtol=1e-7, atol=1e-7)
+
+
+SPECIAL_WHEELS = {  # (f Hz, η, Φ_y) per mode
+    "one mode": [(800.0, 2e-4, 0.1)],
+    "a mode without lateral amplitude": [(326.0, 1e-2, 0.07), (447.0, 1e-4, 0.0), (1154.0, 1e-4, 0.11)],
+    "no lateral amplitude": [(326.0, 1e-2, 0.0), (447.0, 1e-4, 0.0)],
+    "repeated modes": [(800.0, 1e-4, 0.1), (800.0, 1e-4, 0.05), (1500.0, 1e-4, 0.1)],
+    "heavily damped": [(800.0, 1.9, 0.1), (900.0, 1.5, 0.1)],
+    "undamped": [(800.0, 0.0, 0.1), (900.0, 0.0, 0.1)],
+}
+
+
+@pytest.mark.parametrize("name", SPECIAL_WHEELS)
+def test_special_wheels_agree_with_dense(name):
+    frequency, eta, phi = np.array(SPECIAL_WHEELS[name]).T
+    basis = ModalBasis(tuple(f"M{i}" for i in range(frequency.size)), frequency, eta, [0.0], [phi], [np.zeros_like(phi)])
+    c = np.concatenate([[0.0], np.logspace(-2, 9, 300), -np.logspace(-2, 9, 300)])
+    lin = ContactLinearisation(np.zeros_like(c), c, np.zeros_like(c), np.nan)
+    phi_y, phi_z = amplitudes(basis, c.size)
+    for result, expected in zip(batch_eigenvalues(basis, lin, phi_y, phi_z), coupled_eigenvalues(basis, lin, phi_y, phi_z)):
+        assert np.allclose(result, expected, rtol=1e-7, atol=1e-9 * basis.omega.max())
