@@ -302,7 +302,7 @@ def as_arrays(monitor, samples):
 
 def test_process_arrays_gives_the_assessments_of_process_as_columns(wheel):
     samples = random_stream(900, seed=6)
-    columns = Monitor(FAST, wheel).process_arrays(*as_arrays(Monitor(FAST, wheel), samples))
+    columns, _ = Monitor(FAST, wheel).process_arrays(*as_arrays(Monitor(FAST, wheel), samples))
     assessments = Monitor(FAST, wheel).process(samples)
     assert [columns.row(k) for k in range(len(columns))] == assessments
     assert np.all(np.diff(columns.trigger) > 0)
@@ -312,7 +312,7 @@ def test_process_arrays_gives_the_assessments_of_process_as_columns(wheel):
 def test_output_columns_apply_the_rules_of_outputs(wheel):
     monitor = Monitor(FAST, wheel)
     samples = random_stream(900, seed=7)
-    columns = monitor.process_arrays(*as_arrays(monitor, samples))
+    columns, _ = monitor.process_arrays(*as_arrays(monitor, samples))
     expected = {}
     for k in range(len(columns)):
         for topic, content in outputs(columns.row(k)):
@@ -330,3 +330,17 @@ def test_output_columns_apply_the_rules_of_outputs(wheel):
         assert [v for _, v in expected[topic]] == (values.tolist() if hasattr(values, "tolist") else values), topic
     assert 0 < got["squeal/growth_rates"][0].sum() < got["squeal/risk"][0].sum() < len(columns)  # stationary and stale rows
     assert list(got) == list(OUTPUT_TYPES)  # publishing order
+
+
+def test_probes_are_what_current_gives_after_the_first_k_samples(wheel):
+    samples = random_stream(900, seed=8)
+    probes = [(0, -1.0), (1, samples[0].stamp_s), (250, 0.3), (250, 5.0), (600, samples[599].stamp_s + 0.01), (900, 100.0)]
+    monitor = Monitor(FAST, wheel)
+    columns, probed = monitor.process_arrays(*as_arrays(monitor, samples), probes=probes)
+    for (k, now_s), got in zip(probes, probed):
+        live = Monitor(FAST, wheel)
+        for sample in samples[:k]:
+            live.update(sample)
+        assert got == live.current(now_s), (k, now_s)
+    assert {a.status for a in probed} >= {Status.STALE} and len({a.status for a in probed}) > 1
+    assert probed[0].status is Status.STALE and monitor.current(100.0) == probed[-1]

@@ -192,7 +192,7 @@ class ResultsWriter:
             lengths = np.full(len(lt), payloads.shape[1], np.int64) if lengths is None else np.asarray(lengths, np.int64)
             head = np.empty(len(lt), _MESSAGE_HEAD)
             head["op"], head["len"], head["ch"], head["seq"], head["lt"], head["pt"] = mc.OP_MESSAGE, 22 + lengths, t.cid, 0, lt, lt
-            blocks += [head.view(np.uint8).reshape(len(lt), -1), payloads]
+            blocks += [head.view(np.uint8).reshape(len(lt), _MESSAGE_HEAD.itemsize), payloads]
             keeps.append(np.asarray(present, bool)[:, None] & (np.arange(_MESSAGE_HEAD.itemsize + payloads.shape[1])
                                                             < _MESSAGE_HEAD.itemsize + lengths[:, None]))
             sizes.append(np.where(present, _MESSAGE_HEAD.itemsize + lengths, 0))

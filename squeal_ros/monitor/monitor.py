@@ -304,7 +304,7 @@ class Monitor:
 
         ValueError when the input is unknown or not in use.
         """
-        columns = self.process_arrays(*self._arrays([sample]))
+        columns, _ = self.process_arrays(*self._arrays([sample]))
         if not len(columns):
             return None
         self._last = columns.row(0)
@@ -312,13 +312,16 @@ class Monitor:
 
     def process(self, samples: Iterable[Sample]) -> list[Assessment]:
         """Take many samples: exactly the assessments :meth:`update` would give one by one."""
-        columns = self.process_arrays(*self._arrays(list(samples)))
+        columns, _ = self.process_arrays(*self._arrays(list(samples)))
         return [columns.row(k) for k in range(len(columns))]
 
-    def process_arrays(self, stamps_s, input_index, values) -> AssessmentColumns:
+    def process_arrays(self, stamps_s, input_index, values, probes=()) -> tuple[AssessmentColumns, list[Assessment | None]]:
         """Take samples as arrays in arrival order: stamp (s), input (index into :attr:`inputs`), SI value.
 
-        Gives the assessments :meth:`update` would give sample by sample, as columns.
+        Gives the assessments :meth:`update` would give sample by sample, as columns, and for
+        each probe ``(k, now_s)`` what :meth:`current` would give at ``now_s`` once the first
+        k of these samples are taken (the replay's periodic diagnostics, without cutting
+        the arrays at every period).
         """
         stamps = np.asarray(stamps_s, dtype=float).reshape(-1)
         index = np.asarray(input_index, dtype=np.intp).reshape(-1)
@@ -327,32 +330,47 @@ class Monitor:
             raise ValueError(f"{len(stamps)} stamps, {len(index)} input indices and {len(values)} values")
         if len(index) and not (0 <= index.min() and index.max() < len(self._channels)):
             raise ValueError(f"input indices must be within [0, {len(self._channels) - 1}] (inputs {', '.join(self._channels)})")
+        before = self._last
+        base = np.array([[(c.rejected, c.out_of_order) for c in self._channels.values()]], dtype=np.int64).transpose(2, 0, 1)
         clock, good_at, counts = self._ingest(stamps, index, values)
         due = self._due(clock)
-        good = {name: (np.where(at[due] >= 0, values[at[due]], previous[0]), np.where(at[due] >= 0, stamps[at[due]], previous[1]))
-                for name, (at, previous) in good_at.items()}
-        columns = self._assess(due, clock[due], good, [column[due] for column in counts])
+        columns = self._assess(due, clock[due], self._held(good_at, due, stamps, values), [column[due] for column in counts])
+        probed = []
+        for k, now_s in probes:
+            at = np.array([k - 1], dtype=np.intp)
+            counts_at = list(counts[:, at]) if k else list(base)
+            now = self._assess(np.array([-1]), np.array([float(now_s)]), self._held(good_at, at, stamps, values), counts_at, probe=True)
+            last = int(np.searchsorted(due, k - 1, side="right")) - 1
+            if now.condition[0] == STALE_INPUTS:
+                probed.append(now.row(0))
+            elif last >= 0:  # fresh inputs: the latest assessment stands
+                probed.append(columns.row(last))
+            else:
+                if isinstance(before, AssessmentColumns):
+                    before = self._last = before.row(len(before) - 1)
+                probed.append(before)
         if len(columns):
             self._last = columns
-        return columns
+        return columns, probed
 
     def current(self, now_s: float) -> Assessment | None:
         """The latest assessment as of ``now_s`` (s): STALE when an input is stale by then.
 
         Read-only (for periodic diagnostics): the state, hysteresis included, is unchanged.
         """
-        channels = self._channels.values()
-        ages = [channel.age_s(now_s) for channel in channels]
-        if max(ages) <= self._settings.stale_timeout_s:
-            if isinstance(self._last, AssessmentColumns):
-                self._last = self._last.row(len(self._last) - 1)
-            return self._last
-        good = {
-            name: (np.array([math.nan if c.value is None else c.value]), np.array([math.nan if c.stamp_s is None else c.stamp_s]))
-            for name, c in self._channels.items()
-        }
-        counts = [np.array([[c.rejected for c in channels]]), np.array([[c.out_of_order for c in channels]])]
-        return self._assess(np.array([-1]), np.array([float(now_s)]), good, counts, follow=False).row(0)
+        return self.process_arrays([], [], [], probes=[(0, now_s)])[1][0]
+
+    @staticmethod
+    def _held(good_at, at: np.ndarray, stamps: np.ndarray, values: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Per input, the last good (value, stamp) as of the samples ``at`` (−1: before these arrays)."""
+        held = {}
+        for name, (last_good, previous) in good_at.items():
+            k = last_good[np.maximum(at, 0)] if len(last_good) else np.zeros(len(at), dtype=np.intp)
+            k = np.where(at >= 0, k, -1)
+            fresh = k >= 0
+            held[name] = (np.where(fresh, values[k] if len(values) else np.nan, previous[0]),
+                          np.where(fresh, stamps[k] if len(stamps) else np.nan, previous[1]))
+        return held
 
     # -- 1. ingest ------------------------------------------------------------------------
 
@@ -379,8 +397,8 @@ class Monitor:
             ordered, good, rejected, out_of_order = channel.offer(stamps[mine], values[mine], *self._settings.ranges[name])
             in_order[mine] = ordered
             increments[0, mine, k], increments[1, mine, k] = rejected, out_of_order
-            increments[0, 0, k] += base[0]
-            increments[1, 0, k] += base[1]
+            if count:
+                increments[:, 0, k] += base
             at = np.full(count, -1, dtype=np.intp)
             at[mine[good]] = mine[good]
             good_at[name] = (np.maximum.accumulate(at), previous)
@@ -416,8 +434,11 @@ class Monitor:
 
     # -- 2. snapshot, 3. model, 4. status -------------------------------------------------
 
-    def _assess(self, trigger, now, good, counts, follow: bool = True) -> AssessmentColumns:
-        """Assessments at monitor times ``now`` (A,) from the inputs' last good (values, stamps)."""
+    def _assess(self, trigger, now, good, counts, probe: bool = False) -> AssessmentColumns:
+        """Assessments at monitor times ``now`` (A,) from the inputs' last good (values, stamps).
+
+        A ``probe`` only asks whether the inputs are stale: no model, no change of the status.
+        """
         s = self._settings
         count = len(now)
         inputs = {name: good[name][0] if name in good else np.full(count, s.fallback[name]) for name in INPUTS}
@@ -437,7 +458,7 @@ class Monitor:
         predicted = np.full(count, -1, dtype=np.int16)
         frequency = np.full(count, np.nan)
         growth = np.full((count, n), np.nan)
-        rows = np.flatnonzero(condition == MODEL)
+        rows = np.flatnonzero(condition == MODEL) if not probe else np.zeros(0, dtype=np.intp)
         for start in range(0, len(rows), _POINTS_PER_CALL):
             part = rows[start:start + _POINTS_PER_CALL]
             point = [inputs[name][part] for name in ("alpha", "speed", "load", "mu_s", "gamma", "lateral_offset")]
@@ -450,7 +471,7 @@ class Monitor:
             unstable[part] = index >= 0
             frequency[part] = np.where(index >= 0, batch.frequency_hz[np.arange(len(part)), index], np.nan)
             risk[part] = self._risk(point) if s.draws else (index >= 0)
-        if follow:
+        if not probe:
             forced = _IMPOSED[condition].tolist()
             statuses = self._latch.run(forced, risk, now.tolist(), s.thresholds, s.hold_s)
         else:

@@ -378,27 +378,21 @@ class _Replay:
         self.last_log_ns = int(log_ns[-1])
         stamps = sample_stamps_s(batch)
         values = self.scales[batch.input_index] * batch.value
-        start = 0
+        ticks = []  # (samples logged up to the tick, tick ns): the ticks this batch passes
         while (cut := int(np.searchsorted(log_ns, self.next_tick_ns, side="right"))) < len(log_ns):
-            self._assess(log_ns[start:cut], stamps[start:cut], batch.input_index[start:cut], values[start:cut])
-            self._diagnostics()
-            start = cut
-        self._assess(log_ns[start:], stamps[start:], batch.input_index[start:], values[start:])
-
-    def _diagnostics(self) -> None:
-        """The /diagnostics message of the next tick (log time), then the tick after it."""
-        now_ns = self.next_tick_ns
-        message = diagnostic_array(self.monitor.current(1e-9 * now_ns), now_ns, self.hardware_id)
-        self.results.write(DIAGNOSTICS_TOPIC, now_ns, message)
-        self.next_tick_ns += self.period_ns
-
-    def _assess(self, log_ns, stamps, input_index, values) -> None:
-        columns = self.monitor.process_arrays(stamps, input_index, values)
+            ticks.append((cut, self.next_tick_ns))
+            self.next_tick_ns += self.period_ns
+        columns, states = self.monitor.process_arrays(stamps, batch.input_index, values, [(cut, 1e-9 * tick) for cut, tick in ticks])
+        assessed = log_ns[columns.trigger]
+        self._publish(columns, assessed, [(int(np.searchsorted(columns.trigger, cut)), tick, state) for (cut, tick), state in zip(ticks, states)])
         if len(columns):
-            self._record(columns, log_ns[columns.trigger])
+            self._record(columns, assessed)
+
+    def _diagnostics(self, now_ns: int, assessment: Assessment) -> None:
+        """The /diagnostics message of one tick (log time)."""
+        self.results.write(DIAGNOSTICS_TOPIC, now_ns, diagnostic_array(assessment, now_ns, self.hardware_id))
 
     def _record(self, columns: AssessmentColumns, log_ns: np.ndarray) -> None:
-        self._publish(columns, log_ns)
         self._tabulate(table_columns(columns, log_ns))
         alarm = ~np.isnan(columns.risk) & np.isin(columns.status, _ALARM)
         episodes = self.alarms.add(columns.stamp_s, alarm)
@@ -420,8 +414,9 @@ class _Replay:
             self.table.file.write(format_rows(joined))
             self.pending, self.pending_rows = [], 0
 
-    def _publish(self, columns: AssessmentColumns, log_ns: np.ndarray) -> None:
-        """The node's output topics (the rules of output_columns), in bulk and in publishing order."""
+    def _publish(self, columns: AssessmentColumns, log_ns: np.ndarray, ticks) -> None:
+        """The node's output topics (the rules of output_columns) in bulk and in publishing order,
+        and /diagnostics at each tick ``(assessments before it, tick ns, assessment then)``."""
         messages = []
         for topic, (published, contents) in output_columns(columns).items():
             lengths = None
@@ -434,9 +429,15 @@ class _Replay:
             else:
                 payloads = np.empty(len(contents), _FLOAT64_PAYLOAD)
                 payloads["cdr"], payloads["data"] = CDR_HEADER, contents
-                payloads = payloads.view(np.uint8).reshape(len(contents), -1)
+                payloads = payloads.view(np.uint8).reshape(len(contents), _FLOAT64_PAYLOAD.itemsize)
             messages.append(("/" + topic, published, payloads, lengths))
-        self.results.write_rows(log_ns, messages)
+        start = 0
+        for stop, tick_ns, assessment in [*ticks, (len(columns), None, None)]:
+            part = slice(start, stop)
+            self.results.write_rows(log_ns[part], [(topic, p[part], q[part], None if n is None else n[part]) for topic, p, q, n in messages])
+            if tick_ns is not None:
+                self._diagnostics(tick_ns, assessment)
+            start = stop
 
     def _note(self, columns: AssessmentColumns, episodes: np.ndarray) -> None:
         """Fold the assessments of each episode into its peak risk and the prediction at its largest growth rate."""
@@ -458,7 +459,8 @@ class _Replay:
     def finish(self, error: str | None) -> dict:
         """Emit the remaining diagnostics, write every file and return the summary."""
         while self.next_tick_ns is not None and self.next_tick_ns <= self.last_log_ns:
-            self._diagnostics()
+            self._diagnostics(self.next_tick_ns, self.monitor.current(1e-9 * self.next_tick_ns))
+            self.next_tick_ns += self.period_ns
         summary = self.summary(error)
         document = AtomicText(self.plan.output(self.folder, SUMMARY))
         try:
