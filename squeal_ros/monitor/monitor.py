@@ -393,12 +393,15 @@ class Monitor:
         for k, (name, channel) in enumerate(self._channels.items()):
             mine = np.flatnonzero(index == k)
             previous = (math.nan if channel.value is None else channel.value, math.nan if channel.stamp_s is None else channel.stamp_s)
-            base = (channel.rejected, channel.out_of_order)
+            if count:
+                increments[:, 0, k] = channel.rejected, channel.out_of_order  # the counts before these samples
+            if not mine.size:  # nothing for this input: its state holds
+                good_at[name] = (np.full(count, -1, dtype=np.intp), previous)
+                continue
             ordered, good, rejected, out_of_order = channel.offer(stamps[mine], values[mine], *self._settings.ranges[name])
             in_order[mine] = ordered
-            increments[0, mine, k], increments[1, mine, k] = rejected, out_of_order
-            if count:
-                increments[:, 0, k] += base
+            increments[0, mine, k] += rejected
+            increments[1, mine, k] += out_of_order
             at = np.full(count, -1, dtype=np.intp)
             at[mine[good]] = mine[good]
             good_at[name] = (np.maximum.accumulate(at), previous)

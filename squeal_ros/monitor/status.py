@@ -32,8 +32,9 @@ class Thresholds:
         """The level a risk (a float, or an array of them) calls for, given the current status (STALE starts afresh)."""
         error_at = self.error_off if current is Status.ERROR else self.error_on
         warn_at = self.warn_off if current in (Status.WARN, Status.ERROR) else self.warn_on
-        levels = np.where(np.asarray(risk) >= error_at, Status.ERROR, np.where(np.asarray(risk) >= warn_at, Status.WARN, Status.OK))
-        return Status(int(levels)) if levels.ndim == 0 else levels
+        if np.ndim(risk) == 0:
+            return Status.ERROR if risk >= error_at else Status.WARN if risk >= warn_at else Status.OK
+        return np.where(risk >= error_at, Status.ERROR, np.where(risk >= warn_at, Status.WARN, Status.OK))
 
 
 class StatusLatch:
@@ -58,14 +59,16 @@ class StatusLatch:
         none is imposed; ``stamps_s``: the monitor time of each (s).
         """
         status, since = self.status, self.since_s
-        targets = [thresholds.level(current, np.asarray(risks, dtype=float)).tolist() for current in Status] if thresholds else None
+        risks = np.asarray(risks, dtype=float)
+        # the level from each status, for the whole sequence at once (one at a time when short)
+        targets = [thresholds.level(current, risks).tolist() for current in Status] if thresholds and len(risks) > 8 else None
         statuses = []
         for k, (imposed, now) in enumerate(zip(forced, stamps_s)):
             if imposed is not None:
                 if imposed != status:
                     status, since = imposed, now
             else:
-                target = targets[status][k]
+                target = targets[status][k] if targets else thresholds.level(status, float(risks[k]))
                 if target != status and (status == Status.STALE or now - since >= hold_s):
                     status, since = target, now
             statuses.append(status)
