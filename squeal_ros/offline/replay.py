@@ -15,7 +15,7 @@ are a usage error listing them. The same rule applies to ``validation.topic``.
 
 Each sample is ``scale × field`` stamped with ``header.stamp`` (sec + 1e-9 nanosec) for
 stamped types, else with its log time, as the node under ``ros2 bag play --clock`` would see
-it; samples reach :meth:`Monitor.process` in log-time order, so the assessments are those of
+it; samples reach :meth:`Monitor.process_arrays` in log-time order, so the assessments are those of
 the node (``Monitor`` is the node's class; nothing of the model or the monitor is redone here).
 
 Outputs in DIR (default: the current directory; never inside an input rosbag2 directory, never
