@@ -200,3 +200,19 @@ def test_nyquist_crossing_without_vertical_dynamics_is_at_the_mode(wheel, contac
 def test_unknown_method_is_an_error(wheel, contact):
     with pytest.raises(ValueError, match="approximate, coupled"):
         analyse(wheel, contact, REFERENCE, "exact")
+
+
+@pytest.mark.parametrize("size", [1, 2, 5, 16])
+def test_batched_assignment_is_a_least_cost_matching_as_scipy_finds(size):
+    from scipy.optimize import linear_sum_assignment
+
+    from squeal_ros.model.stability import _assignments
+
+    rng = np.random.default_rng(size)
+    costs = rng.standard_normal((60, size, size)) * rng.choice([1.0, 1e3], (60, 1, 1))
+    costs[::5, 0, 0] = 1e300  # the clamp used for impossible pairs
+    columns = _assignments(costs)
+    for cost, chosen in zip(costs, columns):
+        assert sorted(chosen.tolist()) == list(range(size))
+        assert cost[np.arange(size), chosen].sum() == pytest.approx(cost[linear_sum_assignment(cost)].sum(), rel=1e-12)
+    assert np.array_equal(_assignments(costs[7:8]), columns[7:8])  # a matrix's matching is its own

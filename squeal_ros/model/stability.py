@@ -106,12 +106,53 @@ def _shares(energy):
     return np.moveaxis(energy / np.maximum(_fold_sum(energy), np.finfo(float).tiny), 0, -1)
 
 
-def _linear_sum_assignment(cost):
-    """scipy's Hungarian algorithm, imported on use (scipy.optimize takes 0.3 s to import; the
-    monitor needs it only for ambiguous attributions)."""
-    from scipy.optimize import linear_sum_assignment
+def _assignments(costs) -> np.ndarray:
+    """Least-cost perfect matchings of B square cost matrices (B, n, n): the column of each row (B, n).
 
-    return linear_sum_assignment(cost)
+    The Hungarian algorithm with row and column potentials (Kuhn 1955, in its O(n³) form),
+    run on all B matrices in lockstep with masks, so numpy does the inner loops (and
+    scipy.optimize, 0.3 s to import, is not needed). Ties go to the lowest column index.
+    """
+    costs = np.asarray(costs, dtype=float)
+    count, n = costs.shape[0], costs.shape[-1]
+    rows = np.arange(count)
+    row_potential = np.zeros((count, n + 1))
+    column_potential = np.zeros((count, n + 1))
+    row_of = np.zeros((count, n + 1), dtype=np.intp)  # 1-based row matched to each column, 0: none
+    way = np.zeros((count, n + 1), dtype=np.intp)
+    for row in range(1, n + 1):
+        row_of[:, 0] = row
+        free = np.zeros(count, dtype=np.intp)
+        slack = np.full((count, n + 1), np.inf)
+        used = np.zeros((count, n + 1), dtype=bool)
+        searching = np.ones(count, dtype=bool)
+        while searching.any():
+            b = np.flatnonzero(searching)
+            used[b, free[b]] = True
+            current = row_of[b, free[b]]
+            reduced = costs[b, current - 1, :] - row_potential[b, current][:, None] - column_potential[b, 1:]
+            open_ = ~used[b, 1:]
+            better = open_ & (reduced < slack[b, 1:])
+            slack[b, 1:] = np.where(better, reduced, slack[b, 1:])
+            way[b, 1:] = np.where(better, free[b][:, None], way[b, 1:])
+            candidates = np.where(open_, slack[b, 1:], np.inf)
+            nearest = np.argmin(candidates, axis=1) + 1
+            delta = candidates[np.arange(len(b)), nearest - 1]
+            matched = used[b]
+            touched_b, touched_j = np.nonzero(matched)
+            row_potential[b[touched_b], row_of[b[touched_b], touched_j]] += delta[touched_b]
+            column_potential[b] -= np.where(matched, delta[:, None], 0.0)
+            slack[b] -= np.where(matched, 0.0, delta[:, None])
+            free[b] = nearest
+            searching[b] = row_of[b, nearest] != 0
+        while np.any(free):
+            b = np.flatnonzero(free)
+            previous = way[b, free[b]]
+            row_of[b, free[b]] = row_of[b, previous]
+            free[b] = previous
+    columns = np.empty((count, n), dtype=np.intp)
+    columns[rows[:, None], row_of[:, 1:] - 1] = np.arange(n)
+    return columns
 
 
 def _participation(displacements, roots, omega):
@@ -135,10 +176,10 @@ def _assign_owners(share):
     counts = (owner[..., None] == np.arange(n)).sum(axis=-2)
     flat_owner = owner.reshape(-1, share.shape[-2])
     flat_share = share.reshape(-1, share.shape[-2], n)
-    for j in np.flatnonzero(~np.all(counts.reshape(-1, n) == 2, axis=1)):
-        cost = -np.log(np.maximum(np.repeat(flat_share[j], 2, axis=1), 1e-300))
-        rows, cols = _linear_sum_assignment(cost)
-        flat_owner[j, rows] = cols // 2
+    ambiguous = np.flatnonzero(~np.all(counts.reshape(-1, n) == 2, axis=1))
+    if ambiguous.size:
+        cost = -np.log(np.maximum(np.repeat(flat_share[ambiguous], 2, axis=2), 1e-300))
+        flat_owner[ambiguous] = _assignments(cost) // 2
     return flat_owner.reshape(owner.shape)
 
 
@@ -341,8 +382,9 @@ def _continuation(s0, g0, s1, g1):
     cost += np.abs((s1 - g1)[:, None, :] - s0[:, :, None]) / (np.abs(s1) + 1.0)[:, None, :]
     cost = np.nan_to_num(cost, nan=np.inf)
     order = np.argmin(cost, axis=2)
-    for k in np.flatnonzero(np.any(np.sort(order, axis=1) != np.arange(s0.shape[1]), axis=1)):
-        order[k] = _linear_sum_assignment(np.minimum(cost[k], 1e300))[1]
+    ambiguous = np.flatnonzero(np.any(np.sort(order, axis=1) != np.arange(s0.shape[1]), axis=1))
+    if ambiguous.size:
+        order[ambiguous] = _assignments(np.minimum(cost[ambiguous], 1e300))
     return order
 
 
