@@ -140,10 +140,11 @@ def test_thresholds_and_latch():
     assert [thresholds.level(Status.ERROR, r) for r in (0.59, 0.6, 0.1)] == [Status.WARN, Status.ERROR, Status.OK]
     assert thresholds.level(Status.STALE, 0.65) is Status.WARN
     latch = StatusLatch()
-    assert latch.follow(0.9, 0.0, thresholds, 0.5) is Status.ERROR  # from STALE: at once
-    assert latch.follow(0.0, 0.4, thresholds, 0.5) is Status.ERROR  # held
-    assert latch.follow(0.0, 0.5, thresholds, 0.5) is Status.OK
-    assert latch.force(Status.STALE, 0.6) is Status.STALE
+    assert latch.run([None], [0.9], [0.0], thresholds, 0.5) == [Status.ERROR] and latch.status is Status.ERROR  # from STALE: at once
+    assert latch.run([None], [0.0], [0.4], thresholds, 0.5) == [Status.ERROR] and latch.status is Status.ERROR  # held
+    assert latch.run([None], [0.0], [0.5], thresholds, 0.5) == [Status.OK] and latch.status is Status.OK
+    assert latch.run([Status.STALE], [math.nan], [0.6], thresholds, 0.5) == [Status.STALE]
+    assert latch.status is Status.STALE and latch.since_s == 0.6
 
 
 def test_hysteresis_does_not_chatter_around_alpha_c(wheel):

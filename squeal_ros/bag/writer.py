@@ -257,15 +257,8 @@ class ResultsWriter:
         return t, lt, pt, vals
 
     def _append(self, recs: np.ndarray) -> None:
-        size, i = recs.dtype.itemsize, 0
-        while i < len(recs):
-            room = max(1, -(-(self._chunk_size - len(self._buf)) // size))
-            part = recs[i:i + room]
-            self._off.frombytes((len(self._buf) + size * np.arange(len(part))).astype(np.int64).tobytes())
-            self._buf += part.tobytes()
-            i += len(part)
-            if len(self._buf) >= self._chunk_size:
-                self._flush_chunk()
+        """Append fixed-size message records (a structured array), chunk by chunk."""
+        self._append_bytes(recs.view(np.uint8), recs.dtype.itemsize * np.arange(len(recs), dtype=np.int64))
 
     @property
     def topics(self) -> dict[str, tuple[str, int]]:

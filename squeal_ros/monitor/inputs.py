@@ -55,7 +55,3 @@ class InputChannel:
             if kept.size:
                 self.value, self.stamp_s = float(values[kept[-1]]), float(stamps_s[kept[-1]])
         return in_order, good, rejected, out_of_order
-
-    def age_s(self, now_s: float) -> float:
-        """Age of the last good value at ``now_s`` (s); inf when there is none."""
-        return math.inf if self.stamp_s is None else now_s - self.stamp_s

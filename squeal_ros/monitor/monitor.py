@@ -165,8 +165,6 @@ class AssessmentColumns:
 
     @property
     def max_growth_rate_db_s(self) -> np.ndarray:
-        if not self.growth_rate_db_s.shape[1]:
-            return np.full(len(self), np.nan)
         return self.growth_rate_db_s.max(axis=1)
 
     def row(self, k: int) -> Assessment:
@@ -331,7 +329,8 @@ class Monitor:
         if len(index) and not (0 <= index.min() and index.max() < len(self._channels)):
             raise ValueError(f"input indices must be within [0, {len(self._channels) - 1}] (inputs {', '.join(self._channels)})")
         before = self._last
-        base = np.array([[(c.rejected, c.out_of_order) for c in self._channels.values()]], dtype=np.int64).transpose(2, 0, 1)
+        if probes:  # the counts before these samples, for probes at k = 0
+            base = np.array([[(c.rejected, c.out_of_order) for c in self._channels.values()]], dtype=np.int64).transpose(2, 0, 1)
         clock, good_at, counts = self._ingest(stamps, index, values)
         due = self._due(clock)
         columns = self._assess(due, clock[due], self._held(good_at, due, stamps, values), [column[due] for column in counts])

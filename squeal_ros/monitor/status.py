@@ -74,9 +74,3 @@ class StatusLatch:
             statuses.append(status)
         self.status, self.since_s = Status(status), since
         return statuses
-
-    def force(self, status: Status, now_s: float) -> Status:
-        return Status(self.run([status], [math.nan], [now_s], None, 0.0)[0])
-
-    def follow(self, risk: float, now_s: float, thresholds: Thresholds, hold_s: float) -> Status:
-        return Status(self.run([None], [risk], [now_s], thresholds, hold_s)[0])

@@ -57,21 +57,19 @@ is replayed and its outputs are written with ``"complete": false`` and the reaso
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from .. import parameters as params
 from ..bag import (NO_STAMP, BagCorruptError, BagEmptyError, BagError, BagInfo, ResultsWriter, SampleBatch, iter_sample_batches,
                    open_bag, validate_field_path)
-from ..bag.messages import CDR_HEADER, encode, normalize_type
+from ..bag.messages import CDR_HEADER, encode, fixed_layout, normalize_type
 from ..bag.writer import apply_default_mode
 from ..cli import UsageError
 from ..model.wheel import ModalBasis
@@ -111,7 +109,7 @@ NODE_NAME = "/squeal_monitor"  # fully qualified name of the node in the root na
 OUTPUT_SUFFIXES = RESULTS, TABLE, SUMMARY = (".results.mcap", ".assessments.csv", ".summary.json")
 _ALARM = (Status.WARN, Status.ERROR)
 _ROWS_PER_FORMAT = 1 << 14  # CSV rows formatted per call
-_FLOAT64_PAYLOAD = np.dtype([("cdr", "V4"), ("data", "<f8")])  # std_msgs/msg/Float64 in CDR
+_FLOAT64_PAYLOAD = fixed_layout("std_msgs/msg/Float64")  # its CDR payload: header, value
 
 
 def diagnostic_array(assessment: Assessment, stamp_ns: int, hardware_id: str, node_name: str = NODE_NAME) -> dict:
@@ -334,7 +332,6 @@ class _Replay:
         self.scales = np.array([values[f"inputs.{name}.scale"] for name in self.names], dtype=float)
         self.period_ns = max(1, round(values["diagnostics.period_s"] * 1e9))
         self.next_tick_ns: int | None = None
-        self.clock_s = -math.inf
         self.samples = dict.fromkeys(self.names, 0)
         self.first_log_ns: int | None = None
         self.last_log_ns: int | None = None
@@ -428,7 +425,7 @@ class _Replay:
                 payloads = np.concatenate([np.broadcast_to(self.rates_prefix, (len(data), self.rates_prefix.size)), data], axis=1)
             else:
                 payloads = np.empty(len(contents), _FLOAT64_PAYLOAD)
-                payloads["cdr"], payloads["data"] = CDR_HEADER, contents
+                payloads["cdr"], payloads["value"] = CDR_HEADER, contents
                 payloads = payloads.view(np.uint8).reshape(len(contents), _FLOAT64_PAYLOAD.itemsize)
             messages.append(("/" + topic, published, payloads, lengths))
         start = 0
