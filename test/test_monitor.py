@@ -3,6 +3,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from squeal_ros.model.reference import REFERENCE
 from squeal_ros.monitor import Monitor, Sample, Status
@@ -140,11 +142,46 @@ def test_thresholds_and_latch():
     assert [thresholds.level(Status.ERROR, r) for r in (0.59, 0.6, 0.1)] == [Status.WARN, Status.ERROR, Status.OK]
     assert thresholds.level(Status.STALE, 0.65) is Status.WARN
     latch = StatusLatch()
-    assert latch.run([None], [0.9], [0.0], thresholds, 0.5) == [Status.ERROR] and latch.status is Status.ERROR  # from STALE: at once
-    assert latch.run([None], [0.0], [0.4], thresholds, 0.5) == [Status.ERROR] and latch.status is Status.ERROR  # held
-    assert latch.run([None], [0.0], [0.5], thresholds, 0.5) == [Status.OK] and latch.status is Status.OK
-    assert latch.run([Status.STALE], [math.nan], [0.6], thresholds, 0.5) == [Status.STALE]
+    assert latch.run([-1], [0.9], [0.0], thresholds, 0.5).tolist() == [Status.ERROR] and latch.status is Status.ERROR  # from STALE: at once
+    assert latch.run([-1], [0.0], [0.4], thresholds, 0.5).tolist() == [Status.ERROR] and latch.status is Status.ERROR  # held
+    assert latch.run([-1], [0.0], [0.5], thresholds, 0.5).tolist() == [Status.OK] and latch.status is Status.OK
+    assert latch.run([Status.STALE], [math.nan], [0.6], thresholds, 0.5).tolist() == [Status.STALE]
     assert latch.status is Status.STALE and latch.since_s == 0.6
+
+
+def _latch_one_by_one(imposed, risks, stamps, thresholds, hold_s):
+    """The latch's rule written out assessment by assessment (the reference for StatusLatch.run)."""
+    status, since, statuses = Status.STALE, -math.inf, []
+    for forced, risk, now in zip(imposed, risks, stamps):
+        if forced >= 0:
+            if forced != status:
+                status, since = Status(forced), now
+        else:
+            target = thresholds.level(status, risk)
+            if target != status and (status is Status.STALE or now - since >= hold_s):
+                status, since = target, now
+        statuses.append(status)
+    return statuses, status, since
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from([-1, -1, -1, 0, 2, 3]), st.sampled_from([0.0, 0.1, 0.25, 0.3, 0.65, 0.7, 1.0]),
+                          st.floats(0.0, 0.3)), max_size=400),
+       st.sampled_from([0.0, 0.2, 1.0]), st.integers(1, 400))
+def test_latch_run_equals_one_by_one(steps, hold_s, split):
+    """Long sequences (the windowed search between changes), in one call or cut in two, as the rule one by one."""
+    thresholds = Thresholds(warn_on=0.3, warn_off=0.2, error_on=0.7, error_off=0.6)
+    imposed = [forced for forced, _, _ in steps]
+    risks = [risk for _, risk, _ in steps]
+    stamps = np.cumsum([0.0] + [step for _, _, step in steps])[1:]
+    expected, status, since = _latch_one_by_one(imposed, risks, stamps, thresholds, hold_s)
+    whole = StatusLatch()
+    assert whole.run(imposed, risks, stamps, thresholds, hold_s).tolist() == expected
+    assert (whole.status, whole.since_s) == (status, since)
+    parts = StatusLatch()
+    first = parts.run(imposed[:split], risks[:split], stamps[:split], thresholds, hold_s)
+    second = parts.run(imposed[split:], risks[split:], stamps[split:], thresholds, hold_s)
+    assert first.tolist() + second.tolist() == expected and (parts.status, parts.since_s) == (status, since)
 
 
 def test_hysteresis_does_not_chatter_around_alpha_c(wheel):

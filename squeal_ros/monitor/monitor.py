@@ -111,8 +111,8 @@ class Assessment:
 MODEL, STALE_INPUTS, STATIONARY, OUTSIDE = range(4)
 
 
-# The status each condition imposes (None: the risk decides).
-_IMPOSED = np.array([None, Status.STALE, Status.OK, Status.ERROR], dtype=object)
+# The status each condition imposes (−1: the risk decides).
+_IMPOSED = np.array([-1, Status.STALE, Status.OK, Status.ERROR], dtype=np.int8)
 
 
 def _friction(inputs: Mapping[str, Any]):
@@ -474,10 +474,9 @@ class Monitor:
             frequency[part] = np.where(index >= 0, batch.frequency_hz[np.arange(len(part)), index], np.nan)
             risk[part] = self._risk(point) if s.draws else (index >= 0)
         if not probe:
-            forced = _IMPOSED[condition].tolist()
-            statuses = self._latch.run(forced, risk, now.tolist(), s.thresholds, s.hold_s)
+            statuses = self._latch.run(_IMPOSED[condition], risk, now, s.thresholds, s.hold_s)
         else:
-            statuses = [Status.STALE] * count
+            statuses = np.full(count, Status.STALE, dtype=np.int8)
         return AssessmentColumns(
             mode_names=self.wheel.names,
             input_names=self.inputs,
@@ -486,7 +485,7 @@ class Monitor:
             stationary_limit_m_s=s.stationary_limit_m_s,
             trigger=np.asarray(trigger, dtype=np.intp),
             stamp_s=now,
-            status=np.array(statuses, dtype=np.int8),
+            status=statuses,
             condition=condition,
             inputs=inputs,
             alpha_c_rad=alpha_c,

@@ -52,25 +52,44 @@ class StatusLatch:
         self.status = Status.STALE
         self.since_s = -math.inf
 
-    def run(self, forced, risks, stamps_s, thresholds: Thresholds | None, hold_s: float) -> list[int]:
-        """Statuses (Status values) of a sequence of assessments, in order.
+    def run(self, imposed, risks, stamps_s, thresholds: Thresholds, hold_s: float) -> np.ndarray:
+        """Statuses (Status values, int8) of a sequence of assessments, in order.
 
-        ``forced``: the imposed status or None per assessment; ``risks``: the risk where
-        none is imposed; ``stamps_s``: the monitor time of each (s).
+        ``imposed``: the status the inputs impose per assessment, −1 where the risk decides;
+        ``risks``: the risk there; ``stamps_s``: the monitor time of each (s). The work is
+        in numpy between changes of status: from each change the next is searched for in
+        windows that double in length.
         """
-        status, since = self.status, self.since_s
-        risks = np.asarray(risks, dtype=float)
-        # the level from each status, for the whole sequence at once (one at a time when short)
-        targets = [thresholds.level(current, risks).tolist() for current in Status] if thresholds and len(risks) > 8 else None
-        statuses = []
-        for k, (imposed, now) in enumerate(zip(forced, stamps_s)):
-            if imposed is not None:
-                if imposed != status:
-                    status, since = imposed, now
-            else:
-                target = targets[status][k] if targets else thresholds.level(status, float(risks[k]))
-                if target != status and (status == Status.STALE or now - since >= hold_s):
-                    status, since = target, now
-            statuses.append(status)
-        self.status, self.since_s = Status(status), since
+        imposed = np.asarray(imposed, dtype=np.int8)
+        risks, stamps = np.asarray(risks, dtype=float), np.asarray(stamps_s, dtype=float)
+        count = len(stamps)
+        driven = imposed < 0
+        exits = {}  # per status visited: the status each assessment calls for, and where that is another
+
+        def leaving(current: Status) -> tuple[np.ndarray, np.ndarray]:
+            if current not in exits:
+                level = np.where(driven, thresholds.level(current, risks), imposed)
+                exits[current] = level, level != current
+            return exits[current]
+
+        statuses = np.empty(count, dtype=np.int8)
+        status, since, k = self.status, self.since_s, 0
+        while k < count:
+            level, other = leaving(status)
+            j, window = k, 64
+            while j < count:
+                part = slice(j, min(count, j + window))
+                leaves = other[part]
+                if status is not Status.STALE:  # a risk-driven change waits for the hold time
+                    leaves = leaves & (~driven[part] | (stamps[part] - since >= hold_s))
+                if leaves.any():
+                    j += int(leaves.argmax())
+                    break
+                j, window = part.stop, 2 * window
+            statuses[k:j] = status
+            if j < count:
+                status, since = Status(int(level[j])), float(stamps[j])
+                statuses[j] = status
+            k = j + 1
+        self.status, self.since_s = status, since
         return statuses
