@@ -60,8 +60,10 @@ def eigenvalue_benchmark(wheel, contact, count=10_000, runs=7, singles=300, roun
     phi_y, phi_z = wheel.amplitudes(np.zeros(count))
     stability._LOCUS_CACHE.clear()
     start = time.perf_counter()
-    stability._root_locus(wheel, 0)
-    print(f"root locus of the 8-mode wheel (built on first use): {time.perf_counter() - start:.2f} s")
+    locus = stability._root_locus(wheel, 0)
+    locus.table(locus.nodes)
+    print(f"root locus of the 8-mode wheel, all {locus.built.size} segments (built where points need them): "
+          f"{time.perf_counter() - start:.2f} s")
     solvers = {"batch_eigenvalues": batch_eigenvalues, "coupled_eigenvalues (dense)": coupled_eigenvalues}
     one = [ContactLinearisation(*(np.asarray(v)[i : i + 1] for v in (lin.k_zz, lin.c_yy, lin.k_yz, lin.creep_force)))
            for i in np.linspace(0, count - 1, singles).astype(int)]

@@ -69,6 +69,27 @@ def test_common_case_needs_no_dense_eig(wheel, lin):
     assert solved.all()
 
 
+def test_root_locus_is_built_where_needed_and_the_same_in_any_order(wheel, lin):
+    """Segments are built on first use; built one group at a time or all at once, the table and the roots are the same, bit for bit."""
+    u, d, w2 = wheel.phi_y[0], wheel.modal_damping, wheel.omega**2
+    c = np.asarray(lin.c_yy, dtype=float)
+    lazy = stability._RootLocus(d, w2, u)
+    first = stability._locus_eigenvalues(lazy, c[:1], 30)  # one point: only its segment
+    assert lazy.built.sum() == 1
+    parts = [stability._locus_eigenvalues(lazy, c[k : k + 1], 30) for k in range(c.size)]
+    whole = stability._RootLocus(d, w2, u)
+    whole.table(whole.nodes)  # every segment at once
+    assert whole.built.all()
+    together = stability._locus_eigenvalues(whole, c, 30)
+    for k, part in enumerate(parts):
+        for got, expected in zip(part, together):
+            assert np.array_equal(got, expected[k : k + 1], equal_nan=True)
+    assert all(np.array_equal(a, b[:1], equal_nan=True) for a, b in zip(first, together))
+    lazy.table(lazy.nodes)
+    for field in ("left", "scale", "coefficients", "multiplicity", "expand", "members", "prices"):
+        assert np.array_equal(getattr(lazy.table(c), field), getattr(whole.table(c), field), equal_nan=True)
+
+
 @pytest.mark.parametrize("c_yy", [0.0, -0.0, 1e-300, 1e12, -1e12])
 def test_edge_values_of_the_contact_damping(wheel, c_yy):
     lin = ContactLinearisation(np.zeros(1), np.array([c_yy]), np.zeros(1), np.nan)

@@ -7,8 +7,8 @@
 * :func:`batch_eigenvalues` — the same for many operating points at once, using the
   structure of eq. (10): diagonal modal matrices plus rank-1/rank-2 contact terms,
   so that det(s²I + sC + K) = Π Λ_i(s) · S(s) with a 2×2 secular determinant S(s).
-  Without vertical amplitudes the roots depend on c_yy alone: tabulated once against
-  it, they take one Newton step per point; otherwise the Ehrlich–Aberth iteration
+  Without vertical amplitudes the roots depend on c_yy alone: tabulated against it
+  (segment by segment, where points need them), they take one Newton step per point; otherwise the Ehrlich–Aberth iteration
   finds all 2n together. A point's result never depends on the batch around it.
 * :func:`loop_gains` — Appendix B, eq. (B.6)–(B.9).
 * :func:`analyse` / :func:`analyse_batch` — everything for operating points.
@@ -99,6 +99,14 @@ def _fold_sum(x):
             head[-1] += x[-1]
         x, size = head, half
     return x[0]
+
+
+def _padded_sum(x):
+    """Σ over the first axis, in order: trailing zero rows (padding) leave every bit of the sum as it is."""
+    total = x[0].copy()
+    for row in x[1:]:
+        total += row
+    return total
 
 
 def _shares(energy):
@@ -309,7 +317,7 @@ def _aberth(roots, d, w2, u, z, c, kzz, kyz, max_iterations, tol):
 # Without vertical amplitudes the 2n roots of eq. (10) are those of
 #   P(s) = Π Λ_i(s) · f(s),  f = 1 + s c a(s),  a = Σ u_i² / Λ_i,  Λ_i = s² + d_i s + ω_i²
 # (u = Φ_y, d = 2ΞΩ, c = c_yy): for one Φ_y row, functions of the scalar c alone. They are
-# tabulated once against c, and each point takes (nearly always) one Newton step on P
+# tabulated against c, and each point takes (nearly always) one Newton step on P
 # from the tabulated roots interpolated to its c. P is real, so of each conjugate pair
 # only the root in the upper half-plane is iterated; real (overdamped) roots stay real.
 
@@ -373,19 +381,16 @@ def _locus_slopes(d, w2, u, c, roots):
 
 
 def _continuation(s0, g0, s1, g1):
-    """Order of the roots s1 at the right ends of intervals (M, 2n) that continues s0 at the left ends.
+    """Order of the roots s1 at the right ends of intervals (M, 2n) that continues s0 at the
+    left ends, and whether it is unambiguous (M,).
 
     g = h ds/dc are the slopes times the widths; linear predictions from both ends are
-    matched, by the nearest root or, where that is not one-to-one, the Hungarian algorithm.
+    matched by the nearest root. Where that is not one-to-one the interval is to be split.
     """
     cost = np.abs(s1[:, None, :] - (s0 + g0)[:, :, None]) / (np.abs(s0) + 1.0)[:, :, None]
     cost += np.abs((s1 - g1)[:, None, :] - s0[:, :, None]) / (np.abs(s1) + 1.0)[:, None, :]
-    cost = np.nan_to_num(cost, nan=np.inf)
-    order = np.argmin(cost, axis=2)
-    ambiguous = np.flatnonzero(np.any(np.sort(order, axis=1) != np.arange(s0.shape[1]), axis=1))
-    if ambiguous.size:
-        order[ambiguous] = _assignments(np.minimum(cost[ambiguous], 1e300))
-    return order
+    order = np.argmin(np.nan_to_num(cost, nan=np.inf), axis=2)
+    return order, np.all(np.sort(order, axis=1) == np.arange(s0.shape[1]), axis=1)
 
 
 def _miss(guess, exact):
@@ -395,7 +400,7 @@ def _miss(guess, exact):
 
 
 @dataclass(frozen=True)
-class _RootLocus:
+class _LocusTable:
     """The 2n roots of P against c, by intervals starting at ``left`` (K,), ascending.
 
     In each interval R representative roots (the upper one of each conjugate pair, and
@@ -423,84 +428,6 @@ class _RootLocus:
     coupled: np.ndarray
     alone: tuple
 
-    @classmethod
-    def build(cls, d, w2, u):
-        """Cubic Hermite interpolants between the roots at nodes (dense eig at the
-        starting ones), each interval halved until its midpoint is within _LOCUS_TOL of
-        the roots there (Newton from the interpolant, or dense eig where that fails);
-        where that fails down to _LOCUS_MIN_WIDTH (two real roots merging into a pair:
-        ds/dc infinite) the interval is left to dense eig. Modes without lateral
-        amplitude keep their own roots, −d_i/2 ± j (ω_i² − d_i²/4)^½, and are left out."""
-        coupled, alone = u != 0, (-0.5 * d, np.sqrt(w2 - 0.25 * d * d))
-        d, w2, u = d[coupled], w2[coupled], u[coupled]
-        n = d.size
-        magnitudes = 10.0 ** (np.arange(_LOCUS_DECADES * _LOCUS_PER_DECADE + 1) / _LOCUS_PER_DECADE)
-        c = np.concatenate([-magnitudes[::-1], [0.0], magnitudes])
-        s = _locus_roots(d, w2, u, c)
-        ds = _locus_slopes(d, w2, u, c, s)
-        left, right = (c[:-1], s[:-1], ds[:-1]), (c[1:], s[1:], ds[1:])
-        kept = []
-        while left[0].size:
-            (c0, s0, ds0), (c1, s1, ds1) = left, right
-            h = (c1 - c0)[:, None]
-            order = _continuation(s0, h * ds0, s1, h * ds1)
-            s1, g1, g0 = np.take_along_axis(s1, order, 1), h * np.take_along_axis(ds1, order, 1), h * ds0
-            cubic = np.stack([s0, g0, 3.0 * (s1 - s0) - 2.0 * g0 - g1, 2.0 * (s0 - s1) + g0 + g1])  # (4, M, 2n)
-            # exact symmetry: a real root at the left end stays real, a lower root is its partner's conjugate
-            partner = np.argmax(s0[:, :, None] == s0.conj()[:, None, :], axis=2)
-            cubic = np.where(s0.imag < 0, np.take_along_axis(cubic, partner[None], 2).conj(), cubic)
-            cubic = np.where(s0.imag == 0, cubic.real, cubic)
-            middle = 0.5 * (c0 + c1)
-            guess = cubic[0] + cubic[1] / 2 + cubic[2] / 4 + cubic[3] / 8
-            sm, polished = _locus_polish(d, w2, u, middle, guess)  # the roots there; by eig where Newton fails
-            sm[~polished] = _locus_roots(d, w2, u, middle[~polished])
-            dsm = _locus_slopes(d, w2, u, middle, sm)
-            with np.errstate(invalid="ignore"):
-                good = np.all(np.isfinite(cubic), axis=(0, 2)) & (_miss(guess, sm) <= _LOCUS_TOL)
-            narrow = ~good & (c1 - c0 <= _LOCUS_MIN_WIDTH * np.maximum(np.abs(c0), np.abs(c1)))
-            keep = good | narrow
-            kept.append((c0[keep], c1[keep], cubic[:, keep].swapaxes(0, 1), s0[keep], partner[keep], good[keep]))
-            split = ~keep
-            node = (middle[split], sm[split], dsm[split])
-            left = tuple(np.concatenate([a[split], b]) for a, b in zip(left, node))
-            right = tuple(np.concatenate([b, a[split]]) for a, b in zip(right, node))
-        c0, c1, cubic, s0, partner, good = (np.concatenate(parts) for parts in zip(*kept))
-        by_c = np.argsort(c0)
-        c0, c1, cubic, s0, partner, good = c0[by_c], c1[by_c], cubic[by_c], s0[by_c], partner[by_c], good[by_c]
-        # representatives first (in root order), then the lower roots; padded with the first
-        lower = s0.imag < 0
-        count = 2 * n - lower.sum(axis=1)
-        size = int(count[good].max(initial=n))
-        order = np.argsort(lower, axis=1, kind="stable")
-        position = np.argsort(order, axis=1)
-        padded = np.arange(size) >= count[:, None]
-        representatives = np.where(padded, order[:, :1], order[:, :size])
-        expand = np.where(lower, size + np.take_along_axis(position, partner, 1), position)
-        cubic = np.take_along_axis(cubic, representatives[:, None, :], 2)  # (K, 4, R)
-        multiplicity = np.where(padded, 0.0, np.where(cubic[:, 0].imag == 0, 1.0, 2.0))
-        # owners at the midpoints, which _optimal_owners checks point by point
-        guess = cubic[:, 0] + cubic[:, 1] / 2 + cubic[:, 2] / 4 + cubic[:, 3] / 8
-        guess = np.take_along_axis(np.concatenate([guess, guess.conj()], axis=1), expand, 1)[..., None]
-        with np.errstate(all="ignore"):
-            energy = u**2 * (w2 + np.abs(guess) ** 2) / np.abs((guess + d) * guess + w2) ** 2
-        share = np.where(good[:, None, None], energy / energy.sum(axis=-1, keepdims=True), 1.0)
-        owners = _assign_owners(share)
-        members = np.argsort(owners, axis=1, kind="stable")  # mode 0's two roots, mode 1's, …
-        members = np.take_along_axis(expand, members, 1) % size
-        return cls(
-            left=c0,
-            scale=np.where(good, 1.0 / (c1 - c0), np.nan),
-            coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(0, 2, 3, 1)),
-            multiplicity=np.ascontiguousarray(multiplicity.T),
-            expand=np.ascontiguousarray(expand.T),
-            members=np.ascontiguousarray(members.T),
-            prices=np.ascontiguousarray(_owner_prices(share, owners).T),
-            modes=tuple(v[:, None, None] for v in (d, w2, u**2)),
-            sums=(_fold_sum(d), _fold_sum(u**2)),
-            coupled=coupled,
-            alone=alone,
-        )
-
     def start(self, c):
         """Interpolated representatives at c (P,): real and imaginary parts (R, P) each,
         the interval of each point (P,) and whether it has one that is not left to eig."""
@@ -512,6 +439,123 @@ class _RootLocus:
         return s[0], s[1], k, usable
 
 
+def _locus_intervals(d, w2, u, c0, c1):
+    """The intervals of the locus between the nodes c0 and c1 (M,), each on its own.
+
+    Cubic Hermite interpolants between the roots at the nodes (dense eig), each interval
+    halved until its midpoint is within _LOCUS_TOL of the roots there (Newton from the
+    interpolant, or dense eig where that fails); where that fails down to
+    _LOCUS_MIN_WIDTH (two real roots merging into a pair: ds/dc infinite) the interval is
+    left to dense eig. Returns, per interval, ascending: left and right ends, the cubics of
+    the 2n roots (K, 4, 2n) in the order of the roots at the left end, the partner
+    (conjugate) of each root there, whether the interval is interpolated (not left to eig),
+    the roots owned by mode 0, 1, … at its midpoint (K, 2n) and their prices (K, n).
+    """
+    s0, s1 = _locus_roots(d, w2, u, c0), _locus_roots(d, w2, u, c1)
+    left, right = (c0, s0, _locus_slopes(d, w2, u, c0, s0)), (c1, s1, _locus_slopes(d, w2, u, c1, s1))
+    kept = []
+    while left[0].size:
+        (c0, s0, ds0), (c1, s1, ds1) = left, right
+        h = (c1 - c0)[:, None]
+        order, continued = _continuation(s0, h * ds0, s1, h * ds1)
+        s1, g1, g0 = np.take_along_axis(s1, order, 1), h * np.take_along_axis(ds1, order, 1), h * ds0
+        cubic = np.stack([s0, g0, 3.0 * (s1 - s0) - 2.0 * g0 - g1, 2.0 * (s0 - s1) + g0 + g1])  # (4, M, 2n)
+        # exact symmetry: a real root at the left end stays real, a lower root is its partner's conjugate
+        partner = np.argmax(s0[:, :, None] == s0.conj()[:, None, :], axis=2)
+        cubic = np.where(s0.imag < 0, np.take_along_axis(cubic, partner[None], 2).conj(), cubic)
+        cubic = np.where(s0.imag == 0, cubic.real, cubic)
+        middle = 0.5 * (c0 + c1)
+        guess = cubic[0] + cubic[1] / 2 + cubic[2] / 4 + cubic[3] / 8
+        sm, polished = _locus_polish(d, w2, u, middle, guess)  # the roots there; by eig where Newton fails
+        sm[~polished] = _locus_roots(d, w2, u, middle[~polished])
+        dsm = _locus_slopes(d, w2, u, middle, sm)
+        with np.errstate(invalid="ignore"):
+            good = continued & np.all(np.isfinite(cubic), axis=(0, 2)) & (_miss(guess, sm) <= _LOCUS_TOL)
+        narrow = ~good & (c1 - c0 <= _LOCUS_MIN_WIDTH * np.maximum(np.abs(c0), np.abs(c1)))
+        keep = good | narrow
+        kept.append((c0[keep], c1[keep], cubic[:, keep].swapaxes(0, 1), partner[keep], good[keep], guess[keep]))
+        split = ~keep
+        node = (middle[split], sm[split], dsm[split])
+        left = tuple(np.concatenate([a[split], b]) for a, b in zip(left, node))
+        right = tuple(np.concatenate([b, a[split]]) for a, b in zip(right, node))
+    c0, c1, cubic, partner, good, guess = (np.concatenate(parts) for parts in zip(*kept))
+    by_c = np.argsort(c0)
+    c0, c1, cubic, partner, good, guess = c0[by_c], c1[by_c], cubic[by_c], partner[by_c], good[by_c], guess[by_c]
+    # owners at the midpoints, which _optimal_owners checks point by point
+    with np.errstate(all="ignore"):
+        energy = u**2 * (w2 + np.abs(guess[..., None]) ** 2) / np.abs((guess[..., None] + d) * guess[..., None] + w2) ** 2
+    share = np.where(good[:, None, None], energy / energy.sum(axis=-1, keepdims=True), 1.0)
+    owners = _assign_owners(share)
+    return c0, c1, cubic, partner, good, np.argsort(owners, axis=1, kind="stable"), _owner_prices(share, owners)
+
+
+class _RootLocus:
+    """The roots of P against c for one Φ_y row, tabulated segment by segment on first use.
+
+    The segments lie between fixed nodes (|c| = 10^(k / _LOCUS_PER_DECADE) N s/m up to
+    10^_LOCUS_DECADES, both signs, and 0); each is built on its own
+    (:func:`_locus_intervals`), the first time a point falls in it, so a segment's table,
+    and a point's result, do not depend on which others were needed before. Modes without
+    lateral amplitude keep their own roots, −d_i/2 ± j (ω_i² − d_i²/4)^½, and are left out.
+    """
+
+    def __init__(self, d, w2, u):
+        self.coupled, self.alone = u != 0, (-0.5 * d, np.sqrt(w2 - 0.25 * d * d))
+        self.d, self.w2, self.u = d[self.coupled], w2[self.coupled], u[self.coupled]
+        magnitudes = 10.0 ** (np.arange(_LOCUS_DECADES * _LOCUS_PER_DECADE + 1) / _LOCUS_PER_DECADE)
+        self.nodes = np.concatenate([-magnitudes[::-1], [0.0], magnitudes])
+        self.built = np.zeros(self.nodes.size - 1, dtype=bool)
+        self._intervals = None  # what _locus_intervals gives, for the segments built, ascending
+        self._table = None
+        self._lock = threading.Lock()
+
+    def table(self, c) -> _LocusTable:
+        """The table, with every segment that a value of c (P,) falls in built."""
+        with np.errstate(invalid="ignore"):
+            inside = (c >= self.nodes[0]) & (c <= self.nodes[-1])
+        segments = np.minimum(np.searchsorted(self.nodes, c[inside], side="right") - 1, self.built.size - 1)
+        if not self.built[segments].all():
+            with self._lock:
+                missing = np.flatnonzero(~self.built & np.isin(np.arange(self.built.size), segments))
+                if missing.size:
+                    self._add(missing)
+        return self._table
+
+    def _add(self, segments):
+        """Build the segments (indices) and the table of all those built."""
+        parts = _locus_intervals(self.d, self.w2, self.u, self.nodes[segments], self.nodes[segments + 1])
+        if self._intervals is not None:
+            parts = [np.concatenate([old, new]) for old, new in zip(self._intervals, parts)]
+            by_c = np.argsort(parts[0])
+            parts = [part[by_c] for part in parts]
+        self._intervals, self.built[segments] = parts, True
+        c0, c1, cubic, partner, good, owned, prices = parts
+        # representatives first (in root order), then the lower roots; padded with the first
+        lower = cubic[:, 0].imag < 0
+        count = 2 * self.d.size - lower.sum(axis=1)
+        size = int(count[good].max(initial=self.d.size))
+        order = np.argsort(lower, axis=1, kind="stable")
+        position = np.argsort(order, axis=1)
+        padded = np.arange(size) >= count[:, None]
+        representatives = np.where(padded, order[:, :1], order[:, :size])
+        expand = np.where(lower, size + np.take_along_axis(position, partner, 1), position)
+        cubic = np.take_along_axis(cubic, representatives[:, None, :], 2)  # (K, 4, R)
+        multiplicity = np.where(padded, 0.0, np.where(cubic[:, 0].imag == 0, 1.0, 2.0))
+        self._table = _LocusTable(
+            left=c0,
+            scale=np.where(good, 1.0 / (c1 - c0), np.nan),
+            coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(0, 2, 3, 1)),
+            multiplicity=np.ascontiguousarray(multiplicity.T),
+            expand=np.ascontiguousarray(expand.T),
+            members=np.ascontiguousarray((np.take_along_axis(expand, owned, 1) % size).T),
+            prices=np.ascontiguousarray(prices.T),
+            modes=tuple(v[:, None, None] for v in (self.d, self.w2, self.u**2)),
+            sums=(_fold_sum(self.d), _fold_sum(self.u**2)),
+            coupled=self.coupled,
+            alone=self.alone,
+        )
+
+
 def _repeated_modes(d, w2):
     """Whether two modes share ω and 2ξω (to 1e-9): their roots then sit on poles of
     the secular form, where Λ⁻¹ Φ_y is no eigenvector, so dense eig has to decide."""
@@ -521,8 +565,9 @@ def _repeated_modes(d, w2):
 
 
 def _root_locus(wheel: ModalBasis, row: int):
-    """The locus of wheel table row ``row`` (Φ_z = 0), built on first use (a few are
-    cached); None where there is none (no mode with Φ_y ≠ 0, or repeated modes)."""
+    """The locus of wheel table row ``row`` (Φ_z = 0), whose segments are built where
+    points need them (a few loci are cached); None where there is none (no mode with
+    Φ_y ≠ 0, or repeated modes)."""
     key = (wheel.natural_frequency_hz.tobytes(), wheel.damping.tobytes(), wheel.phi_y[row].tobytes())
     with _LOCUS_LOCK:
         if key in _LOCUS_CACHE:
@@ -531,7 +576,7 @@ def _root_locus(wheel: ModalBasis, row: int):
             d, w2, u = wheel.modal_damping, wheel.omega**2, wheel.phi_y[row]
             coupled = u != 0
             possible = coupled.any() and not _repeated_modes(d[coupled], w2[coupled])
-            locus = _RootLocus.build(d, w2, u) if possible else None
+            locus = _RootLocus(d, w2, u) if possible else None
         _LOCUS_CACHE[key] = locus
         while len(_LOCUS_CACHE) > _LOCUS_CACHE_SIZE:
             del _LOCUS_CACHE[next(iter(_LOCUS_CACHE))]
@@ -619,8 +664,9 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
     belong to the modes owning them at the interval's midpoint where that is optimal
     for the point, else to those the Hungarian algorithm gives.
     """
-    x, y, k, usable = locus.start(c)
-    n, (size, points) = len(locus.modes[0]), x.shape
+    table = locus.table(c)  # built where c needs it
+    x, y, k, usable = table.start(c)
+    n, (size, points) = len(table.modes[0]), x.shape
     active = usable.nonzero()[0]
     weights = np.zeros((n, size, points))  # u_i²/|Λ_i|² at the last iterate
     converged = np.zeros(points, dtype=bool)
@@ -629,7 +675,7 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
             if active.size == 0:
                 break
             xa, ya = x.take(active, axis=1), y.take(active, axis=1)  # take, not [:, active]: contiguous
-            sx, sy, w = _newton_step(xa, ya, *locus.modes, c[active])
+            sx, sy, w = _newton_step(xa, ya, *table.modes, c[active])
             if active.size == points:  # all points (the first step, mostly): no copy
                 weights = w
             else:
@@ -639,25 +685,25 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
             done = ~(sx * sx + sy * sy > _NEWTON_TOL**2 * np.maximum(xa * xa + ya * ya, 1.0)).any(axis=0)
             converged[active[done]] = True
             active = active[~done]
-        multiplicity = locus.multiplicity.take(k, axis=1)
-        trace = locus.sums[0] + c * locus.sums[1]
-        converged &= np.abs(_fold_sum(multiplicity * x) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
+        multiplicity = table.multiplicity.take(k, axis=1)
+        trace = table.sums[0] + c * table.sums[1]
+        converged &= np.abs(_padded_sum(multiplicity * x) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
         converged &= ((y > 0) | (multiplicity < 2)).all(axis=0)
-        energy = weights * (locus.modes[1] + (x * x + y * y))  # participation, not normalised
-        members = locus.members.take(k, axis=1)
-        optimal, finite = _optimal_owners(energy, members, locus.prices.take(k, axis=1))
+        energy = weights * (table.modes[1] + (x * x + y * y))  # participation, not normalised
+        members = table.members.take(k, axis=1)
+        optimal, finite = _optimal_owners(energy, members, table.prices.take(k, axis=1))
         converged &= finite
     flat = members * points + np.arange(points)
     growth = x.reshape(-1)[flat].reshape(n, 2, points).max(axis=1).T
     omega_d = np.abs(y.reshape(-1)[flat]).reshape(n, 2, points).max(axis=1).T
     for j in (converged & ~optimal).nonzero()[0]:
-        expand = locus.expand[:, k[j]]
+        expand = table.expand[:, k[j]]
         roots = np.concatenate([x[:, j] + 1j * y[:, j], x[:, j] - 1j * y[:, j]])[expand]
         share = energy[:, expand % size, j].T
         growth[j], omega_d[j] = _per_mode(roots, _assign_owners(share / share.sum(axis=1, keepdims=True)))
-    if not locus.coupled.all():  # the modes without lateral amplitude, on their own
-        full = [np.repeat(alone[None], points, axis=0) for alone in locus.alone]
-        full[0][:, locus.coupled], full[1][:, locus.coupled] = growth, omega_d
+    if not table.coupled.all():  # the modes without lateral amplitude, on their own
+        full = [np.repeat(alone[None], points, axis=0) for alone in table.alone]
+        full[0][:, table.coupled], full[1][:, table.coupled] = growth, omega_d
         growth, omega_d = full
     return growth, omega_d, converged
 
@@ -672,8 +718,9 @@ def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z
     ``lin`` holds arrays of shape (P,), ``phi_y``/``phi_z`` shape (P, n). Points whose
     Φ_z is 0 and whose Φ_y is a row of the wheel's table (always, for a wheel without
     offset-dependent amplitudes) take the root locus of that row: det(s²I + sC + K)
-    depends on c_yy alone, its 2n roots are tabulated once against c_yy (on first use,
-    a few tenths of a second), and a point takes a Newton step from the roots
+    depends on c_yy alone, its 2n roots are tabulated against c_yy (a segment of a
+    tenth of a decade, the first time a point falls in it: 10–40 ms for a few segments,
+    0.4 s for all 200), and a point takes a Newton step from the roots
     interpolated to its c_yy, in every regime (real, overdamped roots included).
     Other points, where the contact damping is weak against the lowest mode
     (|c_yy| Σ Φ_y² < min ω), use the 2×2 secular determinant S(s) of
