@@ -50,6 +50,7 @@ def bench_updates(wheel, updates):
     cases.append(({"risk.samples": 16, "risk.method": "coupled"}, "  16 coupled risk samples"))
     for values, label in cases:
         monitor = Monitor(values, wheel)
+        monitor.precompute()  # as the node does at start-up
         monitor.process(samples[:50])  # warm up
         monitor = Monitor(values, wheel)
         times, risks = [], 0

@@ -113,6 +113,7 @@ class SquealMonitorNode(Node):
         super().__init__("squeal_monitor", **node_options)
         values = {spec.name: self._declare(spec) for spec in PARAMETERS}
         self._monitor = Monitor(values)
+        self._monitor.precompute()  # before the first sample, so that no assessment waits for it
         self._wheel_id = values["wheel_id"]
         self._outputs = {
             topic: self.create_publisher(_message_class(type_name), topic, _OUTPUT_DEPTH)

@@ -90,6 +90,17 @@ def test_root_locus_is_built_where_needed_and_the_same_in_any_order(wheel, lin):
         assert np.array_equal(getattr(lazy.table(c), field), getattr(whole.table(c), field), equal_nan=True)
 
 
+def test_tabulate_builds_every_segment_and_changes_no_result(wheel, lin):
+    phi_y, phi_z = amplitudes(wheel, lin.c_yy.size)
+    stability._LOCUS_CACHE.clear()
+    lazy = batch_eigenvalues(wheel, lin, phi_y, phi_z)
+    assert not stability._root_locus(wheel, 0).built.all()
+    stability.tabulate(wheel)
+    assert stability._root_locus(wheel, 0).built.all()
+    for got, expected in zip(batch_eigenvalues(wheel, lin, phi_y, phi_z), lazy):
+        assert np.array_equal(got, expected)
+
+
 @pytest.mark.parametrize("c_yy", [0.0, -0.0, 1e-300, 1e12, -1e12])
 def test_edge_values_of_the_contact_damping(wheel, c_yy):
     lin = ContactLinearisation(np.zeros(1), np.array([c_yy]), np.zeros(1), np.nan)

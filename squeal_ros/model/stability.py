@@ -41,6 +41,7 @@ __all__ = [
     "growth_rate_db_s",
     "loop_gain_crossing",
     "loop_gains",
+    "tabulate",
     "state_matrix",
 ]
 
@@ -505,18 +506,18 @@ class _RootLocus:
         magnitudes = 10.0 ** (np.arange(_LOCUS_DECADES * _LOCUS_PER_DECADE + 1) / _LOCUS_PER_DECADE)
         self.nodes = np.concatenate([-magnitudes[::-1], [0.0], magnitudes])
         self.built = np.zeros(self.nodes.size - 1, dtype=bool)
+        self._ready = np.zeros(self.nodes.size, dtype=bool)  # by searchsorted in the segment starts: below them, then each segment
+        self._ready[0] = True  # nothing to build below the first node
         self._intervals = None  # what _locus_intervals gives, for the segments built, ascending
         self._table = None
         self._lock = threading.Lock()
 
     def table(self, c) -> _LocusTable:
-        """The table, with every segment that a value of c (P,) falls in built."""
-        with np.errstate(invalid="ignore"):
-            inside = (c >= self.nodes[0]) & (c <= self.nodes[-1])
-        segments = np.minimum(np.searchsorted(self.nodes, c[inside], side="right") - 1, self.built.size - 1)
-        if not self.built[segments].all():
+        """The table, with every segment that a value of c (P,) falls in built (the last one also for c above or NaN)."""
+        place = np.searchsorted(self.nodes[:-1], c, side="right")
+        if not self._ready[place].all():
             with self._lock:
-                missing = np.flatnonzero(~self.built & np.isin(np.arange(self.built.size), segments))
+                missing = np.flatnonzero(~self.built & np.isin(np.arange(1, self.nodes.size), place))
                 if missing.size:
                     self._add(missing)
         return self._table
@@ -528,7 +529,7 @@ class _RootLocus:
             parts = [np.concatenate([old, new]) for old, new in zip(self._intervals, parts)]
             by_c = np.argsort(parts[0])
             parts = [part[by_c] for part in parts]
-        self._intervals, self.built[segments] = parts, True
+        self._intervals, self.built[segments], self._ready[segments + 1] = parts, True, True
         c0, c1, cubic, partner, good, owned, prices = parts
         # representatives first (in root order), then the lower roots; padded with the first
         lower = cubic[:, 0].imag < 0
@@ -581,6 +582,16 @@ def _root_locus(wheel: ModalBasis, row: int):
         while len(_LOCUS_CACHE) > _LOCUS_CACHE_SIZE:
             del _LOCUS_CACHE[next(iter(_LOCUS_CACHE))]
     return locus
+
+
+def tabulate(wheel: ModalBasis) -> None:
+    """Build the root loci of the wheel's table rows in full now (about 0.4 s per row for 8
+    modes), so that no later call of :func:`batch_eigenvalues` pays for a segment: for
+    real-time callers. The results are the same either way."""
+    for row in range(len(wheel.phi_y)):
+        locus = _root_locus(wheel, row)
+        if locus is not None:
+            locus.table(locus.nodes)
 
 
 def _locus_rows(wheel: ModalBasis, u, z):
@@ -991,10 +1002,10 @@ def analyse_batch(
     _check_method(method)
     if solver not in SOLVERS:
         raise ValueError(f"solver {solver!r} must be one of {', '.join(SOLVERS)}")
-    alpha, speed, load, mu, gamma, offset = (
-        np.atleast_1d(a).astype(float)
-        for a in np.broadcast_arrays(alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, lateral_offset_m)
-    )
+    columns = [np.atleast_1d(np.asarray(a, dtype=float)) for a in (alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, lateral_offset_m)]
+    if len({column.shape for column in columns}) > 1:
+        columns = [column.copy() for column in np.broadcast_arrays(*columns)]
+    alpha, speed, load, mu, gamma, offset = columns
     lin = linearise(alpha, speed, load, mu, gamma, contact)
     phi_y, phi_z = wheel.amplitudes(offset)
     growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver)

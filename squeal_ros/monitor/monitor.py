@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..model.risk import unstable_share
-from ..model.stability import analyse_batch
+from ..model.stability import analyse_batch, tabulate
 from ..model.wheel import ModalBasis
 from ..parameters import INPUTS, ParameterError, check_consistency, contact_law, defaults, spec, validate
 from ..wheel_file import load_wheel
@@ -283,6 +283,12 @@ class Monitor:
     def inputs(self) -> tuple[str, ...]:
         """Names of the inputs in use (the order of :meth:`process_arrays`' input indices)."""
         return tuple(self._channels)
+
+    def precompute(self) -> None:
+        """Tabulate the wheel's model in full now (about 0.4 s for 8 modes) rather than piece by
+        piece as the operating point first reaches each part (10–40 ms each): for live use,
+        where such pauses would delay assessments. Results are the same either way."""
+        tabulate(self.wheel)
 
     def reconfigure(self, changes: Mapping[str, Any]) -> None:
         """Change parameters at run time, all or none (ParameterError, state unchanged).
