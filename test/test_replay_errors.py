@@ -81,6 +81,19 @@ def test_garbage_bytes_in_the_middle(reference, tmp_path, capsys):
     assert 50 < summary["assessments"] < len(full) - 1 and rows == full[:len(rows)]
 
 
+def test_garbage_from_the_first_byte_of_a_rosbag2_bag(reference, tmp_path, capsys):
+    """A rosbag2 directory whose .mcap is garbage throughout is a damaged bag (a bare file that is no MCAP is bad usage)."""
+    bag, config, _ = reference
+    damaged = tmp_path / "run"
+    damaged.mkdir()
+    (damaged / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  storage_identifier: mcap\n  relative_file_paths: [run_0.mcap]\n")
+    (damaged / "run_0.mcap").write_bytes(random.Random(2).randbytes(len(bag.read_bytes())))
+    summary, rows = replay_damaged(damaged, config, tmp_path / "out", capsys)
+    assert "not an MCAP file" in summary["error"] and "damaged" in summary["error"]
+    assert summary["assessments"] == 0 and rows == [rows[0]]  # the header only
+
+
 def split_bag(path, alpha_schema, alpha_encoding):
     """A rosbag2 directory split in two files: ticks 0-99 sound, ticks 100-199 with the given alpha channel."""
     path.mkdir()

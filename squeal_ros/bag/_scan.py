@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import mcap_io as mc
-from .errors import BagCorruptError, BagEmptyError, BagError
+from .errors import BagCorruptError, BagEmptyError, BagNotMcapError
 
 _LOOSE_MAX = 1 << 20  # bytes of out-of-chunk records grouped into one segment
 
@@ -72,7 +72,7 @@ def scan_file(path: str) -> FileScan:
             if mc.MAGIC.startswith(magic):
                 raise BagCorruptError(f"{path}: truncated after {size} bytes, inside the MCAP magic",
                                       path, size)
-            raise BagError(f"{path} is not an MCAP file (it starts with {magic!r})")
+            raise BagNotMcapError(f"{path} is not an MCAP file (it starts with {magic!r})")
         scan = FileScan(path, size)
         try:
             _walk_top_level(f, scan)

@@ -7,6 +7,11 @@ class BagError(Exception):
     """Base class for every bag reading/writing problem (not-MCAP files raise this directly)."""
 
 
+class BagNotMcapError(BagError):
+    """A file that does not start with the MCAP magic: given as a bag, bad usage; inside a
+    rosbag2 directory, :func:`~squeal_ros.bag.open_bag` reports the bag as damaged instead."""
+
+
 class BagNotFoundError(BagError, FileNotFoundError):
     """The bag path does not exist or a rosbag2 directory holds no .mcap file."""
 

@@ -27,7 +27,7 @@ import yaml
 
 from . import _scan
 from ._scan import Damage, FileScan, load_segment, scan_file, walk_records
-from .errors import BagCorruptError, BagEmptyError, BagError, BagNotFoundError, BagTopicError
+from .errors import BagCorruptError, BagEmptyError, BagError, BagNotFoundError, BagNotMcapError, BagTopicError
 from .messages import (SUPPORTED_INPUT_TYPES, FieldDecoder, _gather, field_decoder,
                        normalize_type, schema_mismatch)
 
@@ -157,7 +157,12 @@ def _catalog(scan: FileScan) -> None:
 def open_bag(path: str | os.PathLike) -> BagInfo:
     """Topics, types, counts and time range of a bag (rosbag2 directory or .mcap file)."""
     path = os.fspath(path)
-    scans = tuple(scan_file(p) for p in _resolve_files(path))
+    try:
+        scans = tuple(scan_file(p) for p in _resolve_files(path))
+    except BagNotMcapError as error:
+        if not os.path.isdir(path):
+            raise
+        raise BagCorruptError(f"{error}: the rosbag2 bag {path} is damaged", path, 0) from None
     topics: dict[str, TopicInfo] = {}
     times, problem = [], None
     for scan in scans:

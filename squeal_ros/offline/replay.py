@@ -51,8 +51,9 @@ assessment (null when that is zero).
 Exit codes: 0 every bag complete; 2 bad usage or configuration (one line, nothing written:
 every bag is checked before the first is replayed; a missing topic lists the bag's topics
 and types, an unsupported type names the supported ones, an empty bag says so); 3 a bag was
-damaged (truncated, garbage, wrong schema, unknown encoding): everything before the damage
-is replayed and its outputs are written with ``"complete": false`` and the reason.
+damaged (truncated, garbage, wrong schema, unknown encoding; a rosbag2 directory whose .mcap
+is no MCAP at all): everything before the damage is replayed and its outputs are written with
+``"complete": false`` and the reason (a bare file that is no MCAP is bad usage).
 """
 from __future__ import annotations
 
