@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from squeal_ros.model.creep import creep_force, critical_creepage, friction_coefficient, linearise, normal_force
+from squeal_ros.model.creep import creep_force, critical_creepage, friction_coefficient, lateral_damping, linearise, normal_force
 from squeal_ros.model.reference import REFERENCE, TABLE1_RANGES
 
 V, N, MU, GAMMA = REFERENCE.speed_m_s, REFERENCE.load_n, REFERENCE.mu_s, REFERENCE.gamma_s_per_m
@@ -31,6 +31,17 @@ def test_linearisation_matches_finite_differences(contact, alpha):
     assert float(lin.k_yz) == pytest.approx(k_yz, rel=1e-5, abs=1.0)
     assert float(lin.k_zz) == pytest.approx(k_zz, rel=1e-6)
     assert float(lin.creep_force) == pytest.approx(lateral_force(contact, alpha), rel=1e-12)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(-0.05, 0.05), st.floats(0.5, 40.0), st.floats(1e3, 2e5), st.floats(0.1, 0.6), st.floats(-2.0, 0.5))
+def test_lateral_damping_is_linearise_c_yy_bit_for_bit(contact, alpha, speed, load, mu_s, gamma):
+    """The risk (lateral_damping over the draws) and the nominal analysis (linearise) share c_yy exactly, also broadcast."""
+    expected = linearise(alpha, speed, load, mu_s, gamma, contact).c_yy
+    assert lateral_damping(alpha, speed, load, mu_s, gamma, contact) == expected
+    draws = lateral_damping(np.full((2, 1), alpha), np.full((2, 1), speed), np.full((2, 1), load),
+                            np.array([[mu_s, 0.3]]), np.array([[gamma, -0.1]]), contact)
+    assert draws[0, 0] == draws[1, 0] == expected
 
 
 def test_law_is_odd_and_saturates(contact):

@@ -79,23 +79,42 @@ def linearise(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw
       ∂f_y/∂ξ   = γ V_x N (1 − e^−x) + K e^−x μ_s/μ          (so c_yy = (∂f_y/∂ξ) / V_x, since ξ = α − v_y/V_x)
       ∂f_y/∂f_z = sgn α · μ ((1 − e^−x) − (x/3) e^−x)       (so k_yz = k_zz ∂f_y/∂f_z, since ∂f_z/∂u_z = −k_zz)
       k_zz = 3N / (2 δ_s)
+    c_yy is the same, bit for bit, as :func:`lateral_damping` gives.
     """
     alpha = np.asarray(alpha, dtype=float)
     speed = np.asarray(speed_m_s, dtype=float)
     load = np.asarray(load_n, dtype=float)
-    magnitude = np.abs(alpha)
-    mu = np.maximum(mu_s + gamma_s_per_m * (speed * magnitude), _TINY_MU)
-    x = contact.creep_coefficient(load) * magnitude / (mu * load)
-    decay = np.exp(-x)
-    saturated = -np.expm1(-x)
-    slope_normal = np.sign(alpha) * mu * (saturated - x * decay / 3.0)
+    creep_coefficient = contact.creep_coefficient(load)
+    mu, minus_x = _friction_state(np.abs(alpha), speed, load, mu_s, gamma_s_per_m, creep_coefficient)
+    decay = np.exp(minus_x)
+    saturated = -np.expm1(minus_x)
+    sign = np.sign(alpha)
+    slope_normal = sign * mu * (saturated + minus_x * decay / 3.0)
     k_zz = 1.5 * load / contact.static_penetration(load)
-    return ContactLinearisation(
-        k_zz=k_zz,
-        c_yy=lateral_damping(alpha, speed, load, mu_s, gamma_s_per_m, contact),
-        k_yz=k_zz * slope_normal,
-        creep_force=np.sign(alpha) * mu * load * saturated,
-    )
+    creep_force = sign * mu * load * saturated
+    c_yy = _damping(mu, decay, speed, load, mu_s, gamma_s_per_m, creep_coefficient)
+    return ContactLinearisation(k_zz=k_zz, c_yy=c_yy, k_yz=k_zz * slope_normal, creep_force=creep_force)
+
+
+def _friction_state(magnitude, speed, load, mu_s, gamma_s_per_m, creep_coefficient):
+    """μ = μ_s + γ V_x |α| floored (eq. 7) and −x = −K|α|/(μN), as new arrays of the broadcast shape."""
+    shape = np.broadcast_shapes(magnitude.shape, speed.shape, load.shape, np.shape(mu_s), np.shape(gamma_s_per_m))
+    mu = np.multiply(gamma_s_per_m, speed * magnitude, out=np.empty(shape))
+    mu += mu_s
+    np.maximum(mu, _TINY_MU, out=mu)  # eq. (7), floored
+    return mu, np.divide(-(creep_coefficient * magnitude / load), mu, out=np.empty(shape))
+
+
+def _damping(mu, decay, speed, load, mu_s, gamma_s_per_m, creep_coefficient):
+    """c_yy = (γ V_x N + e^−x (K μ_s/μ − γ V_x N)) / V_x (eq. 12) from μ and e^−x, in the buffer of ``mu``."""
+    slope = np.divide(mu_s, mu, out=mu)
+    slope *= creep_coefficient
+    weakening = np.multiply(gamma_s_per_m, speed * load, out=np.empty(mu.shape))  # γ V_x N
+    slope -= weakening
+    slope *= decay
+    slope += weakening
+    slope /= speed
+    return slope if slope.shape else float(slope)
 
 
 def lateral_damping(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw):
@@ -110,20 +129,8 @@ def lateral_damping(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: Cont
     speed = np.asarray(speed_m_s, dtype=float)
     load = np.asarray(load_n, dtype=float)
     creep_coefficient = contact.creep_coefficient(load)
-    shape = np.broadcast_shapes(magnitude.shape, speed.shape, load.shape, np.shape(mu_s), np.shape(gamma_s_per_m))
-    mu = np.multiply(gamma_s_per_m, speed * magnitude, out=np.empty(shape))
-    mu += mu_s
-    np.maximum(mu, _TINY_MU, out=mu)  # eq. (7), floored
-    decay = np.divide(-(creep_coefficient * magnitude / load), mu, out=np.empty(shape))
-    np.exp(decay, out=decay)  # e^-x
-    slope = np.divide(mu_s, mu, out=mu)
-    slope *= creep_coefficient
-    weakening = np.multiply(gamma_s_per_m, speed * load, out=np.empty(shape))  # γ V_x N
-    slope -= weakening
-    slope *= decay
-    slope += weakening
-    slope /= speed
-    return slope if shape else float(slope)
+    mu, minus_x = _friction_state(magnitude, speed, load, mu_s, gamma_s_per_m, creep_coefficient)
+    return _damping(mu, np.exp(minus_x, out=minus_x), speed, load, mu_s, gamma_s_per_m, creep_coefficient)
 
 
 def critical_creepage(speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw):
