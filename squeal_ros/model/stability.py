@@ -102,14 +102,6 @@ def _fold_sum(x):
     return x[0]
 
 
-def _padded_sum(x):
-    """Σ over the first axis, in order: trailing zero rows (padding) leave every bit of the sum as it is."""
-    total = x[0].copy()
-    for row in x[1:]:
-        total += row
-    return total
-
-
 def _shares(energy):
     """Participation shares from energies with the modes on the first axis: (n, ...) → (..., n)."""
     return np.moveaxis(energy / np.maximum(_fold_sum(energy), np.finfo(float).tiny), 0, -1)
@@ -696,15 +688,14 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
             done = ~(sx * sx + sy * sy > _NEWTON_TOL**2 * np.maximum(xa * xa + ya * ya, 1.0)).any(axis=0)
             converged[active[done]] = True
             active = active[~done]
-        multiplicity = table.multiplicity.take(k, axis=1)
-        trace = table.sums[0] + c * table.sums[1]
-        converged &= np.abs(_padded_sum(multiplicity * x) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
-        converged &= ((y > 0) | (multiplicity < 2)).all(axis=0)
-        energy = weights * (table.modes[1] + (x * x + y * y))  # participation, not normalised
         members = table.members.take(k, axis=1)
+        flat = members * points + np.arange(points)  # the representative of each of the 2n roots, by mode
+        trace = table.sums[0] + c * table.sums[1]  # Σ Re(roots), over all 2n whatever the padding
+        converged &= np.abs(_fold_sum(x.reshape(-1)[flat]) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
+        converged &= ((y > 0) | (table.multiplicity.take(k, axis=1) < 2)).all(axis=0)
+        energy = weights * (table.modes[1] + (x * x + y * y))  # participation, not normalised
         optimal, finite = _optimal_owners(energy, members, table.prices.take(k, axis=1))
         converged &= finite
-    flat = members * points + np.arange(points)
     growth = x.reshape(-1)[flat].reshape(n, 2, points).max(axis=1).T
     omega_d = np.abs(y.reshape(-1)[flat]).reshape(n, 2, points).max(axis=1).T
     for j in (converged & ~optimal).nonzero()[0]:

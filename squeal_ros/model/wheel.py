@@ -109,8 +109,8 @@ class ModalBasis:
         if len(self.offsets_m) == 1:
             if not np.isfinite(offsets).all():
                 raise ValueError("lateral offsets must be finite (m)")
-            shape = offsets.shape + (self.size,)
-            return np.broadcast_to(self.phi_y[0], shape), np.broadcast_to(self.phi_z[0], shape)
+            rows = np.zeros(offsets.shape, dtype=np.intp)  # the one row for every offset
+            return self.phi_y[rows], self.phi_z[rows]
         if not (np.isfinite(offsets).all() and offsets.min(initial=low) >= low and offsets.max(initial=high) <= high):
             raise ValueError(f"lateral offset must be within [{low}, {high}] m for this wheel")
         flat = offsets.reshape(-1)

@@ -458,7 +458,7 @@ class Monitor:
         with np.errstate(invalid="ignore"):
             stationary = ~stale & (speed < s.stationary_limit_m_s)
             outside = ~stale & ~stationary & ~(_friction(inputs) > 0)
-        condition = np.select([stale, stationary, outside], [STALE_INPUTS, STATIONARY, OUTSIDE], MODEL).astype(np.int8)
+        condition = np.where(stale, STALE_INPUTS, np.where(stationary, STATIONARY, np.where(outside, OUTSIDE, MODEL))).astype(np.int8)
         n = self.wheel.size
         alpha_c = np.full(count, np.nan)
         risk = np.where(condition == STATIONARY, 0.0, np.nan)
