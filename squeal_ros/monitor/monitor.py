@@ -450,12 +450,13 @@ class Monitor:
         s = self._settings
         count = len(now)
         inputs = {name: good[name][0] if name in good else np.full(count, s.fallback[name]) for name in INPUTS}
-        with np.errstate(over="ignore"):  # hostile stamps (±1e308): an infinite age is stale
-            ages = np.stack([now - good[name][1] for name in self._channels], axis=1) if count else np.empty((0, len(self._channels)))
-        ages = np.where(np.isnan(ages), np.inf, ages)
-        stale = np.any(ages > s.stale_timeout_s, axis=1)
-        speed = np.abs(inputs["speed"])
-        with np.errstate(invalid="ignore"):
+        ages = np.empty((count, len(self._channels)))
+        with np.errstate(over="ignore", invalid="ignore"):  # hostile stamps (±1e308): an infinite age is stale
+            for k, name in enumerate(self._channels):
+                np.subtract(now, good[name][1], out=ages[:, k])
+            ages[np.isnan(ages)] = np.inf
+            stale = np.any(ages > s.stale_timeout_s, axis=1)
+            speed = np.abs(inputs["speed"])
             stationary = ~stale & (speed < s.stationary_limit_m_s)
             outside = ~stale & ~stationary & ~(_friction(inputs) > 0)
         condition = np.where(stale, STALE_INPUTS, np.where(stationary, STATIONARY, np.where(outside, OUTSIDE, MODEL))).astype(np.int8)
