@@ -215,3 +215,106 @@ def test_cell_text_is_the_table_text_of_one_value():
     assert cell_text(category, 1, labels=("OK", "STALE")) == "STALE"
     with pytest.raises(ValueError, match="unknown column kind"):
         cell_text("complex", 1.0)
+
+
+# -- columns of repeated values: rendered once per run, constant neighbours joined into one literal
+LABELS = ("OK", "STALE", "A_LABEL_LONGER_THAN_A_WORD")
+
+
+def expected_rows(columns) -> list[str]:
+    """Python's own text of each row of the columns."""
+    def text(col, v):
+        if col.kind == "real":
+            return percent_g(v, col.options["digits"])
+        if col.kind == "fixed":
+            return percent_f(v, col.options["decimals"])
+        if col.kind == "integer":
+            return str(v)
+        return ("", *col.options["labels"])[v + 1]
+    return [",".join(text(col, v) for col, v in zip(columns, row)) for row in zip(*(col.values.tolist() for col in columns))]
+
+
+def runs_of(pool, lengths) -> np.ndarray:
+    """pool[0] repeated lengths[0] times, then pool[1] ..., cycling through the pool."""
+    pool = np.asarray(pool)
+    return np.repeat(pool[np.arange(len(lengths)) % len(pool)], lengths)
+
+
+@pytest.mark.parametrize("chunk, block", [(7, 3), (16, 5), (64, 64), (None, None)])
+def test_runs_crossing_chunks_and_blocks_are_the_values_one_by_one(monkeypatch, chunk, block):
+    if chunk is not None:
+        monkeypatch.setattr(table_format, "_CHUNK", chunk)
+        monkeypatch.setattr(table_format, "_BLOCK", block)
+    rng = np.random.default_rng(7)
+    lengths = rng.integers(1, 30, 40)  # runs of 1..29 rows, 600 rows or so
+    n = int(lengths.sum())
+    reals = [0.0, -0.0, NAN, 0.0, -NAN, INF, -INF, 5e-324, -5e-324, 1e-5, 123456789012.5, 0.1, 1e300]
+    columns = [
+        real(runs_of(reals, lengths)),  # zeros of both signs, NaN runs and infinities next to each other
+        real(runs_of(rng.standard_normal(40) * 10.0 ** rng.integers(-20, 20, 40), lengths), digits=5),
+        fixed(runs_of([1780300800.123456789, -0.0, 0.0, -1e-12, NAN, 2.5e-9, INF], lengths)),
+        integer(runs_of([0, -1, 2 ** 63 - 1, -(2 ** 63), 10 ** 16, 7], lengths)),
+        boolean(runs_of(np.array([-1, 0, 1], dtype=np.int8), lengths)),
+        category(runs_of([2, -1, 0, 1], lengths), LABELS),
+        real(np.full(n, 0.4)),  # constant columns: one literal with their neighbours
+        integer(np.full(n, 256)),
+        real(np.full(n, -0.1)),
+        real(np.where(np.arange(n) % 2 == 0, 0.0, -0.0)),  # alternating: runs of one row
+        real(runs_of([0.0, 1.0], rng.integers(1, 3, n))[:n]),  # runs of one or two rows
+        integer(np.repeat(np.arange(n // 3 + 1), 3)[:n]),  # changes every third row, like the inputs
+    ]
+    assert lines(columns) == expected_rows(columns)
+
+
+@pytest.mark.parametrize("chunk", [5, 8, None])
+def test_a_column_constant_but_for_its_first_or_last_row(monkeypatch, chunk):
+    if chunk is not None:
+        monkeypatch.setattr(table_format, "_CHUNK", chunk)
+        monkeypatch.setattr(table_format, "_BLOCK", 3)
+    n = 41
+    last = np.full(n, 2.5)
+    last[-1] = NAN
+    first = np.full(n, -0.0)
+    first[0] = 0.0
+    flags = np.ones(n, dtype=np.int8)
+    flags[-1] = 0
+    counts = np.zeros(n, dtype=np.int64)
+    counts[0] = -(2 ** 63)
+    columns = [real(last), fixed(first), boolean(flags), integer(counts), category(np.r_[np.zeros(n - 1, int), 2], LABELS)]
+    assert lines(columns) == expected_rows(columns)
+
+
+def test_constant_columns_of_one_kind_but_different_types_or_options():
+    n = 20
+    columns = [
+        integer(np.full(n, -1)), integer(np.full(n, 2 ** 64 - 1, dtype=np.uint64)), integer(np.full(n, -2)),  # uint64 among int64
+        real(np.full(n, 1 / 3)), real(np.full(n, 1 / 3), digits=3), real(np.full(n, 1 / 3), digits=15),
+        fixed(np.full(n, 2.5), decimals=0), fixed(np.full(n, 2.5), decimals=1),
+        category(np.full(n, 1), LABELS), category(np.full(n, 1), ("X", "Y")), boolean(np.full(n, -1, dtype=np.int8)),
+    ]
+    assert lines(columns) == [f"-1,{2 ** 64 - 1},-2,0.333333333333,0.333,0.333333333333333,2,2.5,STALE,Y,"] * n
+    assert lines(columns[1:2]) == [str(2 ** 64 - 1)] * n  # a table of constants only: the first field leads with the newline
+
+
+def test_single_rows_and_all_constant_tables(monkeypatch):
+    assert format_rows([real([-0.0]), integer([0]), boolean([1])]) == b"-0,0,true\n"
+    assert format_rows([category([-1], LABELS), category([-1], LABELS)]) == b",\n"  # empty fields only
+    monkeypatch.setattr(table_format, "_CHUNK", 1)  # every row a chunk of its own: every column constant
+    values = [0.0, -0.0, NAN, 1e-5, -INF, 1.5]
+    assert lines([real(values), fixed(values), integer(range(6))]) == [
+        ",".join([percent_g(x), percent_f(x), str(i)]) for i, x in enumerate(values)]
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from([0.0, -0.0, NAN, INF, -INF, 1.0, -1.0, 0.1, 5e-324, 1e18, 123456789012.5]),
+                          st.integers(1, 6)), min_size=1, max_size=30),
+       st.integers(1, 9), st.integers(1, 4))
+def test_any_run_structure_is_the_values_one_by_one(runs, chunk, block):
+    values = [x for x, length in runs for _ in range(length)]
+    original = table_format._CHUNK, table_format._BLOCK
+    table_format._CHUNK, table_format._BLOCK = chunk, block
+    try:
+        columns = [real(values), fixed(values), integer(np.sign(np.nan_to_num(values)).astype(int)), real(values, digits=3)]
+        assert lines(columns) == expected_rows(columns)
+    finally:
+        table_format._CHUNK, table_format._BLOCK = original

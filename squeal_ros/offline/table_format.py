@@ -48,6 +48,7 @@ threshold (larger ones cost a page fault per 4 KiB on every operation).
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from fractions import Fraction
 from functools import lru_cache
@@ -57,7 +58,7 @@ import numpy as np
 __all__ = ["Column", "boolean", "category", "cell_text", "fixed", "format_rows", "integer", "real"]
 
 _U64 = np.uint64
-_CHUNK = 8192  # rows rendered at a time: 64 KiB temporaries stay in cache and below malloc's mmap threshold
+_CHUNK = 32768  # rows rendered at a time: 64 KiB temporaries stay in cache and below malloc's mmap threshold
 _BLOCK = 1024  # rows joined at a time
 _ZERO, _DOT, _MINUS, _COMMA, _NEWLINE = 0x30, 0x2E, 0x2D, 0x2C, 0x0A
 
@@ -605,6 +606,71 @@ _RENDER = {"real": _render_real, "integer": _render_integer, "fixed": _render_fi
 
 
 # ---------------------------------------------------------------------------------- tables
+# A column is rendered once per run of equal values when its runs are at least this long on
+# average: a real or fixed field costs ~80-160 ns to render, repeating one of its words ~1.5 ns
+# (plus ~5 ns per row to find the runs); a label is itself one table lookup.
+_RUN_ROWS_THAT_PAY = {"real": 1.5, "fixed": 1.5, "integer": 2.0, "category": math.inf}
+
+
+def _masked(words: list) -> list[np.ndarray]:
+    """A rendering's words with its (word, mask) pairs applied."""
+    return [w[0] & w[1] if isinstance(w, tuple) else w for w in words]
+
+
+def _words_by_runs(col: Column, values: np.ndarray, sep: int, changed: np.ndarray) -> list[np.ndarray]:
+    """The words of the fields of ``values``, rendered once per run of equal values and repeated
+    down the run (``changed[i]``: value i + 1 starts a run)."""
+    run_of_row = np.zeros(len(values), dtype=np.intp)
+    np.cumsum(changed, out=run_of_row[1:])
+    heads = np.concatenate(([0], np.flatnonzero(changed) + 1))
+    return [w[run_of_row] for w in _masked(_RENDER[col.kind](col, values[heads], sep))]
+
+
+def _field_texts(columns: list[Column], seps: list[int], row: int) -> list[bytes]:
+    """Each column's field (separator included) in row ``row``; one rendering per kind of field."""
+    kinds: dict[tuple, list[int]] = {}
+    for i, (col, sep) in enumerate(zip(columns, seps)):
+        kinds.setdefault((col.kind, col.values.dtype.str, sep, *col.options.items()), []).append(i)
+    texts = [b""] * len(columns)
+    for same in kinds.values():
+        first = columns[same[0]]
+        values = np.concatenate([columns[i].values[row:row + 1] for i in same])
+        fields = np.stack(_masked(_RENDER[first.kind](first, values, seps[same[0]])), axis=1)
+        for i, field in zip(same, fields):
+            texts[i] = field.tobytes().replace(b"\0", b"")
+    return texts
+
+
+def _chunk_words(columns: list[Column], seps: list[int], start: int, stop: int) -> list:
+    """The words of rows start..stop, field after field: an array (or a (word, mask) pair) per
+    word of a column that varies, rendered once per run of equal values when its runs are long;
+    the fields of adjacent columns constant over these rows are joined into np.uint64 scalars."""
+    parts: list[list | None] = []  # per column: its words, None when constant
+    for col, sep in zip(columns, seps):
+        values = col.values[start:stop]
+        bits = values.view(np.int64) if values.dtype.kind == "f" else values  # NaN equals NaN, -0.0 is not 0.0
+        changed = bits[1:] != bits[:-1]
+        runs = 1 + np.count_nonzero(changed)
+        if runs == 1:
+            parts.append(None)
+        elif runs * _RUN_ROWS_THAT_PAY[col.kind] <= len(values):
+            parts.append(_words_by_runs(col, values, sep, changed))
+        else:
+            parts.append(_RENDER[col.kind](col, values, sep))
+    constant = [i for i, part in enumerate(parts) if part is None]
+    texts = iter(_field_texts([columns[i] for i in constant], [seps[i] for i in constant], start))
+    words, literal = [], b""
+    for part in parts + [[]]:  # the empty part ends a last literal
+        if part is None:
+            literal += next(texts)
+            continue
+        if literal:
+            words += list(np.frombuffer(literal.ljust(-(-len(literal) // 8) * 8, b"\0"), dtype=np.uint64))
+            literal = b""
+        words += part
+    return words
+
+
 def format_rows(columns: Sequence[Column]) -> bytes:
     """CSV text of the rows of equal-length columns: fields joined by ``,``, every row ended
     by ``\\n`` (``b""`` for zero rows). ValueError when the lengths differ or there is no column."""
@@ -622,25 +688,29 @@ def format_rows(columns: Sequence[Column]) -> bytes:
         return b""
     seps = [_NEWLINE] + [_COMMA] * (len(columns) - 1)  # a field's separator leads it
     pieces = []
-    matrix = mask = None  # reused from block to block: fresh large arrays cost page faults
+    matrix = None  # reused from block to block: fresh large arrays cost page faults
     for start in range(0, n, _CHUNK):
         stop = min(n, start + _CHUNK)
-        words = [w for col, sep in zip(columns, seps) for w in _RENDER[col.kind](col, col.values[start:stop], sep)]
-        if matrix is None or matrix.size < _BLOCK * len(words):
-            matrix = np.empty(_BLOCK * len(words) * 5 // 4, dtype=np.uint64)
-            mask = np.empty(8 * matrix.size, dtype=bool)
+        words = _chunk_words(columns, seps, start, stop)
+        width = len(words)
+        if matrix is None or matrix.size < _BLOCK * width:
+            matrix = np.empty(_BLOCK * width * 5 // 4, dtype=np.uint64)
+        largest = matrix[:min(stop - start, _BLOCK) * width].reshape(-1, width)  # every block is a top part of it
+        varying = []
+        for j, w in enumerate(words):
+            if isinstance(w, np.uint64):
+                largest[:, j] = w  # stored once for all the blocks of the chunk
+            else:
+                varying.append((j, w))
         for b0 in range(0, stop - start, _BLOCK):  # blocks of rows small enough to stay in cache
             b1 = min(stop - start, b0 + _BLOCK)
-            block = matrix[:(b1 - b0) * len(words)].reshape(b1 - b0, len(words))
-            for j, w in enumerate(words):
+            block = largest[:b1 - b0]
+            for j, w in varying:
                 if isinstance(w, tuple):  # (word, mask)
                     np.bitwise_and(w[0][b0:b1], w[1][b0:b1], out=block[:, j])
                 else:
                     block[:, j] = w[b0:b1]
-            chars = block.view(np.uint8)
-            keep = mask[:chars.size].reshape(chars.shape)
-            np.not_equal(chars, 0, out=keep)
-            pieces.append(chars[keep])
+            pieces.append(block.tobytes().translate(None, b"\0"))
     pieces[0] = pieces[0][1:]  # the first row has no previous one to end
     pieces.append(b"\n")
     return b"".join(pieces)
