@@ -28,8 +28,15 @@ How (all of it array arithmetic on whole columns): every field becomes a few lit
 uint64 words holding its leading separator (``\\n`` for the first column: it ends the previous
 row) and its characters, NUL-padded; digits come from a 10000-entry table of 4-character
 groups, the decimal point is put in by masks and shifts, lengths by table masks. The words of
-all columns fill one ``(rows, words)`` matrix whose non-NUL bytes, taken row-major by one
-boolean mask, are the table (less its first ``\\n``, plus a final one).
+all columns fill one ``(rows, words)`` matrix whose non-NUL bytes, taken row-major
+(``bytes.translate`` deletes the NULs), are the table (less its first ``\\n``, plus a final one).
+
+Repeated values are rendered once. Within a chunk of rows, a column's values are compared bit
+for bit with their predecessors (so a run of NaN is one run and ``-0.0`` is not ``0.0``): a
+column whose runs are long enough (``_RUN_ROWS_THAT_PAY``) is rendered once per run and its
+words repeated down the run; the columns constant over the chunk are rendered once, one call
+per kind of field, and the text of adjacent ones joined into one literal, stored once in the
+matrix for all its rows.
 
 Exact mantissas: ``|x| * 10**s`` (or ``|x| / 10**-s``) with an exactly representable power of
 ten, rounded by ``rint``, is correctly rounded unless the product is exactly a half, and then
@@ -40,11 +47,13 @@ exact fractions (the only Python loop, over those values alone). E comes from ``
 corrected both ways: a mantissa of 10**digits moves it up, one below 10**(digits-1) down, and
 one of exactly 10**(digits-1) is retried one lower (the smallest E that fits is %e's).
 
-Speed (2 cores, noisy VM, numpy 2.4): 10**5 rows of 30 real columns, ~3.6-4.2 us per row
-(Python ``'%.12g'`` and join: 14-21 us); about 2 us of it renders the words, 1.1 us is the
-boolean-mask join (~0.9 ns per matrix byte plus a branch miss per field), 0.5 us filling the
-matrix. Rows are rendered 8192 at a time: temporaries of 64 KiB stay below malloc's mmap
-threshold (larger ones cost a page fault per 4 KiB on every operation).
+Speed (2 cores, noisy VM, numpy 2.4; bench/bench_table_format.py): the replay's own tables, 32
+columns and 16384 rows a call, ~2.4 us per row (3.2 us before runs were rendered once, the
+NULs deleted by ``bytes.translate`` instead of a boolean mask and rows rendered 32768 at a time
+instead of 8192); a column of distinct reals ~0.13 us per row. Rows are rendered whole calls of
+the replay at a time: a real rendering costs ~130 us per call however few its values, more than
+larger temporaries cost (a fresh process pays page faults for them again, ~25% slower, one that
+has freed large arrays reuses them).
 """
 from __future__ import annotations
 
@@ -58,7 +67,7 @@ import numpy as np
 __all__ = ["Column", "boolean", "category", "cell_text", "fixed", "format_rows", "integer", "real"]
 
 _U64 = np.uint64
-_CHUNK = 32768  # rows rendered at a time: 64 KiB temporaries stay in cache and below malloc's mmap threshold
+_CHUNK = 32768  # rows rendered at a time (runs are looked for within them)
 _BLOCK = 1024  # rows joined at a time
 _ZERO, _DOT, _MINUS, _COMMA, _NEWLINE = 0x30, 0x2E, 0x2D, 0x2C, 0x0A
 
@@ -607,8 +616,9 @@ _RENDER = {"real": _render_real, "integer": _render_integer, "fixed": _render_fi
 
 # ---------------------------------------------------------------------------------- tables
 # A column is rendered once per run of equal values when its runs are at least this long on
-# average: a real or fixed field costs ~80-160 ns to render, repeating one of its words ~1.5 ns
-# (plus ~5 ns per row to find the runs); a label is itself one table lookup.
+# average (measured): a real or fixed field costs ~80-160 ns to render, an integer ~20-110 ns,
+# repeating one of its words ~1.5 ns plus ~5 ns per row for the index of the runs; a label is
+# itself one table lookup. Looking for the runs costs ~1 ns per row.
 _RUN_ROWS_THAT_PAY = {"real": 1.5, "fixed": 1.5, "integer": 2.0, "category": math.inf}
 
 
@@ -648,7 +658,7 @@ def _chunk_words(columns: list[Column], seps: list[int], start: int, stop: int) 
     parts: list[list | None] = []  # per column: its words, None when constant
     for col, sep in zip(columns, seps):
         values = col.values[start:stop]
-        bits = values.view(np.int64) if values.dtype.kind == "f" else values  # NaN equals NaN, -0.0 is not 0.0
+        bits = values.view(np.int64) if values.dtype.kind == "f" else values  # bit for bit: -0.0 is not 0.0
         changed = bits[1:] != bits[:-1]
         runs = 1 + np.count_nonzero(changed)
         if runs == 1:
