@@ -48,12 +48,14 @@ corrected both ways: a mantissa of 10**digits moves it up, one below 10**(digits
 one of exactly 10**(digits-1) is retried one lower (the smallest E that fits is %e's).
 
 Speed (2 cores, noisy VM, numpy 2.4; bench/bench_table_format.py): the replay's own tables, 32
-columns and 16384 rows a call, ~2.4 us per row (3.2 us before runs were rendered once, the
-NULs deleted by ``bytes.translate`` instead of a boolean mask and rows rendered 32768 at a time
-instead of 8192); a column of distinct reals ~0.13 us per row. Rows are rendered whole calls of
-the replay at a time: a real rendering costs ~130 us per call however few its values, more than
-larger temporaries cost (a fresh process pays page faults for them again, ~25% slower, one that
-has freed large arrays reuses them).
+columns and 16384 rows a call, ~2.4 us per row in a process that has run the replay, ~3.0 us in
+a fresh one (3.4 and 4.0 us before runs were rendered once, the NULs deleted by
+``bytes.translate`` rather than a boolean mask and rows rendered 32768 at a time rather than
+8192); a column of distinct reals ~0.14 us per row (0.21 in a fresh process, where 8192 rows
+at a time gave 0.18). Rows are rendered whole calls of the replay at a time: a real rendering
+costs ~130 us per call however few its values, more than the page faults that larger
+temporaries cost in a fresh process (glibc gives freed memory back to the kernel until the
+process has freed a large array).
 """
 from __future__ import annotations
 
