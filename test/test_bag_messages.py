@@ -5,6 +5,7 @@ Encoding and decoding are checked against mcap_ros2's independent CDR implementa
 
 import math
 import struct
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -197,6 +198,21 @@ def test_encode_shorthands_and_defaults():
     assert fix.status.status == -2  # NavSatStatus default
     with pytest.raises(ValueError):
         M.encode("sensor_msgs/msg/NavSatFix", {"position_covariance": [1.0]})
+
+
+def test_encode_takes_objects_none_and_numpy_values_like_mappings():
+    status = {"level": np.uint8(1), "name": "squeal", "message": "curve", "hardware_id": "hw",
+              "values": [{"key": f"k{i}", "value": "v" * i} for i in range(6)]}
+    as_dict = {"header": {"stamp": {"sec": 5, "nanosec": 6}, "frame_id": "abc"}, "status": [status, {}]}
+    as_objects = SimpleNamespace(header=SimpleNamespace(stamp=5_000_000_006, frame_id="abc"),
+                                 status=(SimpleNamespace(**dict(status, values=[SimpleNamespace(**kv) for kv in status["values"]])),
+                                         SimpleNamespace()))
+    expected = ref_encoder("diagnostic_msgs/msg/DiagnosticArray")(
+        dict(as_dict, status=[dict(status, level=1), {"level": 0, "name": "", "message": "", "hardware_id": "", "values": []}]))
+    assert M.encode("diagnostic_msgs/msg/DiagnosticArray", as_dict) == expected
+    assert M.encode("diagnostic_msgs/msg/DiagnosticArray", as_objects) == expected
+    assert M.encode("nav_msgs/msg/Odometry", None) == M.encode("nav_msgs/msg/Odometry", {})
+    assert M.encode("std_msgs/msg/Float64", np.float32(0.5)) == M.CDR_HEADER + struct.pack("<d", 0.5)
 
 
 def test_fixed_layout():

@@ -12,7 +12,7 @@ import re
 import struct
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, partial
 from numbers import Number
 
 import numpy as np
@@ -312,12 +312,21 @@ def field_decoder(type_name: str, field_path: str) -> FieldDecoder:
 # ---------------------------------------------------------------- encoding
 _PAD = [b"\0" * i for i in range(8)]
 _U32 = struct.Struct("<I")
+_TIME = "builtin_interfaces/msg/Time"
+_CASTS = {"bool": "bool", "float32": "float", "float64": "float"}  # other primitives: int
 
 
-def _get(value, name: str, default):
+def _all_defaults(_name: str, default):
+    return default
+
+
+def _getter(value):
+    """``get(field name, default)`` of a message given as a mapping, an object, or None (all defaults)."""
+    if value is None:
+        return _all_defaults
     if isinstance(value, Mapping):
-        return value.get(name, default)
-    return getattr(value, name, default)
+        return value.get
+    return partial(getattr, value)
 
 
 def _literal(f: Field):
@@ -329,16 +338,9 @@ def _literal(f: Field):
 
 
 def _prim_encoder(tname: str, array: int | None):
-    size, code, dt = PRIMITIVES[tname]
-    single = struct.Struct("<" + code)
-    cast = bool if tname == "bool" else (float if tname.startswith("float") else int)
+    """Encoder of a fixed array (``array`` = N) or sequence (-1) of primitives."""
+    size, _, dt = PRIMITIVES[tname]
     mask = size - 1
-
-    if array is None:
-        def enc(out: bytearray, x) -> None:
-            out += _PAD[-(len(out) - 4) & mask]
-            out += single.pack(cast(0 if x is None else x))
-        return enc
 
     def enc_array(out: bytearray, x) -> None:
         arr = np.asarray([] if x is None else x, dtype=dt).reshape(-1)
@@ -357,15 +359,13 @@ def _prim_encoder(tname: str, array: int | None):
 
 
 def _string_encoder(array: int | None):
+    """Encoder of a fixed array (``array`` = N) or sequence (-1) of strings."""
     def one(out: bytearray, x) -> None:
         data = ("" if x is None else str(x)).encode("utf-8")
         out += _PAD[-(len(out) - 4) & 3]
         out += _U32.pack(len(data) + 1)
         out += data
         out += b"\0"
-
-    if array is None:
-        return one
 
     def many(out: bytearray, xs) -> None:
         xs = list(xs or ())
@@ -377,59 +377,102 @@ def _string_encoder(array: int | None):
     return many
 
 
+class _EncoderSource:
+    """Python source of one message type's encoder ``(out: bytearray, value) -> None``: every
+    field a few statements, nested messages and message sequences inlined, constants by name."""
+
+    def __init__(self):
+        self.lines: list[str] = []
+        self.names = {"_PAD": _PAD, "_pack_u32": _U32.pack, "_pack_time": struct.Struct("<iI").pack, "_getter": _getter,
+                      "_is_plain": _is_plain, "_int_types": (int, np.integer)}
+        self._count = 0
+
+    def fresh(self, prefix: str) -> str:
+        self._count += 1
+        return f"{prefix}{self._count}"
+
+    def constant(self, value) -> str:
+        name = self.fresh("k")
+        self.names[name] = value
+        return name
+
+    def line(self, depth: int, text: str) -> None:
+        self.lines.append("    " * depth + text)
+
+    def align(self, depth: int, size: int) -> None:
+        """Pad ``out`` to a multiple of ``size`` bytes after the 4-byte CDR header."""
+        if size == 8:
+            self.line(depth, "out += _PAD[-(len(out) - 4) & 7]")
+        elif size > 1:  # the header's 4 bytes do not change a 2- or 4-byte alignment
+            self.line(depth, f"out += _PAD[-len(out) & {size - 1}]")
+
+    def message(self, type_name: str, var: str, depth: int) -> None:
+        if type_name == _TIME:  # Time also accepts an int of nanoseconds
+            self.align(depth, 4)
+            self.line(depth, f"if {var} is None or isinstance({var}, _int_types):")
+            self.line(depth + 1, f"out += _pack_time(*divmod(int({var} or 0), 1_000_000_000))")
+            self.line(depth, "else:")
+            self.line(depth + 1, f"get = _getter({var})")
+            self.line(depth + 1, "out += _pack_time(int(get('sec', 0)), int(get('nanosec', 0)))")
+            return
+        fields = definition(type_name)
+        if any(f.name == "data" for f in fields):  # e.g. a float for Float64, a list for *MultiArray
+            self.line(depth, f"if _is_plain({var}):")
+            self.line(depth + 1, f"{var} = {{'data': {var}}}")
+        get = self.fresh("get")
+        self.line(depth, f"{get} = {var}.get if type({var}) is dict else _getter({var})")
+        for f in fields:
+            x = self.fresh("x")
+            default = _literal(f)
+            self.line(depth, f"{x} = {get}({f.name!r}, {'None' if default is None else self.constant(default)})")
+            self.field(f, x, depth)
+
+    def field(self, f: Field, x: str, depth: int) -> None:
+        if f.type in PRIMITIVES and f.array is None:
+            size, code, _ = PRIMITIVES[f.type]
+            self.align(depth, size)
+            pack = self.constant(struct.Struct("<" + code).pack)
+            self.line(depth, f"out += {pack}({_CASTS.get(f.type, 'int')}(0 if {x} is None else {x}))")
+        elif f.type in PRIMITIVES:
+            self.line(depth, f"{self.constant(_prim_encoder(f.type, f.array))}(out, {x})")
+        elif f.type in _STRINGS and f.array is None:
+            data = self.fresh("s")
+            self.line(depth, f"{data} = b'' if {x} is None else str({x}).encode()")
+            self.align(depth, 4)
+            self.line(depth, f"out += _pack_u32(len({data}) + 1)")
+            self.line(depth, f"out += {data}")
+            self.line(depth, "out += b'\\0'")
+        elif f.type in _STRINGS:
+            self.line(depth, f"{self.constant(_string_encoder(f.array))}(out, {x})")
+        elif f.array is None:
+            self.message(f.type, x, depth)
+        else:
+            items, item = self.fresh("items"), self.fresh("item")
+            self.line(depth, f"{items} = list({x} or ())")
+            if f.array < 0:
+                self.align(depth, 4)
+                self.line(depth, f"out += _pack_u32(len({items}))")
+            else:
+                self.line(depth, f"if len({items}) != {f.array}:")
+                self.line(depth + 1, f"raise ValueError(f'{f.type}[{f.array}] needs {f.array} elements, got {{len({items})}}')")
+            self.line(depth, f"for {item} in {items}:")
+            self.message(f.type, item, depth + 1)
+
+
 @lru_cache(maxsize=None)
 def _message_encoder(type_name: str):
-    if type_name == "builtin_interfaces/msg/Time":
-        pack = struct.Struct("<iI").pack
-
-        def enc_time(out: bytearray, v) -> None:  # Time also accepts an int of nanoseconds
-            out += _PAD[-(len(out) - 4) & 3]
-            if v is None or isinstance(v, (int, np.integer)):
-                sec, nsec = divmod(int(v or 0), 1_000_000_000)
-                out += pack(sec, nsec)
-            else:
-                out += pack(int(_get(v, "sec", 0)), int(_get(v, "nanosec", 0)))
-        return enc_time
-    parts = []
-    for f in definition(type_name):
-        if f.type in PRIMITIVES:
-            fenc = _prim_encoder(f.type, f.array)
-        elif f.type in _STRINGS:
-            fenc = _string_encoder(f.array)
-        elif f.array is None:
-            fenc = _message_encoder(f.type)
-        else:
-            fenc = _message_array_encoder(f.type, f.array)
-        parts.append((f.name, fenc, _literal(f)))
-    shorthand = "data" if any(f.name == "data" for f in definition(type_name)) else None
-
-    def enc(out: bytearray, v) -> None:
-        if shorthand and _is_plain(v):
-            v = {shorthand: v}  # e.g. a float for Float64, a str for String, a list for *MultiArray
-        for name, fenc, default in parts:
-            fenc(out, default if v is None else _get(v, name, default))
-    return enc
+    """The compiled encoder ``(out: bytearray, value) -> None`` of ``type_name``."""
+    source = _EncoderSource()
+    source.message(type_name, "value", 1)
+    name = "encode_" + type_name.replace("/", "_")
+    exec(compile("\n".join([f"def {name}(out, value):", *source.lines]), f"<{name}>", "exec"), source.names)
+    return source.names[name]
 
 
 def _is_plain(v) -> bool:
     """A bare value (number, string, sequence, array), not a message object or mapping."""
     return (isinstance(v, (str, bytes, Number, np.ndarray, np.generic, list, tuple))
             and not hasattr(v, "_fields"))
-
-
-def _message_array_encoder(type_name: str, array: int):
-    elem = _message_encoder(type_name)
-
-    def enc(out: bytearray, xs) -> None:
-        xs = list(xs or ())
-        if array < 0:
-            out += _PAD[-(len(out) - 4) & 3]
-            out += _U32.pack(len(xs))
-        elif len(xs) != array:
-            raise ValueError(f"{type_name}[{array}] needs {array} elements, got {len(xs)}")
-        for x in xs:
-            elem(out, x)
-    return enc
 
 
 def encode(type_name: str, value) -> bytes:
