@@ -12,7 +12,6 @@ never a partial bag.
 
 from __future__ import annotations
 
-import functools
 import os
 import shutil
 import struct
@@ -20,14 +19,14 @@ import tempfile
 import zlib
 from array import array
 from collections.abc import Mapping
+from functools import partial
 
 import numpy as np
 import yaml
 
 from . import mcap_io as mc
 from .errors import BagError
-from .messages import (CDR_HEADER, SUPPORTED_OUTPUT_TYPES, _gather, encode, fixed_layout,
-                       normalize_type, schema_text)
+from .messages import CDR_HEADER, SUPPORTED_OUTPUT_TYPES, encode, fixed_layout, normalize_type, schema_text
 
 _INF = {"sec": 9223372036, "nsec": 854775807}
 # What `ros2 bag record` stores for a default (reliable, volatile) publisher in Jazzy.
@@ -35,8 +34,8 @@ DEFAULT_QOS = [{"history": "unknown", "depth": 0, "reliability": "reliable",
                 "durability": "volatile", "deadline": _INF, "lifespan": _INF,
                 "liveliness": "automatic", "liveliness_lease_duration": _INF,
                 "avoid_ros_namespace_conventions": False}]
-_CDR_U32 = struct.unpack("<I", CDR_HEADER)[0]
 _MESSAGE_HEAD = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("lt", "<u8"), ("pt", "<u8")])
+_HEAD = _MESSAGE_HEAD.itemsize  # bytes of a Message record before its CDR payload
 _NO_TIME = 2**63 - 1
 
 
@@ -51,34 +50,47 @@ def apply_default_mode(path, directory: bool = False) -> None:
 
 
 class _Topic:
-    __slots__ = ("cid", "type", "pack", "rec_dtype", "qos")
+    __slots__ = ("cid", "type", "pack", "layout", "qos")
 
     def __init__(self, cid: int, type_name: str, qos: list):
         self.cid, self.type, self.qos = cid, type_name, qos
-        layout = fixed_layout(type_name)
-        self.rec_dtype = None
+        self.layout = fixed_layout(type_name)  # the CDR payload's dtype of Float64/Float32/Bool, else None
         # pack(log_time, publish_time, CDR_HEADER, value) -> whole Message record
-        self.pack = functools.partial(_pack_generic, type_name, cid)
-        if layout is not None:  # Float64/Float32/Bool: a single struct.pack per message
-            code = {"f8": "d", "f4": "f", "u1": "?"}[layout["value"].str[1:]]
+        self.pack = partial(_pack_generic, type_name, cid)
+        if self.layout is not None:  # a single struct.pack per message
+            code = {"f8": "d", "f4": "f", "u1": "?"}[self.layout["value"].str[1:]]
             st = struct.Struct("<BQHIQQ4s" + code)
-            self.pack = functools.partial(st.pack, mc.OP_MESSAGE, st.size - 9, cid, 0)
-            self.rec_dtype = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"),
-                                       ("lt", "<u8"), ("pt", "<u8"), ("cdr", "<u4"),
-                                       ("value", layout["value"])])
-
-
-def _records(dtype: np.dtype, cid, lt: np.ndarray, pt: np.ndarray, vals: np.ndarray) -> np.ndarray:
-    """Whole Message records of a fixed-layout type, field by field (no per-record work)."""
-    recs = np.empty(len(lt), dtype)
-    recs["op"], recs["len"], recs["ch"], recs["seq"] = mc.OP_MESSAGE, dtype.itemsize - 9, cid, 0
-    recs["lt"], recs["pt"], recs["cdr"], recs["value"] = lt, pt, _CDR_U32, vals
-    return recs
+            self.pack = partial(st.pack, mc.OP_MESSAGE, st.size - 9, cid, 0)
 
 
 def _pack_generic(type_name: str, cid: int, log_time: int, publish_time: int, _hdr, value) -> bytes:
     data = encode(type_name, value)
     return mc.MESSAGE_HEAD.pack(mc.OP_MESSAGE, 22 + len(data), cid, 0, log_time, publish_time) + data
+
+
+def _fixed_payloads(layout: np.dtype, values: np.ndarray) -> np.ndarray:
+    """(N, layout.itemsize) uint8 CDR payloads (header, value) of a fixed-layout type."""
+    payloads = np.empty(len(values), layout)
+    payloads["cdr"], payloads["value"] = CDR_HEADER, values
+    return payloads.view(np.uint8).reshape(len(values), layout.itemsize)
+
+
+def _spans(buf: np.ndarray, size: int) -> np.ndarray:
+    """Every ``size``-byte span of the uint8 array ``buf`` as one void item (item i starts at byte i)."""
+    return np.ndarray((len(buf) - size + 1,), f"V{size}", buffer=buf, strides=(1,))
+
+
+def _copy_spans(dst: np.ndarray, dst_starts: np.ndarray, src: np.ndarray, src_starts: np.ndarray,
+                sizes: np.ndarray) -> None:
+    """``dst[dst_starts[i]:][:sizes[i]] = src[src_starts[i]:][:sizes[i]]`` for every i (uint8
+    arrays), one vectorised copy of void items per distinct size; spans of size 0 are skipped."""
+    if (sizes == sizes[0]).all():
+        groups = [(int(sizes[0]), slice(None))]
+    else:
+        groups = [(size, sizes == size) for size in np.unique(sizes).tolist()]
+    for size, pick in groups:
+        if size:
+            _spans(dst, size)[dst_starts[pick]] = _spans(src, size)[src_starts[pick]]
 
 
 class ResultsWriter:
@@ -103,7 +115,6 @@ class ResultsWriter:
         self._file = os.fdopen(fd, "wb")
         self._pos, self._crc, self._closed = 0, 0, False
         self._topics: dict[str, _Topic] = {}
-        self._packers: dict = {}
         self._counts: dict[int, int] = {}
         self._schemas: dict[str, int] = {}
         self._summary_schemas: list[bytes] = []
@@ -137,28 +148,29 @@ class ResultsWriter:
         self._summary_channels.append(rec)
         self._prefix += rec
         self._topics[topic] = t
-        self._packers[topic] = t.pack
         self._counts[t.cid] = 0
 
     def write(self, topic: str, log_time_ns: int, value, publish_time_ns: int | None = None) -> None:
         """Write one message; ``value`` as accepted by :func:`squeal_ros.bag.messages.encode`."""
         try:
-            pack = self._packers[topic]
+            t = self._topics[topic]
         except KeyError:
             raise BagError(f"topic {topic} is not registered; call add_topic() first") from None
         pt = log_time_ns if publish_time_ns is None else publish_time_ns
+        pack = t.pack
         if isinstance(value, Mapping):  # {"data": x}: the generic path (struct would take a dict as True)
-            pack = functools.partial(_pack_generic, self._topics[topic].type, self._topics[topic].cid)
+            pack = partial(_pack_generic, t.type, t.cid)
         try:
             rec = pack(log_time_ns, pt, CDR_HEADER, value)
         except struct.error:  # e.g. a string for a Float64 topic: the generic path says what is wrong
             try:
-                rec = _pack_generic(self._topics[topic].type, self._topics[topic].cid,
-                                    log_time_ns, pt, None, value)
+                rec = _pack_generic(t.type, t.cid, log_time_ns, pt, None, value)
             except struct.error as exc:
                 raise ValueError(f"cannot write to {topic} at log time {log_time_ns!r}: {exc}") from None
         buf = self._buf
         self._off_append(len(buf))
+        self._lt_append(log_time_ns)
+        self._ch_append(t.cid)
         buf += rec
         if len(buf) >= self._chunk_size:
             self._flush_chunk()
@@ -168,7 +180,7 @@ class ResultsWriter:
         cols = self._columns(topic, log_times_ns, values, publish_times_ns)
         if cols is not None:
             t, lt, pt, vals = cols
-            self._append(_records(t.rec_dtype, t.cid, lt, pt, vals))
+            self._write_columns(lt, pt, [(t.cid, None, _fixed_payloads(t.layout, vals), None)])
 
     def write_rows(self, log_times_ns, messages) -> None:
         """Write R rows of messages in bulk: row r holds, in the order given, one message of each
@@ -181,7 +193,7 @@ class ResultsWriter:
         lt = np.asarray(log_times_ns, dtype=np.int64).reshape(-1)
         if len(lt) and lt.min() < 0:
             raise ValueError("log times must be >= 0 ns")
-        blocks, keeps, sizes = [], [], []
+        columns = []
         for topic, present, payloads, lengths in messages:
             t = self._topics.get(topic)
             if t is None:
@@ -189,32 +201,17 @@ class ResultsWriter:
             payloads = np.asarray(payloads, dtype=np.uint8)
             if payloads.shape[:1] != lt.shape:
                 raise ValueError(f"{topic}: payloads must have one row per log time ({len(lt)}), got shape {payloads.shape}")
-            lengths = np.full(len(lt), payloads.shape[1], np.int64) if lengths is None else np.asarray(lengths, np.int64)
-            head = np.empty(len(lt), _MESSAGE_HEAD)
-            head["op"], head["len"], head["ch"], head["seq"], head["lt"], head["pt"] = mc.OP_MESSAGE, 22 + lengths, t.cid, 0, lt, lt
-            blocks += [head.view(np.uint8).reshape(len(lt), _MESSAGE_HEAD.itemsize), payloads]
-            keeps.append(np.asarray(present, bool)[:, None] & (np.arange(_MESSAGE_HEAD.itemsize + payloads.shape[1])
-                                                            < _MESSAGE_HEAD.itemsize + lengths[:, None]))
-            sizes.append(np.where(present, _MESSAGE_HEAD.itemsize + lengths, 0))
-        if not blocks or not len(lt):
-            return
-        data = np.concatenate(blocks, axis=1)[np.concatenate(keeps, axis=1)]
-        sizes = np.stack(sizes, axis=1).reshape(-1)
-        sizes = sizes[sizes > 0]
-        self._append_bytes(data, np.cumsum(sizes) - sizes)
-
-    def _append_bytes(self, data: np.ndarray, offsets: np.ndarray) -> None:
-        """Append whole message records (bytes ``data``, record starts ``offsets``), chunk by chunk."""
-        done = 0
-        while done < len(offsets):
-            room = self._chunk_size - len(self._buf)
-            end = max(done + 1, int(np.searchsorted(offsets, offsets[done] + room, side="left")))
-            stop = offsets[end] if end < len(offsets) else len(data)
-            self._off.frombytes((offsets[done:end] - offsets[done] + len(self._buf)).astype(np.int64).tobytes())
-            self._buf += data[offsets[done]:stop].tobytes()
-            done = end
-            if len(self._buf) >= self._chunk_size:
-                self._flush_chunk()
+            if lengths is not None and len(lt):
+                lengths = np.asarray(lengths, np.int64)
+                shortest, longest = int(lengths.min()), int(lengths.max())
+                if shortest < 0 or longest > payloads.shape[1]:
+                    raise ValueError(f"{topic}: lengths must be between 0 and {payloads.shape[1]} bytes (the payloads' width)")
+                if shortest == longest:  # all of one length: cut the payloads to it
+                    payloads, lengths = payloads[:, :shortest], None
+            present = np.asarray(present, bool)
+            columns.append((t.cid, None if present.all() else present, payloads, lengths))
+        if columns:
+            self._write_columns(lt, lt, columns)
 
     def write_batches(self, batches: Mapping[str, tuple]) -> None:
         """Write ``{topic: (log_times_ns, values)}`` for several topics, merged in log-time order
@@ -223,16 +220,16 @@ class ResultsWriter:
                 if (c := self._columns(topic, lt, v, None)) is not None]
         if not cols:
             return
-        if len({c[0].rec_dtype for c in cols}) > 1:
+        if len({t.layout for t, *_ in cols}) > 1:  # payloads of different sizes: topic by topic
             for t, lt, pt, vals in cols:
-                self._append(_records(t.rec_dtype, t.cid, lt, pt, vals))
+                self._write_columns(lt, pt, [(t.cid, None, _fixed_payloads(t.layout, vals), None)])
             return
         lt = np.concatenate([c[1] for c in cols])
         order = np.argsort(lt, kind="stable")
         ch = np.repeat([c[0].cid for c in cols], [len(c[1]) for c in cols])
         vals = np.concatenate([c[3] for c in cols])
         lt = lt[order]
-        self._append(_records(cols[0][0].rec_dtype, ch[order], lt, lt, vals[order]))
+        self._write_columns(lt, lt, [(ch[order], None, _fixed_payloads(cols[0][0].layout, vals[order]), None)])
 
     def _columns(self, topic: str, log_times_ns, values, publish_times_ns):
         """Validated ``(topic, log times, publish times, values)`` of a fixed-layout topic;
@@ -242,7 +239,7 @@ class ResultsWriter:
             raise BagError(f"topic {topic} is not registered; call add_topic() first")
         lt = np.asarray(log_times_ns, dtype=np.int64).reshape(-1)
         pt = lt if publish_times_ns is None else np.asarray(publish_times_ns, np.int64).reshape(-1)
-        if t.rec_dtype is None:
+        if t.layout is None:
             vals = list(values)
             if len(vals) != len(lt):
                 raise ValueError(f"{len(lt)} log times but {len(vals)} values")
@@ -256,18 +253,81 @@ class ResultsWriter:
             raise ValueError("log and publish times must be >= 0 ns")
         return t, lt, pt, vals
 
-    def _append(self, recs: np.ndarray) -> None:
-        """Append fixed-size message records (a structured array), chunk by chunk."""
-        self._append_bytes(recs.view(np.uint8), recs.dtype.itemsize * np.arange(len(recs), dtype=np.int64))
+    def _write_columns(self, lt: np.ndarray, pt: np.ndarray, columns: list) -> None:
+        """Write R rows of Message records: row r holds, column by column, a record logged at
+        ``lt[r]`` and published at ``pt[r]`` (int64 ns) wherever the column's message is present.
+
+        ``columns``: (channel id, or (R,) of them; present (R,) bool, or None for all; payloads
+        (R, L) uint8; lengths (R,) int64 of their used bytes, or None for all L). The records
+        are laid out as a (R, sum of 31 + L) matrix, the output itself when every column is
+        complete (no lengths, no absent rows); else spans of it (a column with the complete
+        columns before it) are copied out, one copy per distinct span size.
+        """
+        rows = len(lt)
+        if not rows:
+            return
+        widths = np.array([_HEAD + payloads.shape[1] for _, _, payloads, _ in columns])
+        template = np.zeros(len(columns), _MESSAGE_HEAD)  # sequence 0
+        template["op"], template["len"] = mc.OP_MESSAGE, widths - 9
+        template["ch"] = [0 if isinstance(cid, np.ndarray) else cid for cid, *_ in columns]
+        heads = np.tile(template, (rows, 1))
+        heads["lt"], heads["pt"] = lt[:, None], pt[:, None]
+        complete = [present is None and lengths is None for _, present, _, lengths in columns]
+        sizes = np.tile(widths, (rows, 1)) if not all(complete) else None  # (R, K), 0 where absent
+        for k, (cid, present, _, lengths) in enumerate(columns):
+            if isinstance(cid, np.ndarray):
+                heads["ch"][:, k] = cid
+            if lengths is not None:
+                heads["len"][:, k] = 22 + lengths
+                sizes[:, k] = _HEAD + lengths
+            if present is not None:
+                sizes[:, k] *= present
+        head_bytes = heads.view(np.uint8).reshape(rows, -1)
+        matrix = np.concatenate([block for k, (_, _, payloads, _) in enumerate(columns)
+                                 for block in (head_bytes[:, _HEAD * k:_HEAD * (k + 1)], payloads)], axis=1)
+        log_times, channels = np.repeat(lt, len(columns)), np.ascontiguousarray(heads["ch"]).reshape(-1)
+        column_starts = np.cumsum(widths) - widths
+        if sizes is None:
+            offsets = (np.arange(rows)[:, None] * matrix.shape[1] + column_starts).reshape(-1)
+            self._append(matrix.reshape(-1), offsets, log_times, channels)
+            return
+        ends = np.cumsum(sizes.reshape(-1))
+        offsets = ends - sizes.reshape(-1)  # of every (row, column) record in the output
+        data = np.empty(int(ends[-1]), np.uint8)
+        starts, row_starts = offsets.reshape(rows, -1), np.arange(rows) * matrix.shape[1]
+        first = 0
+        for k, is_complete in enumerate(complete):
+            if not is_complete or k == len(complete) - 1:  # columns first..k: one span per row
+                _copy_spans(data, starts[:, first], matrix.reshape(-1), row_starts + column_starts[first],
+                            sizes[:, first:k + 1].sum(axis=1))
+                first = k + 1
+        kept = sizes.reshape(-1) > 0
+        self._append(data, offsets[kept], log_times[kept], channels[kept])
+
+    def _append(self, data: np.ndarray, offsets: np.ndarray, log_times: np.ndarray, channels: np.ndarray) -> None:
+        """Append whole Message records (uint8 ``data``; int64 record starts ``offsets``; their
+        log times, 8-byte integers; their uint16 channel ids), chunk by chunk."""
+        done = 0
+        while done < len(offsets):
+            room = self._chunk_size - len(self._buf)
+            end = max(done + 1, int(np.searchsorted(offsets, offsets[done] + room, side="left")))
+            stop = offsets[end] if end < len(offsets) else len(data)
+            self._off.frombytes((offsets[done:end] + (len(self._buf) - offsets[done])).view(np.uint8))
+            self._lt.frombytes(log_times[done:end].view(np.uint8))
+            self._ch.frombytes(channels[done:end].view(np.uint8))
+            self._buf.extend(data[offsets[done]:stop])  # (+= would be numpy's elementwise add)
+            done = end
+            if len(self._buf) >= self._chunk_size:
+                self._flush_chunk()
 
     @property
     def topics(self) -> dict[str, tuple[str, int]]:
         """topic -> (type, messages written so far)."""
         counts = dict(self._counts)
-        if self._off:
-            ch = _gather(np.frombuffer(self._buf, np.uint8), np.frombuffer(self._off, np.int64) + 9, "<u2")
-            for cid, n in zip(*np.unique(ch, return_counts=True)):
-                counts[int(cid)] += int(n)
+        if self._ch:
+            pending = np.bincount(np.frombuffer(self._ch, np.uint16))
+            for cid in np.flatnonzero(pending).tolist():
+                counts[cid] += int(pending[cid])
         return {name: (t.type, counts[t.cid]) for name, t in self._topics.items()}
 
     def close(self) -> None:
@@ -314,32 +374,30 @@ class ResultsWriter:
     def _new_chunk(self) -> None:
         self._prefix = bytearray()   # schema/channel records, kept ahead of the messages
         self._buf = bytearray()      # message records
-        self._off = array("q")        # offset of every message record in _buf
-        self._off_append = self._off.append
+        self._off = array("q")       # offset of every message record in _buf
+        self._lt = array("Q")        # its log time (ns)
+        self._ch = array("H")        # its channel id
+        self._off_append, self._lt_append, self._ch_append = self._off.append, self._lt.append, self._ch.append
 
     def _flush_chunk(self) -> None:
         if not self._off:
             return
         body = self._buf
-        arr = np.frombuffer(body, np.uint8)
         off = np.frombuffer(self._off, np.int64)
-        lt, ch = _gather(arr, off + 15, "<i8"), _gather(arr, off + 9, "<u2")
-        if np.any(lt[1:] < lt[:-1]):  # keep every chunk in log-time order
+        lt = np.frombuffer(self._lt, np.uint64)
+        ch = np.frombuffer(self._ch, np.uint16)
+        if (lt[1:] < lt[:-1]).any():  # keep every chunk in log-time order
             order = np.argsort(lt, kind="stable")
-            lens = np.diff(off, append=len(body))
-            if (lens == lens[0]).all():  # fixed-size records: reorder them as opaque items
-                body = np.frombuffer(body, f"V{lens[0]}")[order].tobytes()
-                new_off = off
-            else:
-                lens = lens[order]
-                new_off = np.cumsum(lens) - lens
-                gather = np.repeat(off[order] - new_off, lens) + np.arange(len(body), dtype=np.int64)
-                body = arr[gather].tobytes()
+            sizes = np.diff(off, append=len(body))[order]
+            new_off = np.cumsum(sizes) - sizes
+            body = np.empty(len(body), np.uint8)
+            _copy_spans(body, new_off, np.frombuffer(self._buf, np.uint8), off[order], sizes)
             lt, ch, off = lt[order], ch[order], new_off
-        for cid, n in zip(*np.unique(ch, return_counts=True)):
-            self._counts[int(cid)] += int(n)
-        records = b"".join((self._prefix, body))
-        off = off + len(self._prefix)
+        counts = np.bincount(ch)
+        cids = np.flatnonzero(counts).tolist()
+        for cid in cids:
+            self._counts[cid] += int(counts[cid])
+        records = b"".join((self._prefix, body)) if self._prefix else body
         start, end = int(lt[0]), int(lt[-1])
         data = self._compress(records)
         crc = zlib.crc32(records) if self._chunk_crc else 0
@@ -349,16 +407,20 @@ class ResultsWriter:
         self._emit(mc.RECORD_HEAD.pack(mc.OP_CHUNK, len(content) + len(data)) + content)
         self._emit(data)
         chunk_len = self._pos - chunk_start
-        index_offsets, index_start = {}, self._pos
-        for cid in np.unique(ch).tolist():
-            sel = ch == cid
-            pairs = np.empty((int(sel.sum()), 2), "<u8")
-            pairs[:, 0], pairs[:, 1] = lt[sel], off[sel]
-            index_offsets[cid] = self._pos
-            self._emit(mc.record(mc.OP_MESSAGE_INDEX, mc.U16.pack(cid) + mc.b32(pairs.tobytes())))
+        entries = np.empty((len(ch), 2), "<u8")  # (log time, offset in the chunk's records) by channel
+        by_channel = np.argsort(ch, kind="stable")
+        entries[:, 0], entries[:, 1] = lt[by_channel], off[by_channel] + len(self._prefix)
+        indexes, index_offsets, first = bytearray(), {}, 0
+        for cid in cids:
+            n = int(counts[cid])
+            index_offsets[cid] = self._pos + len(indexes)
+            indexes += mc.RECORD_HEAD.pack(mc.OP_MESSAGE_INDEX, 6 + 16 * n) + mc.U16.pack(cid) + mc.U32.pack(16 * n)
+            indexes.extend(entries[first:first + n])
+            first += n
+        self._emit(indexes)
         self._chunk_indexes.append(mc.record(mc.OP_CHUNK_INDEX, struct.pack(
             "<QQQQ", start, end, chunk_start, chunk_len) + mc.u16_u64_map(index_offsets)
-            + mc.U64.pack(self._pos - index_start) + mc.s(self._compression)
+            + mc.U64.pack(len(indexes)) + mc.s(self._compression)
             + struct.pack("<QQ", len(data), len(records))))
         self._start, self._end = min(self._start, start), max(self._end, end)
         self._chunks += 1
