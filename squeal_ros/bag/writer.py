@@ -63,6 +63,19 @@ class _Topic:
             self.pack = partial(st.pack, mc.OP_MESSAGE, st.size - 9, cid, 0)
 
 
+class _RowLayout:
+    """One row of Message records (channel ids, payload widths in bytes): their heads (times 0),
+    sizes and starts in the row (bytes)."""
+    __slots__ = ("heads", "widths", "starts", "width")
+
+    def __init__(self, cids: list[int], payload_widths: list[int]):
+        self.widths = _HEAD + np.array(payload_widths, np.int64)
+        self.starts = np.cumsum(self.widths) - self.widths
+        self.width = int(self.widths.sum())
+        self.heads = np.zeros(len(cids), _MESSAGE_HEAD)  # sequence 0
+        self.heads["op"], self.heads["len"], self.heads["ch"] = mc.OP_MESSAGE, self.widths - 9, cids
+
+
 def _pack_generic(type_name: str, cid: int, log_time: int, publish_time: int, _hdr, value) -> bytes:
     data = encode(type_name, value)
     return mc.MESSAGE_HEAD.pack(mc.OP_MESSAGE, 22 + len(data), cid, 0, log_time, publish_time) + data
@@ -84,10 +97,11 @@ def _copy_spans(dst: np.ndarray, dst_starts: np.ndarray, src: np.ndarray, src_st
                 sizes: np.ndarray) -> None:
     """``dst[dst_starts[i]:][:sizes[i]] = src[src_starts[i]:][:sizes[i]]`` for every i (uint8
     arrays), one vectorised copy of void items per distinct size; spans of size 0 are skipped."""
-    if (sizes == sizes[0]).all():
-        groups = [(int(sizes[0]), slice(None))]
-    else:
-        groups = [(size, sizes == size) for size in np.unique(sizes).tolist()]
+    ordered = np.sort(sizes)
+    if ordered[0] == ordered[-1]:
+        groups = [(int(ordered[0]), slice(None))]
+    else:  # (np.unique is many times slower than this)
+        groups = [(size, sizes == size) for size in ordered[np.flatnonzero(np.diff(ordered, prepend=-1))].tolist()]
     for size, pick in groups:
         if size:
             _spans(dst, size)[dst_starts[pick]] = _spans(src, size)[src_starts[pick]]
@@ -115,6 +129,7 @@ class ResultsWriter:
         self._file = os.fdopen(fd, "wb")
         self._pos, self._crc, self._closed = 0, 0, False
         self._topics: dict[str, _Topic] = {}
+        self._row_layouts: dict[tuple, _RowLayout] = {}
         self._counts: dict[int, int] = {}
         self._schemas: dict[str, int] = {}
         self._summary_schemas: list[bytes] = []
@@ -266,14 +281,12 @@ class ResultsWriter:
         rows = len(lt)
         if not rows:
             return
-        widths = np.array([_HEAD + payloads.shape[1] for _, _, payloads, _ in columns])
-        template = np.zeros(len(columns), _MESSAGE_HEAD)  # sequence 0
-        template["op"], template["len"] = mc.OP_MESSAGE, widths - 9
-        template["ch"] = [0 if isinstance(cid, np.ndarray) else cid for cid, *_ in columns]
-        heads = np.tile(template, (rows, 1))
+        layout = self._row_layout([0 if isinstance(cid, np.ndarray) else cid for cid, *_ in columns],
+                                  [payloads.shape[1] for _, _, payloads, _ in columns])
+        heads = np.tile(layout.heads, (rows, 1))
         heads["lt"], heads["pt"] = lt[:, None], pt[:, None]
         complete = [present is None and lengths is None for _, present, _, lengths in columns]
-        sizes = np.tile(widths, (rows, 1)) if not all(complete) else None  # (R, K), 0 where absent
+        sizes = None if all(complete) else np.tile(layout.widths, (rows, 1))  # (R, K), 0 where absent
         for k, (cid, present, _, lengths) in enumerate(columns):
             if isinstance(cid, np.ndarray):
                 heads["ch"][:, k] = cid
@@ -286,9 +299,8 @@ class ResultsWriter:
         matrix = np.concatenate([block for k, (_, _, payloads, _) in enumerate(columns)
                                  for block in (head_bytes[:, _HEAD * k:_HEAD * (k + 1)], payloads)], axis=1)
         log_times, channels = np.repeat(lt, len(columns)), np.ascontiguousarray(heads["ch"]).reshape(-1)
-        column_starts = np.cumsum(widths) - widths
         if sizes is None:
-            offsets = (np.arange(rows)[:, None] * matrix.shape[1] + column_starts).reshape(-1)
+            offsets = (np.arange(0, matrix.size, layout.width)[:, None] + layout.starts).reshape(-1)
             self._append(matrix.reshape(-1), offsets, log_times, channels)
             return
         ends = np.cumsum(sizes.reshape(-1))
@@ -298,11 +310,18 @@ class ResultsWriter:
         first = 0
         for k, is_complete in enumerate(complete):
             if not is_complete or k == len(complete) - 1:  # columns first..k: one span per row
-                _copy_spans(data, starts[:, first], matrix.reshape(-1), row_starts + column_starts[first],
+                _copy_spans(data, starts[:, first], matrix.reshape(-1), row_starts + layout.starts[first],
                             sizes[:, first:k + 1].sum(axis=1))
                 first = k + 1
         kept = sizes.reshape(-1) > 0
         self._append(data, offsets[kept], log_times[kept], channels[kept])
+
+    def _row_layout(self, cids: list[int], payload_widths: list[int]) -> _RowLayout:
+        key = (*cids, *payload_widths)
+        layout = self._row_layouts.get(key)
+        if layout is None:
+            layout = self._row_layouts[key] = _RowLayout(cids, payload_widths)
+        return layout
 
     def _append(self, data: np.ndarray, offsets: np.ndarray, log_times: np.ndarray, channels: np.ndarray) -> None:
         """Append whole Message records (uint8 ``data``; int64 record starts ``offsets``; their
