@@ -383,8 +383,7 @@ class _EncoderSource:
 
     def __init__(self):
         self.lines: list[str] = []
-        self.names = {"_PAD": _PAD, "_pack_u32": _U32.pack, "_pack_time": struct.Struct("<iI").pack, "_getter": _getter,
-                      "_is_plain": _is_plain, "_int_types": (int, np.integer)}
+        self.names = {"_getter": _getter, "_is_plain": _is_plain, "_int_types": (int, np.integer)}
         self._count = 0
 
     def fresh(self, prefix: str) -> str:
@@ -399,21 +398,23 @@ class _EncoderSource:
     def line(self, depth: int, text: str) -> None:
         self.lines.append("    " * depth + text)
 
-    def align(self, depth: int, size: int) -> None:
-        """Pad ``out`` to a multiple of ``size`` bytes after the 4-byte CDR header."""
-        if size == 8:
-            self.line(depth, "out += _PAD[-(len(out) - 4) & 7]")
-        elif size > 1:  # the header's 4 bytes do not change a 2- or 4-byte alignment
-            self.line(depth, f"out += _PAD[-len(out) & {size - 1}]")
+    def pack(self, size: int, code: str) -> str:
+        """Expression of the struct ``pack`` of ``code`` behind the padding that aligns it to
+        ``size`` bytes (counted after the 4-byte CDR header) in ``out``."""
+        packs = self.constant([struct.Struct(f"<{pad}x{code}").pack for pad in range(size)])
+        if size == 1:
+            return f"{packs}[0]"
+        # the header's 4 bytes do not change a 2- or 4-byte alignment
+        return f"{packs}[{'-(len(out) - 4) & 7' if size == 8 else f'-len(out) & {size - 1}'}]"
 
     def message(self, type_name: str, var: str, depth: int) -> None:
         if type_name == _TIME:  # Time also accepts an int of nanoseconds
-            self.align(depth, 4)
+            pack = self.pack(4, "iI")
             self.line(depth, f"if {var} is None or isinstance({var}, _int_types):")
-            self.line(depth + 1, f"out += _pack_time(*divmod(int({var} or 0), 1_000_000_000))")
+            self.line(depth + 1, f"out += {pack}(*divmod(int({var} or 0), 1_000_000_000))")
             self.line(depth, "else:")
             self.line(depth + 1, f"get = _getter({var})")
-            self.line(depth + 1, "out += _pack_time(int(get('sec', 0)), int(get('nanosec', 0)))")
+            self.line(depth + 1, f"out += {pack}(int(get('sec', 0)), int(get('nanosec', 0)))")
             return
         fields = definition(type_name)
         if any(f.name == "data" for f in fields):  # e.g. a float for Float64, a list for *MultiArray
@@ -430,16 +431,13 @@ class _EncoderSource:
     def field(self, f: Field, x: str, depth: int) -> None:
         if f.type in PRIMITIVES and f.array is None:
             size, code, _ = PRIMITIVES[f.type]
-            self.align(depth, size)
-            pack = self.constant(struct.Struct("<" + code).pack)
-            self.line(depth, f"out += {pack}({_CASTS.get(f.type, 'int')}(0 if {x} is None else {x}))")
+            self.line(depth, f"out += {self.pack(size, code)}({_CASTS.get(f.type, 'int')}(0 if {x} is None else {x}))")
         elif f.type in PRIMITIVES:
             self.line(depth, f"{self.constant(_prim_encoder(f.type, f.array))}(out, {x})")
         elif f.type in _STRINGS and f.array is None:
             data = self.fresh("s")
             self.line(depth, f"{data} = b'' if {x} is None else str({x}).encode()")
-            self.align(depth, 4)
-            self.line(depth, f"out += _pack_u32(len({data}) + 1)")
+            self.line(depth, f"out += {self.pack(4, 'I')}(len({data}) + 1)")
             self.line(depth, f"out += {data}")
             self.line(depth, "out += b'\\0'")
         elif f.type in _STRINGS:
@@ -450,8 +448,7 @@ class _EncoderSource:
             items, item = self.fresh("items"), self.fresh("item")
             self.line(depth, f"{items} = list({x} or ())")
             if f.array < 0:
-                self.align(depth, 4)
-                self.line(depth, f"out += _pack_u32(len({items}))")
+                self.line(depth, f"out += {self.pack(4, 'I')}(len({items}))")
             else:
                 self.line(depth, f"if len({items}) != {f.array}:")
                 self.line(depth + 1, f"raise ValueError(f'{f.type}[{f.array}] needs {f.array} elements, got {{len({items})}}')")
