@@ -37,6 +37,8 @@ DEFAULT_QOS = [{"history": "unknown", "depth": 0, "reliability": "reliable",
 _MESSAGE_HEAD = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("lt", "<u8"), ("pt", "<u8")])
 _HEAD = _MESSAGE_HEAD.itemsize  # bytes of a Message record before its CDR payload
 _NO_TIME = 2**63 - 1
+_BLOCK_BYTES = 1 << 19  # records of rows built at a time (bytes): fewer, larger numpy calls, bounded memory
+_RUN_ROWS = 32  # rows of one record layout in a row, on average, from which runs are copied whole
 
 
 def apply_default_mode(path, directory: bool = False) -> None:
@@ -197,13 +199,15 @@ class ResultsWriter:
             t, lt, pt, vals = cols
             self._write_columns(lt, pt, [(t.cid, None, _fixed_payloads(t.layout, vals), None)])
 
-    def write_rows(self, log_times_ns, messages) -> None:
+    def write_rows(self, log_times_ns, messages, interleaved=()) -> None:
         """Write R rows of messages in bulk: row r holds, in the order given, one message of each
         topic that is present in it, all logged at ``log_times_ns[r]``.
 
         ``messages``: (topic, present (R,) bool, payloads (R, L) uint8 CDR payloads with their
         header, lengths (R,) of the payloads' used bytes or None for all L). Rows in log-time
         order keep every chunk in order (nothing to sort when it is flushed).
+        ``interleaved``: (row, topic, log_time_ns, value) messages, each written as by
+        :meth:`write` just before row ``row`` (R: after the last row), in the order given.
         """
         lt = np.asarray(log_times_ns, dtype=np.int64).reshape(-1)
         if len(lt) and lt.min() < 0:
@@ -225,8 +229,14 @@ class ResultsWriter:
                     payloads, lengths = payloads[:, :shortest], None
             present = np.asarray(present, bool)
             columns.append((t.cid, None if present.all() else present, payloads, lengths))
-        if columns:
-            self._write_columns(lt, lt, columns)
+        interleaved = list(interleaved)
+        cuts = [row for row, *_ in interleaved]
+        if cuts and (cuts != sorted(cuts) or cuts[0] < 0 or cuts[-1] > len(lt)):
+            raise ValueError(f"interleaved messages must come at non-decreasing rows between 0 and {len(lt)}")
+        for _, topic, *_ in interleaved:
+            if topic not in self._topics:
+                raise BagError(f"topic {topic} is not registered; call add_topic() first")
+        self._write_columns(lt, lt, columns, interleaved)
 
     def write_batches(self, batches: Mapping[str, tuple]) -> None:
         """Write ``{topic: (log_times_ns, values)}`` for several topics, merged in log-time order
@@ -268,25 +278,51 @@ class ResultsWriter:
             raise ValueError("log and publish times must be >= 0 ns")
         return t, lt, pt, vals
 
-    def _write_columns(self, lt: np.ndarray, pt: np.ndarray, columns: list) -> None:
+    def _write_columns(self, lt: np.ndarray, pt: np.ndarray, columns: list, interleaved: list = ()) -> None:
         """Write R rows of Message records: row r holds, column by column, a record logged at
-        ``lt[r]`` and published at ``pt[r]`` (int64 ns) wherever the column's message is present.
+        ``lt[r]`` and published at ``pt[r]`` (int64 ns) wherever the column's message is present;
+        the ``interleaved`` messages (as for :meth:`write_rows`) go before their rows.
 
         ``columns``: (channel id, or (R,) of them; present (R,) bool, or None for all; payloads
-        (R, L) uint8; lengths (R,) int64 of their used bytes, or None for all L). The records
-        are laid out as a (R, sum of 31 + L) matrix, the output itself when every column is
-        complete (no lengths, no absent rows); else spans of it (a column with the complete
-        columns before it) are copied out, one copy per distinct span size.
+        (R, L) uint8; lengths (R,) int64 of their used bytes, or None for all L).
         """
-        rows = len(lt)
-        if not rows:
-            return
-        layout = self._row_layout([0 if isinstance(cid, np.ndarray) else cid for cid, *_ in columns],
-                                  [payloads.shape[1] for _, _, payloads, _ in columns])
+        pending = iter(interleaved)
+        cut = next(pending, None)
+        if columns:
+            layout = self._row_layout([0 if isinstance(cid, np.ndarray) else cid for cid, *_ in columns],
+                                      [payloads.shape[1] for _, _, payloads, _ in columns])
+            step = max(1, _BLOCK_BYTES // layout.width)
+            for start in range(0, len(lt), step):
+                rows = slice(start, start + step)
+                block = [[x[rows] if isinstance(x, np.ndarray) else x for x in column] for column in columns]
+                data, offsets, log_times, channels, row_records = self._records(layout, lt[rows], pt[rows], block)
+                done = 0
+                while cut is not None and cut[0] < start + step:
+                    upto = (cut[0] - start) * row_records if isinstance(row_records, int) else int(row_records[:cut[0] - start].sum())
+                    self._append(data[:offsets[upto]] if upto < len(offsets) else data, offsets[done:upto],
+                                 log_times[done:upto], channels[done:upto])
+                    self.write(*cut[1:])
+                    done, cut = upto, next(pending, None)
+                self._append(data, offsets[done:], log_times[done:], channels[done:])
+        while cut is not None:
+            self.write(*cut[1:])
+            cut = next(pending, None)
+
+    def _records(self, layout: _RowLayout, lt: np.ndarray, pt: np.ndarray, columns: list) -> tuple:
+        """The Message records of rows of ``columns`` (as for :meth:`_write_columns`):
+        (uint8 bytes, int64 record starts, log times, uint16 channel ids, records per row: an
+        int when every row has all of them, else an (R,) array).
+
+        Runs of rows with records of the same sizes are each a matrix of records, made by one
+        concatenation of the heads and payloads cut to size; when the runs are short (the
+        sizes change within a few rows), spans of one matrix of every row's heads and whole
+        payloads are copied out instead (a column with the complete columns before it), one
+        copy per distinct span size.
+        """
+        rows, count = len(lt), len(columns)
         heads = np.tile(layout.heads, (rows, 1))
         heads["lt"], heads["pt"] = lt[:, None], pt[:, None]
-        complete = [present is None and lengths is None for _, present, _, lengths in columns]
-        sizes = None if all(complete) else np.tile(layout.widths, (rows, 1))  # (R, K), 0 where absent
+        sizes = np.tile(layout.widths, (rows, 1))  # (R, K) record sizes, 0 where absent
         for k, (cid, present, _, lengths) in enumerate(columns):
             if isinstance(cid, np.ndarray):
                 heads["ch"][:, k] = cid
@@ -296,25 +332,34 @@ class ResultsWriter:
             if present is not None:
                 sizes[:, k] *= present
         head_bytes = heads.view(np.uint8).reshape(rows, -1)
-        matrix = np.concatenate([block for k, (_, _, payloads, _) in enumerate(columns)
-                                 for block in (head_bytes[:, _HEAD * k:_HEAD * (k + 1)], payloads)], axis=1)
-        log_times, channels = np.repeat(lt, len(columns)), np.ascontiguousarray(heads["ch"]).reshape(-1)
-        if sizes is None:
-            offsets = (np.arange(0, matrix.size, layout.width)[:, None] + layout.starts).reshape(-1)
-            self._append(matrix.reshape(-1), offsets, log_times, channels)
-            return
         ends = np.cumsum(sizes.reshape(-1))
-        offsets = ends - sizes.reshape(-1)  # of every (row, column) record in the output
+        offsets = ends - sizes.reshape(-1)  # of every (row, column) record, absent ones too
         data = np.empty(int(ends[-1]), np.uint8)
-        starts, row_starts = offsets.reshape(rows, -1), np.arange(rows) * matrix.shape[1]
-        first = 0
-        for k, is_complete in enumerate(complete):
-            if not is_complete or k == len(complete) - 1:  # columns first..k: one span per row
-                _copy_spans(data, starts[:, first], matrix.reshape(-1), row_starts + layout.starts[first],
-                            sizes[:, first:k + 1].sum(axis=1))
-                first = k + 1
-        kept = sizes.reshape(-1) > 0
-        self._append(data, offsets[kept], log_times[kept], channels[kept])
+        runs = [0, *(np.flatnonzero((sizes[1:] != sizes[:-1]).any(axis=1)) + 1).tolist(), rows]
+        if (len(runs) - 1) * _RUN_ROWS <= rows:
+            for first, stop in zip(runs, runs[1:]):
+                row = sizes[first].tolist()
+                blocks = [part for k, size in enumerate(row) if size for part in
+                          (head_bytes[first:stop, _HEAD * k:_HEAD * (k + 1)], columns[k][2][first:stop, :size - _HEAD])]
+                if blocks:
+                    start = int(offsets[first * count])
+                    np.concatenate(blocks, axis=1, out=data[start:start + (stop - first) * sum(row)].reshape(stop - first, -1))
+        else:
+            matrix = np.concatenate([part for k, (_, _, payloads, _) in enumerate(columns)
+                                     for part in (head_bytes[:, _HEAD * k:_HEAD * (k + 1)], payloads)], axis=1)
+            complete = [present is None and lengths is None for _, present, _, lengths in columns]
+            starts, row_starts, first = offsets.reshape(rows, -1), np.arange(0, matrix.size, layout.width), 0
+            for k, is_complete in enumerate(complete):
+                if not is_complete or k == count - 1:  # columns first..k: one span per row
+                    _copy_spans(data, starts[:, first], matrix.reshape(-1), row_starts + layout.starts[first],
+                                sizes[:, first:k + 1].sum(axis=1))
+                    first = k + 1
+        log_times, channels = np.repeat(lt, count), np.ascontiguousarray(heads["ch"]).reshape(-1)
+        kept = sizes > 0
+        if kept.all():
+            return data, offsets, log_times, channels, count
+        flat = kept.reshape(-1)
+        return data, offsets[flat], log_times[flat], channels[flat], kept.sum(axis=1)
 
     def _row_layout(self, cids: list[int], payload_widths: list[int]) -> _RowLayout:
         key = (*cids, *payload_widths)

@@ -428,13 +428,9 @@ class _Replay:
                 payloads["cdr"], payloads["value"] = CDR_HEADER, contents
                 payloads = payloads.view(np.uint8).reshape(len(contents), _FLOAT64_PAYLOAD.itemsize)
             messages.append(("/" + topic, published, payloads, lengths))
-        start = 0
-        for stop, tick_ns, assessment in [*ticks, (len(columns), None, None)]:
-            part = slice(start, stop)
-            self.results.write_rows(log_ns[part], [(topic, p[part], q[part], None if n is None else n[part]) for topic, p, q, n in messages])
-            if tick_ns is not None:
-                self._diagnostics(tick_ns, assessment)
-            start = stop
+        diagnostics = [(stop, DIAGNOSTICS_TOPIC, tick_ns, diagnostic_array(assessment, tick_ns, self.hardware_id))
+                       for stop, tick_ns, assessment in ticks]  # as _diagnostics writes them, in one call with the rows
+        self.results.write_rows(log_ns, messages, diagnostics)
 
     def _note(self, columns: AssessmentColumns, episodes: np.ndarray) -> None:
         """Fold the assessments of each episode into its peak risk and the prediction at its largest growth rate."""
