@@ -38,7 +38,7 @@ _MESSAGE_HEAD = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "
 _HEAD = _MESSAGE_HEAD.itemsize  # bytes of a Message record before its CDR payload
 _NO_TIME = 2**63 - 1
 _BLOCK_BYTES = 1 << 19  # records of rows built at a time (bytes): fewer, larger numpy calls, bounded memory
-_RUN_ROWS = 32  # rows of one record layout in a row, on average, from which runs are copied whole
+_RUN_ROWS = 32  # mean length (rows) of the runs of rows of one record layout from which runs are copied whole
 
 
 def apply_default_mode(path, directory: bool = False) -> None:
@@ -286,32 +286,33 @@ class ResultsWriter:
         ``columns``: (channel id, or (R,) of them; present (R,) bool, or None for all; payloads
         (R, L) uint8; lengths (R,) int64 of their used bytes, or None for all L).
         """
-        pending = iter(interleaved)
-        cut = next(pending, None)
+        interleaved = iter(interleaved)
+        message = next(interleaved, None)
         if columns:
             layout = self._row_layout([0 if isinstance(cid, np.ndarray) else cid for cid, *_ in columns],
                                       [payloads.shape[1] for _, _, payloads, _ in columns])
             step = max(1, _BLOCK_BYTES // layout.width)
             for start in range(0, len(lt), step):
                 rows = slice(start, start + step)
-                block = [[x[rows] if isinstance(x, np.ndarray) else x for x in column] for column in columns]
-                data, offsets, log_times, channels, row_records = self._records(layout, lt[rows], pt[rows], block)
+                data, offsets, log_times, channels, row_firsts = self._records(
+                    layout, lt[rows], pt[rows], [[x[rows] if isinstance(x, np.ndarray) else x for x in column]
+                                                 for column in columns])
                 done = 0
-                while cut is not None and cut[0] < start + step:
-                    upto = (cut[0] - start) * row_records if isinstance(row_records, int) else int(row_records[:cut[0] - start].sum())
-                    self._append(data[:offsets[upto]] if upto < len(offsets) else data, offsets[done:upto],
-                                 log_times[done:upto], channels[done:upto])
-                    self.write(*cut[1:])
-                    done, cut = upto, next(pending, None)
+                while message is not None and message[0] < start + step:  # the records before it, then it
+                    upto = int(row_firsts[message[0] - start])
+                    end = offsets[upto] if upto < len(offsets) else len(data)
+                    self._append(data[:end], offsets[done:upto], log_times[done:upto], channels[done:upto])
+                    self.write(*message[1:])
+                    done, message = upto, next(interleaved, None)
                 self._append(data, offsets[done:], log_times[done:], channels[done:])
-        while cut is not None:
-            self.write(*cut[1:])
-            cut = next(pending, None)
+        while message is not None:
+            self.write(*message[1:])
+            message = next(interleaved, None)
 
     def _records(self, layout: _RowLayout, lt: np.ndarray, pt: np.ndarray, columns: list) -> tuple:
         """The Message records of rows of ``columns`` (as for :meth:`_write_columns`):
-        (uint8 bytes, int64 record starts, log times, uint16 channel ids, records per row: an
-        int when every row has all of them, else an (R,) array).
+        (uint8 bytes, int64 record starts, log times, uint16 channel ids, (R + 1,) index of the
+        first record of every row and of the end).
 
         Runs of rows with records of the same sizes are each a matrix of records, made by one
         concatenation of the heads and payloads cut to size; when the runs are short (the
@@ -320,9 +321,11 @@ class ResultsWriter:
         copy per distinct span size.
         """
         rows, count = len(lt), len(columns)
-        heads = np.tile(layout.heads, (rows, 1))
+        head_bytes = np.repeat(layout.heads.view(np.uint8)[None, :], rows, axis=0)
+        heads = head_bytes.view(_MESSAGE_HEAD)
         heads["lt"], heads["pt"] = lt[:, None], pt[:, None]
-        sizes = np.tile(layout.widths, (rows, 1))  # (R, K) record sizes, 0 where absent
+        sizes = np.repeat(layout.widths[None, :], rows, axis=0)  # (R, K) record sizes, 0 where absent
+        changes = np.zeros(max(rows - 1, 0), bool)  # between rows: the sizes of the records change
         for k, (cid, present, _, lengths) in enumerate(columns):
             if isinstance(cid, np.ndarray):
                 heads["ch"][:, k] = cid
@@ -331,11 +334,12 @@ class ResultsWriter:
                 sizes[:, k] = _HEAD + lengths
             if present is not None:
                 sizes[:, k] *= present
-        head_bytes = heads.view(np.uint8).reshape(rows, -1)
+            if lengths is not None or present is not None:
+                changes |= sizes[1:, k] != sizes[:-1, k]
         ends = np.cumsum(sizes.reshape(-1))
         offsets = ends - sizes.reshape(-1)  # of every (row, column) record, absent ones too
         data = np.empty(int(ends[-1]), np.uint8)
-        runs = [0, *(np.flatnonzero((sizes[1:] != sizes[:-1]).any(axis=1)) + 1).tolist(), rows]
+        runs = [0, *(np.flatnonzero(changes) + 1).tolist(), rows]
         if (len(runs) - 1) * _RUN_ROWS <= rows:
             for first, stop in zip(runs, runs[1:]):
                 row = sizes[first].tolist()
@@ -355,11 +359,12 @@ class ResultsWriter:
                                 sizes[:, first:k + 1].sum(axis=1))
                     first = k + 1
         log_times, channels = np.repeat(lt, count), np.ascontiguousarray(heads["ch"]).reshape(-1)
+        if all(present is None for _, present, _, _ in columns):
+            return data, offsets, log_times, channels, np.arange(0, (rows + 1) * count, count)
         kept = sizes > 0
-        if kept.all():
-            return data, offsets, log_times, channels, count
         flat = kept.reshape(-1)
-        return data, offsets[flat], log_times[flat], channels[flat], kept.sum(axis=1)
+        return (data, offsets[flat], log_times[flat], channels[flat],
+                np.concatenate([[0], np.cumsum(kept.sum(axis=1))]))
 
     def _row_layout(self, cids: list[int], payload_widths: list[int]) -> _RowLayout:
         key = (*cids, *payload_widths)
@@ -369,16 +374,17 @@ class ResultsWriter:
         return layout
 
     def _append(self, data: np.ndarray, offsets: np.ndarray, log_times: np.ndarray, channels: np.ndarray) -> None:
-        """Append whole Message records (uint8 ``data``; int64 record starts ``offsets``; their
-        log times, 8-byte integers; their uint16 channel ids), chunk by chunk."""
+        """Append whole Message records, chunk by chunk: those starting at (int64) ``offsets`` of
+        the uint8 ``data``, the last one ending with it; their log times (8-byte integers) and
+        their uint16 channel ids."""
         done = 0
         while done < len(offsets):
             room = self._chunk_size - len(self._buf)
             end = max(done + 1, int(np.searchsorted(offsets, offsets[done] + room, side="left")))
             stop = offsets[end] if end < len(offsets) else len(data)
-            self._off.frombytes((offsets[done:end] + (len(self._buf) - offsets[done])).view(np.uint8))
-            self._lt.frombytes(log_times[done:end].view(np.uint8))
-            self._ch.frombytes(channels[done:end].view(np.uint8))
+            self._seal_singles()
+            self._parts.append((offsets[done:end] + (len(self._buf) - offsets[done]),
+                               log_times[done:end].view(np.uint64), channels[done:end]))
             self._buf.extend(data[offsets[done]:stop])  # (+= would be numpy's elementwise add)
             done = end
             if len(self._buf) >= self._chunk_size:
@@ -388,10 +394,10 @@ class ResultsWriter:
     def topics(self) -> dict[str, tuple[str, int]]:
         """topic -> (type, messages written so far)."""
         counts = dict(self._counts)
-        if self._ch:
-            pending = np.bincount(np.frombuffer(self._ch, np.uint16))
-            for cid in np.flatnonzero(pending).tolist():
-                counts[cid] += int(pending[cid])
+        pending = np.bincount(np.concatenate([np.frombuffer(self._ch, np.uint16),
+                                              *(channels for _, _, channels in self._parts)]))
+        for cid in np.flatnonzero(pending).tolist():
+            counts[cid] += int(pending[cid])
         return {name: (t.type, counts[t.cid]) for name, t in self._topics.items()}
 
     def close(self) -> None:
@@ -438,18 +444,27 @@ class ResultsWriter:
     def _new_chunk(self) -> None:
         self._prefix = bytearray()   # schema/channel records, kept ahead of the messages
         self._buf = bytearray()      # message records
-        self._off = array("q")       # offset of every message record in _buf
-        self._lt = array("Q")        # its log time (ns)
-        self._ch = array("H")        # its channel id
+        self._parts = []             # (offsets in _buf, log times (ns), channel ids) of its records, part by part
+        self._start_singles()
+
+    def _start_singles(self) -> None:
+        """New arrays for the offsets, log times and channels of the records of single writes."""
+        self._off, self._lt, self._ch = array("q"), array("Q"), array("H")
         self._off_append, self._lt_append, self._ch_append = self._off.append, self._lt.append, self._ch.append
 
+    def _seal_singles(self) -> None:
+        """Make the records of the single writes so far a part of the chunk's records."""
+        if self._off:
+            self._parts.append((np.frombuffer(self._off, np.int64), np.frombuffer(self._lt, np.uint64),
+                               np.frombuffer(self._ch, np.uint16)))
+            self._start_singles()
+
     def _flush_chunk(self) -> None:
-        if not self._off:
+        self._seal_singles()
+        if not self._parts:
             return
         body = self._buf
-        off = np.frombuffer(self._off, np.int64)
-        lt = np.frombuffer(self._lt, np.uint64)
-        ch = np.frombuffer(self._ch, np.uint16)
+        off, lt, ch = (np.concatenate(part) for part in zip(*self._parts))
         if (lt[1:] < lt[:-1]).any():  # keep every chunk in log-time order
             order = np.argsort(lt, kind="stable")
             sizes = np.diff(off, append=len(body))[order]
