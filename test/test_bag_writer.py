@@ -339,3 +339,176 @@ def test_write_rows_gives_the_messages_of_one_write_per_message(tmp_path):
     assert len(chunks) > 3 and all(c.message_start_time <= c.message_end_time for c in chunks)
     assert all(a.message_end_time <= b.message_start_time for a, b in zip(chunks, chunks[1:]))  # rows in order: no overlap
     check_summary_crc(bulk)
+
+
+# ------------------------------------------------------------------ write_rows, read back record by record
+DIAG = "diagnostic_msgs/msg/DiagnosticArray"
+STRING = "std_msgs/msg/String"
+ARRAY = "std_msgs/msg/Float64MultiArray"
+
+
+def row_calls(rng, calls):
+    """Random write_rows calls and, in write order, the (topic, log time, publish time, CDR payload)
+    of every message they hold: some calls empty, some logged before the previous one, absent
+    messages (in runs and scattered), strings of one or of several lengths, interleaved
+    diagnostics (also before the first and after the last row)."""
+    labels = [encode(STRING, text) for text in ("", "0L3", "0L10", "a much longer mode name")]
+    table = np.array([np.frombuffer(label.ljust(40, b"\0"), np.uint8) for label in labels])
+    out, expected, t = [], [], T0
+    for _ in range(calls):
+        rows = int(rng.choice([0, 1, 7, 60, 250]))
+        lt = t + np.arange(rows) * 1000 - (5_000_000 if rng.random() < 0.2 else 0)  # some go back in time
+        t += rows * 1000 + 1
+        floats = np.frombuffer(b"".join(encode(F64, float(v)) for v in rng.standard_normal(rows)), np.uint8).reshape(rows, 12)
+        arrays = np.frombuffer(b"".join(encode(ARRAY, rng.standard_normal(3)) for _ in range(rows)), np.uint8).reshape(
+            rows, len(encode(ARRAY, [0.0] * 3)))
+        kind = rng.integers(0, 4)
+        pick = [np.zeros(rows, int), np.repeat(rng.integers(0, 4, rows), 40)[:rows], rng.integers(0, 4, rows),
+                np.full(rows, 2)][kind]
+        present = [np.ones(rows, bool), np.repeat(rng.random(rows) < 0.7, 30)[:rows], rng.random(rows) < 0.6][rng.integers(0, 3)]
+        lengths = np.array([len(label) for label in labels])[pick]
+        messages = [("/f", np.ones(rows, bool), floats, None), ("/s", present, table[pick], lengths),
+                    ("/a", rng.random(rows) < 0.9, arrays, None)]
+        cuts = np.sort(rng.integers(0, rows + 1, int(rng.choice([0, 1, 4])))).tolist()
+        interleaved = [(row, "/d", int(lt[min(row, rows - 1)]) if rows else t, {
+            "header": {"stamp": t, "frame_id": ""},
+            "status": [{"level": 1, "name": "n", "values": [{"key": "k", "value": "v" * int(n)} for n in rng.integers(0, 9, 3)]}]})
+            for row in cuts]
+        out.append((lt, messages, interleaved))
+        pending = iter(interleaved)
+        message = next(pending, None)
+        for r in range(rows + 1):
+            while message is not None and message[0] == r:
+                expected.append(("/d", message[2], message[2], encode(DIAG, message[3])))
+                message = next(pending, None)
+            for topic, present_r, payloads, used in messages if r < rows else ():
+                if present_r[r]:
+                    expected.append((topic, int(lt[r]), int(lt[r]), payloads[r, :payloads.shape[1] if used is None else used[r]].tobytes()))
+    return out, expected
+
+
+def chunk_contents(path):
+    """Per chunk: its decompressed records and its messages (topic, log time, publish time, data) in file order."""
+    import zstandard
+    chunks, topics = [], {}
+    for record in records(path):
+        if isinstance(record, Chunk):
+            raw = record.data if record.compression == "" else zstandard.ZstdDecompressor().decompress(
+                record.data, max_output_size=record.uncompressed_size)
+            messages = []
+            for inner in breakup_chunk(record):
+                if type(inner).__name__ == "Channel":
+                    topics[inner.id] = inner.topic
+                elif isinstance(inner, Message):
+                    messages.append((topics[inner.channel_id], inner.log_time, inner.publish_time, bytes(inner.data)))
+            chunks.append((record, raw, messages))
+    return chunks
+
+
+def check_indexes(path):
+    """Message indexes, chunk indexes and statistics against the records they describe (raw bytes)."""
+    raw = open(path, "rb").read()
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    stream = records(path)
+    chunks = [r for r in stream if isinstance(r, Chunk)]
+    assert len(summary.chunk_indexes) == len(chunks) == summary.statistics.chunk_count
+    counts = {}
+    for index, chunk in zip(summary.chunk_indexes, chunks):
+        start = index.chunk_start_offset
+        assert raw[start] == 0x06 and struct.unpack_from("<Q", raw, start + 1)[0] == index.chunk_length - 9
+        assert (index.message_start_time, index.message_end_time) == (chunk.message_start_time, chunk.message_end_time)
+        assert (index.compressed_size, index.uncompressed_size) == (len(chunk.data), chunk.uncompressed_size)
+        body = chunk.data if chunk.compression == "" else __import__("zstandard").ZstdDecompressor().decompress(
+            chunk.data, max_output_size=chunk.uncompressed_size)
+        assert zlib.crc32(body) == chunk.uncompressed_crc
+        positions, pos = {}, 0
+        while pos < len(body):  # every Message record of the chunk, by channel, in chunk order
+            op, length = struct.unpack_from("<BQ", body, pos)
+            if op == 0x05:
+                cid, _seq, log_time = struct.unpack_from("<HIQ", body, pos + 9)
+                positions.setdefault(cid, []).append((log_time, pos))
+            pos += 9 + length
+        assert pos == len(body)
+        times = [t for entries in positions.values() for t, _ in entries]
+        assert (min(times), max(times)) == (chunk.message_start_time, chunk.message_end_time)
+        assert sorted(index.message_index_offsets) == sorted(positions)
+        for cid, offset in index.message_index_offsets.items():
+            assert raw[offset] == 0x07 and struct.unpack_from("<H", raw, offset + 9)[0] == cid
+            length = struct.unpack_from("<Q", raw, offset + 1)[0]
+            entries = list(struct.iter_unpack("<QQ", raw[offset + 15:offset + 9 + length]))
+            assert entries == positions[cid]
+            counts[cid] = counts.get(cid, 0) + len(entries)
+        index_start = min(index.message_index_offsets.values())
+        assert index_start == start + index.chunk_length and index.message_index_length == sum(
+            9 + struct.unpack_from("<Q", raw, o + 1)[0] for o in index.message_index_offsets.values())
+    assert summary.statistics.channel_message_counts == counts
+    assert summary.statistics.message_count == sum(counts.values())
+
+
+@pytest.mark.parametrize("seed, chunk_size, compression", [
+    (0, 600, "zstd"), (1, 4096, "zstd"), (2, 1 << 20, "zstd"), (3, 1500, ""), (4, 9000, ""), (5, 300, "zstd")])
+def test_write_rows_edge_cases_read_back_by_mcap(tmp_path, seed, chunk_size, compression):
+    rng = np.random.default_rng(seed)
+    calls, expected = row_calls(rng, 14)
+    path = tmp_path / "rows.mcap"
+    with ResultsWriter(path, chunk_size=chunk_size, compression=compression, fsync=False) as w:
+        for topic, type_name in (("/f", F64), ("/s", STRING), ("/a", ARRAY), ("/d", DIAG)):
+            w.add_topic(topic, type_name)
+        for lt, messages, interleaved in calls:
+            w.write_rows(lt, messages, interleaved)
+            w.write_rows(lt[:0], [(t, p[:0], q[:0], None if n is None else n[:0]) for t, p, q, n in messages])  # empty
+    chunks = chunk_contents(path)
+    assert sum(len(messages) for *_, messages in chunks) == len(expected)
+    done = 0
+    for chunk, raw, messages in chunks:  # each chunk: the next messages written, sorted by log time (stably)
+        assert messages == sorted(expected[done:done + len(messages)], key=lambda m: m[1])
+        sizes = [9 + 22 + len(m[3]) for m in expected[done:done + len(messages)]]
+        if done + len(messages) < len(expected):  # closed by its last message reaching the chunk size
+            assert sum(sizes[:-1]) < chunk_size <= sum(sizes)
+        done += len(messages)
+    check_indexes(path)
+    check_summary_crc(path)
+    got = decoded(path, log_time_order=False)
+    assert len(got) == len(expected) and {t for t, *_ in got} == {"/f", "/s", "/a", "/d"}
+
+
+def test_write_rows_interleaved_messages_equal_separate_writes(tmp_path):
+    calls, _ = row_calls(np.random.default_rng(9), 10)
+    together, apart = tmp_path / "together" / "rows.mcap", tmp_path / "apart" / "rows.mcap"  # (the file names its name)
+    for path in (together, apart):
+        path.parent.mkdir()
+        with ResultsWriter(path, chunk_size=2000, fsync=False) as w:
+            for topic, type_name in (("/f", F64), ("/s", STRING), ("/a", ARRAY), ("/d", DIAG)):
+                w.add_topic(topic, type_name)
+            for lt, messages, interleaved in calls:
+                if path == together:
+                    w.write_rows(lt, messages, interleaved)
+                    continue
+                start = 0
+                for row, topic, log_time, value in [*interleaved, (len(lt), None, None, None)]:
+                    w.write_rows(lt[start:row], [(t, p[start:row], q[start:row], None if n is None else n[start:row])
+                                                 for t, p, q, n in messages])
+                    if topic is not None:
+                        w.write(topic, log_time, value)
+                    start = row
+    assert together.read_bytes() == apart.read_bytes()
+
+
+def test_write_rows_errors_are_one_line(tmp_path):
+    with ResultsWriter(tmp_path / "e.mcap") as w:
+        w.add_topic("/s", STRING)
+        w.add_topic("/d", DIAG)
+        payloads = np.zeros((2, 8), np.uint8)
+        cases = [([0, 1], [("/s", [True, True], payloads, [4, 9])], (), ValueError, "lengths must be between 0 and 8"),
+                 ([0, 1], [("/s", [True, True], payloads, [-1, 4])], (), ValueError, "lengths must be between 0 and 8"),
+                 ([0, 1], [], [(1, "/d", 0, {}), (0, "/d", 0, {})], ValueError, "non-decreasing rows between 0 and 2"),
+                 ([0, 1], [], [(3, "/d", 0, {})], ValueError, "non-decreasing rows between 0 and 2"),
+                 ([0, 1], [], [(0, "/nowhere", 0, {})], BagError, "not registered"),
+                 ([-1, 1], [], (), ValueError, "log times must be >= 0"),
+                 ([0, 1], [("/s", [True, True], payloads[:1], None)], (), ValueError, "one row per log time")]
+        for lt, messages, interleaved, error, text in cases:
+            with pytest.raises(error, match=text) as caught:
+                w.write_rows(lt, messages, interleaved)
+            assert "\n" not in str(caught.value)
+        assert w.topics == {"/s": (STRING, 0), "/d": (DIAG, 0)}  # nothing written by a call that failed
