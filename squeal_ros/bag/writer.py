@@ -26,7 +26,7 @@ import yaml
 
 from . import mcap_io as mc
 from .errors import BagError
-from .messages import CDR_HEADER, SUPPORTED_OUTPUT_TYPES, encode, fixed_layout, normalize_type, schema_text
+from .messages import CDR_HEADER, SUPPORTED_OUTPUT_TYPES, _gather, encode, fixed_layout, normalize_type, schema_text
 
 _INF = {"sec": 9223372036, "nsec": 854775807}
 # What `ros2 bag record` stores for a default (reliable, volatile) publisher in Jazzy.
@@ -186,8 +186,6 @@ class ResultsWriter:
                 raise ValueError(f"cannot write to {topic} at log time {log_time_ns!r}: {exc}") from None
         buf = self._buf
         self._off_append(len(buf))
-        self._lt_append(log_time_ns)
-        self._ch_append(t.cid)
         buf += rec
         if len(buf) >= self._chunk_size:
             self._flush_chunk()
@@ -394,8 +392,8 @@ class ResultsWriter:
     def topics(self) -> dict[str, tuple[str, int]]:
         """topic -> (type, messages written so far)."""
         counts = dict(self._counts)
-        pending = np.bincount(np.concatenate([np.frombuffer(self._ch, np.uint16),
-                                              *(channels for _, _, channels in self._parts)]))
+        singles = _gather(np.frombuffer(self._buf, np.uint8), np.frombuffer(self._off, np.int64) + 9, "<u2")
+        pending = np.bincount(np.concatenate([singles, *(channels for _, _, channels in self._parts)]))
         for cid in np.flatnonzero(pending).tolist():
             counts[cid] += int(pending[cid])
         return {name: (t.type, counts[t.cid]) for name, t in self._topics.items()}
@@ -448,15 +446,16 @@ class ResultsWriter:
         self._start_singles()
 
     def _start_singles(self) -> None:
-        """New arrays for the offsets, log times and channels of the records of single writes."""
-        self._off, self._lt, self._ch = array("q"), array("Q"), array("H")
-        self._off_append, self._lt_append, self._ch_append = self._off.append, self._lt.append, self._ch.append
+        self._off = array("q")  # offsets in _buf of the records of single writes (not yet a part)
+        self._off_append = self._off.append
 
     def _seal_singles(self) -> None:
-        """Make the records of the single writes so far a part of the chunk's records."""
+        """Make the records of the single writes so far a part of the chunk's records: their log
+        times and channels read from them at once (cheaper than keeping them write by write)."""
         if self._off:
-            self._parts.append((np.frombuffer(self._off, np.int64), np.frombuffer(self._lt, np.uint64),
-                               np.frombuffer(self._ch, np.uint16)))
+            offsets, records = np.frombuffer(self._off, np.int64), np.frombuffer(self._buf, np.uint8)
+            self._parts.append((offsets, _gather(records, offsets + 15, "<u8").copy(),
+                                _gather(records, offsets + 9, "<u2").copy()))
             self._start_singles()
 
     def _flush_chunk(self) -> None:
