@@ -370,9 +370,9 @@ def row_calls(rng, calls):
         messages = [("/f", np.ones(rows, bool), floats, None), ("/s", present, table[pick], lengths),
                     ("/a", rng.random(rows) < 0.9, arrays, None)]
         cuts = np.sort(rng.integers(0, rows + 1, int(rng.choice([0, 1, 4])))).tolist()
+        values = [{"key": "k", "value": "v" * int(n)} for n in rng.integers(0, 9, 3)]
         interleaved = [(row, "/d", int(lt[min(row, rows - 1)]) if rows else t, {
-            "header": {"stamp": t, "frame_id": ""},
-            "status": [{"level": 1, "name": "n", "values": [{"key": "k", "value": "v" * int(n)} for n in rng.integers(0, 9, 3)]}]})
+            "header": {"stamp": t, "frame_id": ""}, "status": [{"level": 1, "name": "n", "values": values}]})
             for row in cuts]
         out.append((lt, messages, interleaved))
         pending = iter(interleaved)
@@ -383,7 +383,8 @@ def row_calls(rng, calls):
                 message = next(pending, None)
             for topic, present_r, payloads, used in messages if r < rows else ():
                 if present_r[r]:
-                    expected.append((topic, int(lt[r]), int(lt[r]), payloads[r, :payloads.shape[1] if used is None else used[r]].tobytes()))
+                    payload = payloads[r, :payloads.shape[1] if used is None else used[r]].tobytes()
+                    expected.append((topic, int(lt[r]), int(lt[r]), payload))
     return out, expected
 
 
