@@ -12,7 +12,6 @@ never a partial bag.
 
 from __future__ import annotations
 
-import functools
 import os
 import shutil
 import struct
@@ -20,14 +19,14 @@ import tempfile
 import zlib
 from array import array
 from collections.abc import Mapping
+from functools import partial
 
 import numpy as np
 import yaml
 
 from . import mcap_io as mc
 from .errors import BagError
-from .messages import (CDR_HEADER, SUPPORTED_OUTPUT_TYPES, _gather, encode, fixed_layout,
-                       normalize_type, schema_text)
+from .messages import CDR_HEADER, SUPPORTED_OUTPUT_TYPES, _gather, encode, fixed_layout, normalize_type, schema_text
 
 _INF = {"sec": 9223372036, "nsec": 854775807}
 # What `ros2 bag record` stores for a default (reliable, volatile) publisher in Jazzy.
@@ -35,9 +34,11 @@ DEFAULT_QOS = [{"history": "unknown", "depth": 0, "reliability": "reliable",
                 "durability": "volatile", "deadline": _INF, "lifespan": _INF,
                 "liveliness": "automatic", "liveliness_lease_duration": _INF,
                 "avoid_ros_namespace_conventions": False}]
-_CDR_U32 = struct.unpack("<I", CDR_HEADER)[0]
 _MESSAGE_HEAD = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("lt", "<u8"), ("pt", "<u8")])
+_HEAD = _MESSAGE_HEAD.itemsize  # bytes of a Message record before its CDR payload
 _NO_TIME = 2**63 - 1
+_BLOCK_BYTES = 1 << 19  # records of rows built at a time (bytes): fewer, larger numpy calls, bounded memory
+_RUN_ROWS = 32  # mean length (rows) of the runs of rows of one record layout from which runs are copied whole
 
 
 def apply_default_mode(path, directory: bool = False) -> None:
@@ -51,34 +52,61 @@ def apply_default_mode(path, directory: bool = False) -> None:
 
 
 class _Topic:
-    __slots__ = ("cid", "type", "pack", "rec_dtype", "qos")
+    __slots__ = ("cid", "type", "pack", "layout", "qos")
 
     def __init__(self, cid: int, type_name: str, qos: list):
         self.cid, self.type, self.qos = cid, type_name, qos
-        layout = fixed_layout(type_name)
-        self.rec_dtype = None
+        self.layout = fixed_layout(type_name)  # the CDR payload's dtype of Float64/Float32/Bool, else None
         # pack(log_time, publish_time, CDR_HEADER, value) -> whole Message record
-        self.pack = functools.partial(_pack_generic, type_name, cid)
-        if layout is not None:  # Float64/Float32/Bool: a single struct.pack per message
-            code = {"f8": "d", "f4": "f", "u1": "?"}[layout["value"].str[1:]]
+        self.pack = partial(_pack_generic, type_name, cid)
+        if self.layout is not None:  # a single struct.pack per message
+            code = {"f8": "d", "f4": "f", "u1": "?"}[self.layout["value"].str[1:]]
             st = struct.Struct("<BQHIQQ4s" + code)
-            self.pack = functools.partial(st.pack, mc.OP_MESSAGE, st.size - 9, cid, 0)
-            self.rec_dtype = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"),
-                                       ("lt", "<u8"), ("pt", "<u8"), ("cdr", "<u4"),
-                                       ("value", layout["value"])])
+            self.pack = partial(st.pack, mc.OP_MESSAGE, st.size - 9, cid, 0)
 
 
-def _records(dtype: np.dtype, cid, lt: np.ndarray, pt: np.ndarray, vals: np.ndarray) -> np.ndarray:
-    """Whole Message records of a fixed-layout type, field by field (no per-record work)."""
-    recs = np.empty(len(lt), dtype)
-    recs["op"], recs["len"], recs["ch"], recs["seq"] = mc.OP_MESSAGE, dtype.itemsize - 9, cid, 0
-    recs["lt"], recs["pt"], recs["cdr"], recs["value"] = lt, pt, _CDR_U32, vals
-    return recs
+class _RowLayout:
+    """One row of Message records (channel ids, payload widths in bytes): their heads (times 0),
+    sizes and starts in the row (bytes)."""
+    __slots__ = ("heads", "widths", "starts", "width")
+
+    def __init__(self, cids: list[int], payload_widths: list[int]):
+        self.widths = _HEAD + np.array(payload_widths, np.int64)
+        self.starts = np.cumsum(self.widths) - self.widths
+        self.width = int(self.widths.sum())
+        self.heads = np.zeros(len(cids), _MESSAGE_HEAD)  # sequence 0
+        self.heads["op"], self.heads["len"], self.heads["ch"] = mc.OP_MESSAGE, self.widths - 9, cids
 
 
 def _pack_generic(type_name: str, cid: int, log_time: int, publish_time: int, _hdr, value) -> bytes:
     data = encode(type_name, value)
     return mc.MESSAGE_HEAD.pack(mc.OP_MESSAGE, 22 + len(data), cid, 0, log_time, publish_time) + data
+
+
+def _fixed_payloads(layout: np.dtype, values: np.ndarray) -> np.ndarray:
+    """(N, layout.itemsize) uint8 CDR payloads (header, value) of a fixed-layout type."""
+    payloads = np.empty(len(values), layout)
+    payloads["cdr"], payloads["value"] = CDR_HEADER, values
+    return payloads.view(np.uint8).reshape(len(values), layout.itemsize)
+
+
+def _spans(buf: np.ndarray, size: int) -> np.ndarray:
+    """Every ``size``-byte span of the uint8 array ``buf`` as one void item (item i starts at byte i)."""
+    return np.ndarray((len(buf) - size + 1,), f"V{size}", buffer=buf, strides=(1,))
+
+
+def _copy_spans(dst: np.ndarray, dst_starts: np.ndarray, src: np.ndarray, src_starts: np.ndarray,
+                sizes: np.ndarray) -> None:
+    """``dst[dst_starts[i]:][:sizes[i]] = src[src_starts[i]:][:sizes[i]]`` for every i (uint8
+    arrays), one vectorised copy of void items per distinct size; spans of size 0 are skipped."""
+    ordered = np.sort(sizes)
+    if ordered[0] == ordered[-1]:
+        groups = [(int(ordered[0]), slice(None))]
+    else:  # (np.unique is many times slower than this)
+        groups = [(size, sizes == size) for size in ordered[np.flatnonzero(np.diff(ordered, prepend=-1))].tolist()]
+    for size, pick in groups:
+        if size:
+            _spans(dst, size)[dst_starts[pick]] = _spans(src, size)[src_starts[pick]]
 
 
 class ResultsWriter:
@@ -103,7 +131,7 @@ class ResultsWriter:
         self._file = os.fdopen(fd, "wb")
         self._pos, self._crc, self._closed = 0, 0, False
         self._topics: dict[str, _Topic] = {}
-        self._packers: dict = {}
+        self._row_layouts: dict[tuple, _RowLayout] = {}
         self._counts: dict[int, int] = {}
         self._schemas: dict[str, int] = {}
         self._summary_schemas: list[bytes] = []
@@ -137,24 +165,23 @@ class ResultsWriter:
         self._summary_channels.append(rec)
         self._prefix += rec
         self._topics[topic] = t
-        self._packers[topic] = t.pack
         self._counts[t.cid] = 0
 
     def write(self, topic: str, log_time_ns: int, value, publish_time_ns: int | None = None) -> None:
         """Write one message; ``value`` as accepted by :func:`squeal_ros.bag.messages.encode`."""
         try:
-            pack = self._packers[topic]
+            t = self._topics[topic]
         except KeyError:
             raise BagError(f"topic {topic} is not registered; call add_topic() first") from None
         pt = log_time_ns if publish_time_ns is None else publish_time_ns
+        pack = t.pack
         if isinstance(value, Mapping):  # {"data": x}: the generic path (struct would take a dict as True)
-            pack = functools.partial(_pack_generic, self._topics[topic].type, self._topics[topic].cid)
+            pack = partial(_pack_generic, t.type, t.cid)
         try:
             rec = pack(log_time_ns, pt, CDR_HEADER, value)
         except struct.error:  # e.g. a string for a Float64 topic: the generic path says what is wrong
             try:
-                rec = _pack_generic(self._topics[topic].type, self._topics[topic].cid,
-                                    log_time_ns, pt, None, value)
+                rec = _pack_generic(t.type, t.cid, log_time_ns, pt, None, value)
             except struct.error as exc:
                 raise ValueError(f"cannot write to {topic} at log time {log_time_ns!r}: {exc}") from None
         buf = self._buf
@@ -168,20 +195,22 @@ class ResultsWriter:
         cols = self._columns(topic, log_times_ns, values, publish_times_ns)
         if cols is not None:
             t, lt, pt, vals = cols
-            self._append(_records(t.rec_dtype, t.cid, lt, pt, vals))
+            self._write_columns(lt, pt, [(t.cid, None, _fixed_payloads(t.layout, vals), None)])
 
-    def write_rows(self, log_times_ns, messages) -> None:
+    def write_rows(self, log_times_ns, messages, interleaved=()) -> None:
         """Write R rows of messages in bulk: row r holds, in the order given, one message of each
         topic that is present in it, all logged at ``log_times_ns[r]``.
 
         ``messages``: (topic, present (R,) bool, payloads (R, L) uint8 CDR payloads with their
         header, lengths (R,) of the payloads' used bytes or None for all L). Rows in log-time
         order keep every chunk in order (nothing to sort when it is flushed).
+        ``interleaved``: (row, topic, log_time_ns, value) messages, each written as by
+        :meth:`write` just before row ``row`` (R: after the last row), in the order given.
         """
         lt = np.asarray(log_times_ns, dtype=np.int64).reshape(-1)
         if len(lt) and lt.min() < 0:
             raise ValueError("log times must be >= 0 ns")
-        blocks, keeps, sizes = [], [], []
+        columns = []
         for topic, present, payloads, lengths in messages:
             t = self._topics.get(topic)
             if t is None:
@@ -189,32 +218,23 @@ class ResultsWriter:
             payloads = np.asarray(payloads, dtype=np.uint8)
             if payloads.shape[:1] != lt.shape:
                 raise ValueError(f"{topic}: payloads must have one row per log time ({len(lt)}), got shape {payloads.shape}")
-            lengths = np.full(len(lt), payloads.shape[1], np.int64) if lengths is None else np.asarray(lengths, np.int64)
-            head = np.empty(len(lt), _MESSAGE_HEAD)
-            head["op"], head["len"], head["ch"], head["seq"], head["lt"], head["pt"] = mc.OP_MESSAGE, 22 + lengths, t.cid, 0, lt, lt
-            blocks += [head.view(np.uint8).reshape(len(lt), _MESSAGE_HEAD.itemsize), payloads]
-            keeps.append(np.asarray(present, bool)[:, None] & (np.arange(_MESSAGE_HEAD.itemsize + payloads.shape[1])
-                                                            < _MESSAGE_HEAD.itemsize + lengths[:, None]))
-            sizes.append(np.where(present, _MESSAGE_HEAD.itemsize + lengths, 0))
-        if not blocks or not len(lt):
-            return
-        data = np.concatenate(blocks, axis=1)[np.concatenate(keeps, axis=1)]
-        sizes = np.stack(sizes, axis=1).reshape(-1)
-        sizes = sizes[sizes > 0]
-        self._append_bytes(data, np.cumsum(sizes) - sizes)
-
-    def _append_bytes(self, data: np.ndarray, offsets: np.ndarray) -> None:
-        """Append whole message records (bytes ``data``, record starts ``offsets``), chunk by chunk."""
-        done = 0
-        while done < len(offsets):
-            room = self._chunk_size - len(self._buf)
-            end = max(done + 1, int(np.searchsorted(offsets, offsets[done] + room, side="left")))
-            stop = offsets[end] if end < len(offsets) else len(data)
-            self._off.frombytes((offsets[done:end] - offsets[done] + len(self._buf)).astype(np.int64).tobytes())
-            self._buf += data[offsets[done]:stop].tobytes()
-            done = end
-            if len(self._buf) >= self._chunk_size:
-                self._flush_chunk()
+            if lengths is not None and len(lt):
+                lengths = np.asarray(lengths, np.int64)
+                shortest, longest = int(lengths.min()), int(lengths.max())
+                if shortest < 0 or longest > payloads.shape[1]:
+                    raise ValueError(f"{topic}: lengths must be between 0 and {payloads.shape[1]} bytes (the payloads' width)")
+                if shortest == longest:  # all of one length: cut the payloads to it
+                    payloads, lengths = payloads[:, :shortest], None
+            present = np.asarray(present, bool)
+            columns.append((t.cid, None if present.all() else present, payloads, lengths))
+        interleaved = list(interleaved)
+        cuts = [row for row, *_ in interleaved]
+        if cuts and (cuts != sorted(cuts) or cuts[0] < 0 or cuts[-1] > len(lt)):
+            raise ValueError(f"interleaved messages must come at non-decreasing rows between 0 and {len(lt)}")
+        for _, topic, *_ in interleaved:
+            if topic not in self._topics:
+                raise BagError(f"topic {topic} is not registered; call add_topic() first")
+        self._write_columns(lt, lt, columns, interleaved)
 
     def write_batches(self, batches: Mapping[str, tuple]) -> None:
         """Write ``{topic: (log_times_ns, values)}`` for several topics, merged in log-time order
@@ -223,16 +243,16 @@ class ResultsWriter:
                 if (c := self._columns(topic, lt, v, None)) is not None]
         if not cols:
             return
-        if len({c[0].rec_dtype for c in cols}) > 1:
+        if len({t.layout for t, *_ in cols}) > 1:  # payloads of different sizes: topic by topic
             for t, lt, pt, vals in cols:
-                self._append(_records(t.rec_dtype, t.cid, lt, pt, vals))
+                self._write_columns(lt, pt, [(t.cid, None, _fixed_payloads(t.layout, vals), None)])
             return
         lt = np.concatenate([c[1] for c in cols])
         order = np.argsort(lt, kind="stable")
         ch = np.repeat([c[0].cid for c in cols], [len(c[1]) for c in cols])
         vals = np.concatenate([c[3] for c in cols])
         lt = lt[order]
-        self._append(_records(cols[0][0].rec_dtype, ch[order], lt, lt, vals[order]))
+        self._write_columns(lt, lt, [(ch[order], None, _fixed_payloads(cols[0][0].layout, vals[order]), None)])
 
     def _columns(self, topic: str, log_times_ns, values, publish_times_ns):
         """Validated ``(topic, log times, publish times, values)`` of a fixed-layout topic;
@@ -242,7 +262,7 @@ class ResultsWriter:
             raise BagError(f"topic {topic} is not registered; call add_topic() first")
         lt = np.asarray(log_times_ns, dtype=np.int64).reshape(-1)
         pt = lt if publish_times_ns is None else np.asarray(publish_times_ns, np.int64).reshape(-1)
-        if t.rec_dtype is None:
+        if t.layout is None:
             vals = list(values)
             if len(vals) != len(lt):
                 raise ValueError(f"{len(lt)} log times but {len(vals)} values")
@@ -256,18 +276,126 @@ class ResultsWriter:
             raise ValueError("log and publish times must be >= 0 ns")
         return t, lt, pt, vals
 
-    def _append(self, recs: np.ndarray) -> None:
-        """Append fixed-size message records (a structured array), chunk by chunk."""
-        self._append_bytes(recs.view(np.uint8), recs.dtype.itemsize * np.arange(len(recs), dtype=np.int64))
+    def _write_columns(self, lt: np.ndarray, pt: np.ndarray, columns: list, interleaved: list = ()) -> None:
+        """Write R rows of Message records: row r holds, column by column, a record logged at
+        ``lt[r]`` and published at ``pt[r]`` (int64 ns) wherever the column's message is present;
+        the ``interleaved`` messages (as for :meth:`write_rows`) go before their rows.
+
+        ``columns``: (channel id, or (R,) of them; present (R,) bool, or None for all; payloads
+        (R, L) uint8; lengths (R,) int64 of their used bytes, or None for all L).
+        """
+        interleaved = iter(interleaved)
+        message = next(interleaved, None)
+        if columns:
+            layout = self._row_layout([0 if isinstance(cid, np.ndarray) else cid for cid, *_ in columns],
+                                      [payloads.shape[1] for _, _, payloads, _ in columns])
+            step = max(1, _BLOCK_BYTES // layout.width)
+            for start in range(0, len(lt), step):
+                rows = slice(start, start + step)
+                data, offsets, log_times, channels, row_firsts = self._records(
+                    layout, lt[rows], pt[rows], [[x[rows] if isinstance(x, np.ndarray) else x for x in column]
+                                                 for column in columns])
+                done = 0
+                while message is not None and message[0] < start + step:  # the records before it, then it
+                    upto = int(row_firsts[message[0] - start])
+                    end = offsets[upto] if upto < len(offsets) else len(data)
+                    self._append(data[:end], offsets[done:upto], log_times[done:upto], channels[done:upto])
+                    self.write(*message[1:])
+                    done, message = upto, next(interleaved, None)
+                self._append(data, offsets[done:], log_times[done:], channels[done:])
+        while message is not None:
+            self.write(*message[1:])
+            message = next(interleaved, None)
+
+    def _records(self, layout: _RowLayout, lt: np.ndarray, pt: np.ndarray, columns: list) -> tuple:
+        """The Message records of rows of ``columns`` (as for :meth:`_write_columns`):
+        (uint8 bytes, int64 record starts, log times, uint16 channel ids, (R + 1,) index of the
+        first record of every row and of the end).
+
+        Runs of rows with records of the same sizes are each a matrix of records, made by one
+        concatenation of the heads and payloads cut to size; when the runs are short (the
+        sizes change within a few rows), spans of one matrix of every row's heads and whole
+        payloads are copied out instead (a column with the complete columns before it), one
+        copy per distinct span size.
+        """
+        rows, count = len(lt), len(columns)
+        head_bytes = np.repeat(layout.heads.view(np.uint8)[None, :], rows, axis=0)
+        heads = head_bytes.view(_MESSAGE_HEAD)
+        heads["lt"], heads["pt"] = lt[:, None], pt[:, None]
+        sizes = np.repeat(layout.widths[None, :], rows, axis=0)  # (R, K) record sizes, 0 where absent
+        changes = np.zeros(max(rows - 1, 0), bool)  # between rows: the sizes of the records change
+        for k, (cid, present, _, lengths) in enumerate(columns):
+            if isinstance(cid, np.ndarray):
+                heads["ch"][:, k] = cid
+            if lengths is not None:
+                heads["len"][:, k] = 22 + lengths
+                sizes[:, k] = _HEAD + lengths
+            if present is not None:
+                sizes[:, k] *= present
+            if lengths is not None or present is not None:
+                changes |= sizes[1:, k] != sizes[:-1, k]
+        ends = np.cumsum(sizes.reshape(-1))
+        offsets = ends - sizes.reshape(-1)  # of every (row, column) record, absent ones too
+        data = np.empty(int(ends[-1]), np.uint8)
+        runs = [0, *(np.flatnonzero(changes) + 1).tolist(), rows]
+        if (len(runs) - 1) * _RUN_ROWS <= rows:
+            for first, stop in zip(runs, runs[1:]):
+                row = sizes[first].tolist()
+                blocks = [part for k, size in enumerate(row) if size for part in
+                          (head_bytes[first:stop, _HEAD * k:_HEAD * (k + 1)], columns[k][2][first:stop, :size - _HEAD])]
+                if blocks:
+                    start = int(offsets[first * count])
+                    np.concatenate(blocks, axis=1, out=data[start:start + (stop - first) * sum(row)].reshape(stop - first, -1))
+        else:
+            matrix = np.concatenate([part for k, (_, _, payloads, _) in enumerate(columns)
+                                     for part in (head_bytes[:, _HEAD * k:_HEAD * (k + 1)], payloads)], axis=1)
+            complete = [present is None and lengths is None for _, present, _, lengths in columns]
+            starts, row_starts, first = offsets.reshape(rows, -1), np.arange(0, matrix.size, layout.width), 0
+            for k, is_complete in enumerate(complete):
+                if not is_complete or k == count - 1:  # columns first..k: one span per row
+                    _copy_spans(data, starts[:, first], matrix.reshape(-1), row_starts + layout.starts[first],
+                                sizes[:, first:k + 1].sum(axis=1))
+                    first = k + 1
+        log_times, channels = np.repeat(lt, count), np.ascontiguousarray(heads["ch"]).reshape(-1)
+        if all(present is None for _, present, _, _ in columns):
+            return data, offsets, log_times, channels, np.arange(0, (rows + 1) * count, count)
+        kept = sizes > 0
+        flat = kept.reshape(-1)
+        return (data, offsets[flat], log_times[flat], channels[flat],
+                np.concatenate([[0], np.cumsum(kept.sum(axis=1))]))
+
+    def _row_layout(self, cids: list[int], payload_widths: list[int]) -> _RowLayout:
+        key = (*cids, *payload_widths)
+        layout = self._row_layouts.get(key)
+        if layout is None:
+            layout = self._row_layouts[key] = _RowLayout(cids, payload_widths)
+        return layout
+
+    def _append(self, data: np.ndarray, offsets: np.ndarray, log_times: np.ndarray, channels: np.ndarray) -> None:
+        """Append whole Message records, chunk by chunk: those starting at (int64) ``offsets`` of
+        the uint8 ``data``, the last one ending with it; their log times (8-byte integers) and
+        their uint16 channel ids."""
+        done = 0
+        while done < len(offsets):
+            room = self._chunk_size - len(self._buf)
+            end = max(done + 1, int(np.searchsorted(offsets, offsets[done] + room, side="left")))
+            stop = offsets[end] if end < len(offsets) else len(data)
+            self._seal_singles()
+            self._parts.append((offsets[done:end] + (len(self._buf) - offsets[done]),
+                               log_times[done:end].view(np.uint64), channels[done:end]))
+            self._buf.extend(data[offsets[done]:stop])  # (+= would be numpy's elementwise add)
+            done = end
+            if len(self._buf) >= self._chunk_size:
+                self._flush_chunk()
 
     @property
     def topics(self) -> dict[str, tuple[str, int]]:
         """topic -> (type, messages written so far)."""
         counts = dict(self._counts)
-        if self._off:
-            ch = _gather(np.frombuffer(self._buf, np.uint8), np.frombuffer(self._off, np.int64) + 9, "<u2")
-            for cid, n in zip(*np.unique(ch, return_counts=True)):
-                counts[int(cid)] += int(n)
+        singles = _gather(np.frombuffer(self._buf, np.uint8), np.frombuffer(self._off, np.int64) + 9, "<u2")
+        pending = np.bincount(np.concatenate([singles, *(channels for _, _, channels in self._parts)]))
+        for cid in np.flatnonzero(pending).tolist():
+            counts[cid] += int(pending[cid])
         return {name: (t.type, counts[t.cid]) for name, t in self._topics.items()}
 
     def close(self) -> None:
@@ -314,32 +442,40 @@ class ResultsWriter:
     def _new_chunk(self) -> None:
         self._prefix = bytearray()   # schema/channel records, kept ahead of the messages
         self._buf = bytearray()      # message records
-        self._off = array("q")        # offset of every message record in _buf
+        self._parts = []             # (offsets in _buf, log times (ns), channel ids) of its records, part by part
+        self._start_singles()
+
+    def _start_singles(self) -> None:
+        self._off = array("q")  # offsets in _buf of the records of single writes (not yet a part)
         self._off_append = self._off.append
 
+    def _seal_singles(self) -> None:
+        """Make the records of the single writes so far a part of the chunk's records: their log
+        times and channels read from them at once (cheaper than keeping them write by write)."""
+        if self._off:
+            offsets, records = np.frombuffer(self._off, np.int64), np.frombuffer(self._buf, np.uint8)
+            self._parts.append((offsets, _gather(records, offsets + 15, "<u8").copy(),
+                                _gather(records, offsets + 9, "<u2").copy()))
+            self._start_singles()
+
     def _flush_chunk(self) -> None:
-        if not self._off:
+        self._seal_singles()
+        if not self._parts:
             return
         body = self._buf
-        arr = np.frombuffer(body, np.uint8)
-        off = np.frombuffer(self._off, np.int64)
-        lt, ch = _gather(arr, off + 15, "<i8"), _gather(arr, off + 9, "<u2")
-        if np.any(lt[1:] < lt[:-1]):  # keep every chunk in log-time order
+        off, lt, ch = (np.concatenate(part) for part in zip(*self._parts))
+        if (lt[1:] < lt[:-1]).any():  # keep every chunk in log-time order
             order = np.argsort(lt, kind="stable")
-            lens = np.diff(off, append=len(body))
-            if (lens == lens[0]).all():  # fixed-size records: reorder them as opaque items
-                body = np.frombuffer(body, f"V{lens[0]}")[order].tobytes()
-                new_off = off
-            else:
-                lens = lens[order]
-                new_off = np.cumsum(lens) - lens
-                gather = np.repeat(off[order] - new_off, lens) + np.arange(len(body), dtype=np.int64)
-                body = arr[gather].tobytes()
+            sizes = np.diff(off, append=len(body))[order]
+            new_off = np.cumsum(sizes) - sizes
+            body = np.empty(len(body), np.uint8)
+            _copy_spans(body, new_off, np.frombuffer(self._buf, np.uint8), off[order], sizes)
             lt, ch, off = lt[order], ch[order], new_off
-        for cid, n in zip(*np.unique(ch, return_counts=True)):
-            self._counts[int(cid)] += int(n)
-        records = b"".join((self._prefix, body))
-        off = off + len(self._prefix)
+        counts = np.bincount(ch)
+        cids = np.flatnonzero(counts).tolist()
+        for cid in cids:
+            self._counts[cid] += int(counts[cid])
+        records = b"".join((self._prefix, body)) if self._prefix else body
         start, end = int(lt[0]), int(lt[-1])
         data = self._compress(records)
         crc = zlib.crc32(records) if self._chunk_crc else 0
@@ -349,16 +485,20 @@ class ResultsWriter:
         self._emit(mc.RECORD_HEAD.pack(mc.OP_CHUNK, len(content) + len(data)) + content)
         self._emit(data)
         chunk_len = self._pos - chunk_start
-        index_offsets, index_start = {}, self._pos
-        for cid in np.unique(ch).tolist():
-            sel = ch == cid
-            pairs = np.empty((int(sel.sum()), 2), "<u8")
-            pairs[:, 0], pairs[:, 1] = lt[sel], off[sel]
-            index_offsets[cid] = self._pos
-            self._emit(mc.record(mc.OP_MESSAGE_INDEX, mc.U16.pack(cid) + mc.b32(pairs.tobytes())))
+        entries = np.empty((len(ch), 2), "<u8")  # (log time, offset in the chunk's records) by channel
+        by_channel = np.argsort(ch, kind="stable")
+        entries[:, 0], entries[:, 1] = lt[by_channel], off[by_channel] + len(self._prefix)
+        indexes, index_offsets, first = bytearray(), {}, 0
+        for cid in cids:
+            n = int(counts[cid])
+            index_offsets[cid] = self._pos + len(indexes)
+            indexes += mc.RECORD_HEAD.pack(mc.OP_MESSAGE_INDEX, 6 + 16 * n) + mc.U16.pack(cid) + mc.U32.pack(16 * n)
+            indexes.extend(entries[first:first + n])
+            first += n
+        self._emit(indexes)
         self._chunk_indexes.append(mc.record(mc.OP_CHUNK_INDEX, struct.pack(
             "<QQQQ", start, end, chunk_start, chunk_len) + mc.u16_u64_map(index_offsets)
-            + mc.U64.pack(self._pos - index_start) + mc.s(self._compression)
+            + mc.U64.pack(len(indexes)) + mc.s(self._compression)
             + struct.pack("<QQ", len(data), len(records))))
         self._start, self._end = min(self._start, start), max(self._end, end)
         self._chunks += 1
