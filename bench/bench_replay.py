@@ -200,7 +200,7 @@ STAGES = (  # label, owner path, attribute, description (exclusive time)
     ("flush", "ResultsWriter", "_flush_chunk", "bag writer: chunk sort, compression, indexes"),
     ("table", "replay", "format_rows", "replay: CSV rows (vectorised formatting)"),
     ("record", "replay._Replay", "_record", "replay: episodes, validation, bookkeeping"),
-    ("diagnostics", "replay._Replay", "_diagnostics", "replay: 1 Hz diagnostics (current(), contents)"),
+    ("diagnostics", "replay", "diagnostic_array", "replay: 1 Hz diagnostics contents (encoded in write_rows)"),
 )
 
 
