@@ -317,7 +317,7 @@ def _aberth(roots, d, w2, u, z, c, kzz, kyz, max_iterations, tol):
 _LOCUS_DECADES = 10  # starting nodes |c| = 10^(k / _LOCUS_PER_DECADE) N s/m from 1 to 10^10, both signs, and 0
 _LOCUS_PER_DECADE = 10
 _LOCUS_TOL = 1e-8  # relative error of the interpolated roots aimed at, checked at each interval's midpoint
-_LOCUS_MIN_WIDTH = 1e-9  # relative width under which an interval still missing is left to dense eig
+_LOCUS_MIN_WIDTH = 1e-6  # relative width under which an interval still missing is left to dense eig (a point falls there with a chance of ~1e-6)
 _NEWTON_TOL = 1e-7  # last step ≤ this × |s|: quadratic convergence leaves an error ~ 1e-14 |s|
 _VIETA_TOL = 1e-9  # Σ roots = −trace C within this × max |root| (catches two roots converged onto one)
 _LOCUS_CACHE: dict = {}  # (f, η, Φ_y row) bytes → _RootLocus or None, least recently used first
