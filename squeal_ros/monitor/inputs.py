@@ -1,11 +1,11 @@
-"""One monitor input: validation of its samples, the last good value and its counters."""
+"""The monitor's inputs: validation of their samples, the last good values and the counters."""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-__all__ = ["InputChannel", "as_float"]
+__all__ = ["InputChannels", "as_float"]
 
 
 def as_float(value) -> float:
@@ -16,42 +16,53 @@ def as_float(value) -> float:
         return math.nan
 
 
-class InputChannel:
-    """Samples of one input (SI value, stamp in s): the last good one is kept until it goes stale.
+class InputChannels:
+    """Samples of C inputs (SI value, stamp in s): per input the last good one is kept until it goes stale.
 
     A sample is dropped as out of order when its stamp is earlier than the last stamp seen
-    on this input (equal stamps are accepted: sim time advances in steps), and rejected
-    when its stamp or value is not finite or the value is outside [low, high].
+    on its input (equal stamps are accepted: sim time advances in steps), and rejected
+    when its stamp or value is not finite or the value is outside the input's [low, high].
+    The state is arrays over the inputs, so that samples of all inputs are taken together.
     """
 
-    __slots__ = ("value", "stamp_s", "latest_stamp_s", "rejected", "out_of_order")
+    __slots__ = ("value", "stamp_s", "latest_stamp_s", "counts")
 
-    def __init__(self):
-        self.value: float | None = None  # last good value (SI)
-        self.stamp_s: float | None = None  # its stamp (s)
-        self.latest_stamp_s = -math.inf  # last in-order stamp, good value or not (s)
-        self.rejected = 0  # samples with a non-finite stamp or an invalid value
-        self.out_of_order = 0  # samples older than the last one seen
+    def __init__(self, count: int):
+        self.value = np.full(count, np.nan)  # last good value per input (SI), NaN: none yet
+        self.stamp_s = np.full(count, np.nan)  # its stamp (s)
+        self.latest_stamp_s = np.full(count, -np.inf)  # last in-order stamp, good value or not (s)
+        self.counts = np.zeros((2, count), dtype=np.int64)  # rejected (non-finite stamp or invalid value), out of order
 
-    def offer(self, stamps_s: np.ndarray, values: np.ndarray, low: float, high: float) -> tuple[np.ndarray, ...]:
-        """Take samples in arrival order (float arrays: stamp s, SI value).
+    def offer(self, stamps_s: np.ndarray, index: np.ndarray, values: np.ndarray, low: np.ndarray, high: np.ndarray):
+        """Take P samples in arrival order (float arrays: stamp s, SI value; ``index`` their input).
 
-        Returns boolean arrays, one entry per sample: in order (the stamp is not earlier than
-        any before it), good (kept as the value), rejected, out of order. The state is then
-        that after the last sample.
+        ``low``, ``high``: the valid range per input. Returns whether each sample is in order
+        (its stamp not earlier than any before it on its input) (P,); the inputs' values and
+        stamps before these samples followed by the samples' own (C + P,) each; and, before the
+        samples (row 0) and after each (row k + 1), per input: the index into those of its
+        last good value (P + 1, C) and the rejected and out-of-order counts (2, P + 1, C).
+        The state is then that after the last sample.
         """
+        count, inputs = len(stamps_s), len(self.value)
+        after = np.arange(1, count + 1)  # the row after each sample
         finite = np.isfinite(stamps_s)
-        latest = np.maximum.accumulate(np.where(finite, stamps_s, -np.inf))
-        previous = np.maximum(np.concatenate(([-np.inf], latest[:-1])), self.latest_stamp_s)
-        in_order = finite & (stamps_s >= previous)
-        good = in_order & np.isfinite(values) & (values >= low) & (values <= high)
-        rejected = ~good & (in_order | ~finite)
-        out_of_order = finite & ~in_order
-        if len(stamps_s):
-            self.latest_stamp_s = max(self.latest_stamp_s, float(latest[-1]))
-            self.rejected += int(np.count_nonzero(rejected))
-            self.out_of_order += int(np.count_nonzero(out_of_order))
-            kept = np.flatnonzero(good)
-            if kept.size:
-                self.value, self.stamp_s = float(values[kept[-1]]), float(stamps_s[kept[-1]])
-        return in_order, good, rejected, out_of_order
+        latest = np.full((count + 1, inputs), -np.inf)
+        latest[0] = self.latest_stamp_s
+        latest[after, index] = np.where(finite, stamps_s, -np.inf)
+        np.maximum.accumulate(latest, axis=0, out=latest)
+        in_order = finite & (stamps_s >= latest[after - 1, index])
+        good = in_order & np.isfinite(values) & (values >= low[index]) & (values <= high[index])
+        counts = np.zeros((2, count + 1, inputs), dtype=np.int64)
+        counts[:, 0] = self.counts
+        counts[0, after, index] = ~good & (in_order | ~finite)  # rejected
+        counts[1, after, index] = finite & ~in_order  # out of order
+        counts.cumsum(axis=1, out=counts)
+        last_good = np.zeros((count + 1, inputs), dtype=np.intp)
+        last_good[0] = np.arange(inputs)
+        kept = good.nonzero()[0]
+        last_good[kept + 1, index[kept]] = inputs + kept
+        np.maximum.accumulate(last_good, axis=0, out=last_good)
+        held_values, held_stamps = np.concatenate((self.value, values)), np.concatenate((self.stamp_s, stamps_s))
+        self.value, self.stamp_s = held_values[last_good[-1]], held_stamps[last_good[-1]]
+        self.latest_stamp_s, self.counts = latest[-1].copy(), counts[:, -1].copy()
+        return in_order, held_values, held_stamps, last_good, counts

@@ -31,7 +31,7 @@ from ..model.stability import analyse_batch, tabulate
 from ..model.wheel import ModalBasis
 from ..parameters import INPUTS, ParameterError, check_consistency, contact_law, defaults, spec, validate
 from ..wheel_file import load_wheel
-from .inputs import InputChannel, as_float
+from .inputs import InputChannels, as_float
 from .risk import FrictionDraws, unit_sobol
 from .status import Status, StatusLatch, Thresholds
 
@@ -45,6 +45,8 @@ _MIN_MODEL_SPEED_M_S = 1e-3
 _ROWS_PER_BATCH = 1 << 16
 # Assessments per model call in process_arrays (bounds memory).
 _POINTS_PER_CALL = 4096
+# The inputs of an operating point, in the order of analyse_batch.
+_MODEL_INPUTS = ("alpha", "speed", "load", "mu_s", "gamma", "lateral_offset")
 
 
 @dataclass(frozen=True)
@@ -231,6 +233,7 @@ class _Settings:
     """What the monitor derives from its parameters (replaced whole on reconfiguration)."""
 
     ranges: dict[str, tuple[float, float]]
+    limits: tuple[np.ndarray, np.ndarray]  # the ranges of the inputs in use: low and high
     fallback: dict[str, float]
     stale_timeout_s: float
     stationary_limit_m_s: float
@@ -262,10 +265,9 @@ class Monitor:
         check_consistency(merged)
         self.wheel = wheel if wheel is not None else load_wheel(merged["wheel_file"])
         self._contact = contact_law(merged)
-        self._channels = {
-            name: InputChannel() for name, (*_, required) in INPUTS.items() if required or merged[f"inputs.{name}.topic"]
-        }
-        self._index = {name: k for k, name in enumerate(self._channels)}
+        self._names = tuple(name for name, (*_, required) in INPUTS.items() if required or merged[f"inputs.{name}.topic"])
+        self._index = {name: k for k, name in enumerate(self._names)}
+        self._channels = InputChannels(len(self._names))
         self._unit_points = unit_sobol(merged["risk.samples"], merged["risk.seed"])
         self._settings = self._derive(merged)
         self._values = merged
@@ -282,7 +284,7 @@ class Monitor:
     @property
     def inputs(self) -> tuple[str, ...]:
         """Names of the inputs in use (the order of :meth:`process_arrays`' input indices)."""
-        return tuple(self._channels)
+        return self._names
 
     def precompute(self) -> None:
         """Tabulate the wheel's model in full now (about 0.4 s for 8 modes) rather than piece by
@@ -332,20 +334,19 @@ class Monitor:
         values = np.asarray(values, dtype=float).reshape(-1)
         if not len(stamps) == len(index) == len(values):
             raise ValueError(f"{len(stamps)} stamps, {len(index)} input indices and {len(values)} values")
-        if len(index) and not (0 <= index.min() and index.max() < len(self._channels)):
-            raise ValueError(f"input indices must be within [0, {len(self._channels) - 1}] (inputs {', '.join(self._channels)})")
+        if len(index) and not (0 <= index.min() and index.max() < len(self._names)):
+            raise ValueError(f"input indices must be within [0, {len(self._names) - 1}] (inputs {', '.join(self._names)})")
         before = self._last
-        if probes:  # the counts before these samples, for probes at k = 0
-            base = np.array([[(c.rejected, c.out_of_order) for c in self._channels.values()]], dtype=np.int64).transpose(2, 0, 1)
-        clock, good_at, counts = self._ingest(stamps, index, values)
+        clock, (held_values, held_stamps, last_good, counts) = self._ingest(stamps, index, values)
         due = self._due(clock)
-        columns = self._assess(due, clock[due], self._held(good_at, due, stamps, values), [column[due] for column in counts])
+        after = due + 1  # the rows of last_good and counts after the samples due
+        columns = self._assess(due, clock[due], (held_values[last_good[after]], held_stamps[last_good[after]]), counts[:, after])
         probed = []
         for k, now_s in probes:
-            at = np.array([k - 1], dtype=np.intp)
-            counts_at = list(counts[:, at]) if k else list(base)
-            now = self._assess(np.array([-1]), np.array([float(now_s)]), self._held(good_at, at, stamps, values), counts_at, probe=True)
-            last = int(np.searchsorted(due, k - 1, side="right")) - 1
+            at = [k]  # the row after the first k samples
+            held = held_values[last_good[at]], held_stamps[last_good[at]]
+            now = self._assess(np.array([-1]), np.array([float(now_s)]), held, counts[:, at], probe=True)
+            last = int(due.searchsorted(k - 1, side="right")) - 1
             if now.condition[0] == STALE_INPUTS:
                 probed.append(now.row(0))
             elif last >= 0:  # fresh inputs: the latest assessment stands
@@ -365,55 +366,24 @@ class Monitor:
         """
         return self.process_arrays([], [], [], probes=[(0, now_s)])[1][0]
 
-    @staticmethod
-    def _held(good_at, at: np.ndarray, stamps: np.ndarray, values: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Per input, the last good (value, stamp) as of the samples ``at`` (−1: before these arrays)."""
-        held = {}
-        for name, (last_good, previous) in good_at.items():
-            k = last_good[np.maximum(at, 0)] if len(last_good) else np.zeros(len(at), dtype=np.intp)
-            k = np.where(at >= 0, k, -1)
-            fresh = k >= 0
-            held[name] = (np.where(fresh, values[k] if len(values) else np.nan, previous[0]),
-                          np.where(fresh, stamps[k] if len(stamps) else np.nan, previous[1]))
-        return held
-
     # -- 1. ingest ------------------------------------------------------------------------
 
     def _arrays(self, samples: list[Sample]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         try:
             index = [self._index[sample.name] for sample in samples]
         except KeyError as error:
-            raise ValueError(f"input {error.args[0]!r} is not in use; inputs in use: {', '.join(self._channels)}") from None
+            raise ValueError(f"input {error.args[0]!r} is not in use; inputs in use: {', '.join(self._names)}") from None
         stamps = [as_float(sample.stamp_s) for sample in samples]
         return np.array(stamps, dtype=float), np.array(index, dtype=np.intp), np.array([as_float(s.value) for s in samples], dtype=float)
 
     def _ingest(self, stamps, index, values):
-        """Validate the samples per input: the monitor clock after each sample (s); per input the
-        index of its last good sample at or before each one (−1: none yet in these arrays) with
-        the (value, stamp) held before them; the rejected and out-of-order counts after each."""
-        count = len(stamps)
-        in_order = np.zeros(count, dtype=bool)
-        good_at = {}
-        increments = np.zeros((2, count, len(self._channels)), dtype=np.int64)
-        for k, (name, channel) in enumerate(self._channels.items()):
-            mine = np.flatnonzero(index == k)
-            previous = (math.nan if channel.value is None else channel.value, math.nan if channel.stamp_s is None else channel.stamp_s)
-            if count:
-                increments[:, 0, k] = channel.rejected, channel.out_of_order  # the counts before these samples
-            if not mine.size:  # nothing for this input: its state holds
-                good_at[name] = (np.full(count, -1, dtype=np.intp), previous)
-                continue
-            ordered, good, rejected, out_of_order = channel.offer(stamps[mine], values[mine], *self._settings.ranges[name])
-            in_order[mine] = ordered
-            increments[0, mine, k] += rejected
-            increments[1, mine, k] += out_of_order
-            at = np.full(count, -1, dtype=np.intp)
-            at[mine[good]] = mine[good]
-            good_at[name] = (np.maximum.accumulate(at), previous)
+        """Validate the samples (:meth:`InputChannels.offer`) and advance the monitor clock (the
+        latest in-order stamp, s): the clock after each sample, and the rest of what offer gives."""
+        in_order, *held = self._channels.offer(stamps, index, values, *self._settings.limits)
         clock = np.maximum(np.maximum.accumulate(np.where(in_order, stamps, -np.inf)), self._clock_s)
-        if count:
+        if len(clock):
             self._clock_s = float(clock[-1])
-        return clock, good_at, np.cumsum(increments, axis=1)
+        return clock, held
 
     def _due(self, clock: np.ndarray) -> np.ndarray:
         """Indices of the samples that bring an assessment: a finite clock at least
@@ -442,51 +412,49 @@ class Monitor:
 
     # -- 2. snapshot, 3. model, 4. status -------------------------------------------------
 
-    def _assess(self, trigger, now, good, counts, probe: bool = False) -> AssessmentColumns:
-        """Assessments at monitor times ``now`` (A,) from the inputs' last good (values, stamps).
+    def _assess(self, trigger, now, held, counts, probe: bool = False) -> AssessmentColumns:
+        """Assessments at monitor times ``now`` (A,) from the inputs' last good values and their
+        stamps (A, inputs) and the counts (2, A, inputs).
 
         A ``probe`` only asks whether the inputs are stale: no model, no change of the status.
         """
         s = self._settings
         count = len(now)
-        inputs = {name: good[name][0] if name in good else np.full(count, s.fallback[name]) for name in INPUTS}
-        ages = np.empty((count, len(self._channels)))
+        values, stamps = held
+        inputs = {name: values[:, self._index[name]] if name in self._index else np.full(count, s.fallback[name]) for name in INPUTS}
         with np.errstate(over="ignore", invalid="ignore"):  # hostile stamps (±1e308): an infinite age is stale
-            for k, name in enumerate(self._channels):
-                np.subtract(now, good[name][1], out=ages[:, k])
+            ages = now[:, None] - stamps
             ages[np.isnan(ages)] = np.inf
-            stale = np.any(ages > s.stale_timeout_s, axis=1)
-            speed = np.abs(inputs["speed"])
-            stationary = ~stale & (speed < s.stationary_limit_m_s)
-            outside = ~stale & ~stationary & ~(_friction(inputs) > 0)
-        condition = np.where(stale, STALE_INPUTS, np.where(stationary, STATIONARY, np.where(outside, OUTSIDE, MODEL))).astype(np.int8)
-        n = self.wheel.size
-        alpha_c = np.full(count, np.nan)
-        risk = np.where(condition == STATIONARY, 0.0, np.nan)
-        unstable = np.where(condition == STATIONARY, 0, -1).astype(np.int8)
-        predicted = np.full(count, -1, dtype=np.int16)
-        frequency = np.full(count, np.nan)
-        growth = np.full((count, n), np.nan)
-        rows = np.flatnonzero(condition == MODEL) if not probe else np.zeros(0, dtype=np.intp)
-        for start in range(0, len(rows), _POINTS_PER_CALL):
-            part = rows[start:start + _POINTS_PER_CALL]
-            point = [inputs[name][part] for name in ("alpha", "speed", "load", "mu_s", "gamma", "lateral_offset")]
-            point[1] = np.abs(point[1])
-            batch = analyse_batch(self.wheel, self._contact, *point, s.analysis_method, solver="secular")
-            alpha_c[part] = batch.alpha_c_rad
-            growth[part] = batch.growth_rate_db_s
-            index = batch.predicted_index
-            predicted[part] = index
-            unstable[part] = index >= 0
-            frequency[part] = np.where(index >= 0, batch.frequency_hz[np.arange(len(part)), index], np.nan)
-            risk[part] = self._risk(point) if s.draws else (index >= 0)
+            stale = (ages > s.stale_timeout_s).any(axis=1)
+            slow = np.abs(inputs["speed"]) < s.stationary_limit_m_s
+            friction = _friction(inputs) > 0
+        condition = np.where(stale, STALE_INPUTS, np.where(slow, STATIONARY, np.where(friction, MODEL, OUTSIDE))).astype(np.int8)
+        rows = (condition == MODEL).nonzero()[0] if not probe else np.zeros(0, dtype=np.intp)
+        if len(rows) == count:  # all modelled (mostly): slices, no copies
+            parts = [slice(start, start + _POINTS_PER_CALL) for start in range(0, count, _POINTS_PER_CALL)]
+        else:
+            parts = [rows[start:start + _POINTS_PER_CALL] for start in range(0, len(rows), _POINTS_PER_CALL)]
+        results = [self._model([inputs[name][part] for name in _MODEL_INPUTS]) for part in parts]
+        if len(rows) == count and len(parts) == 1:  # in one call (live, mostly): the model's columns as they are
+            alpha_c, growth, predicted, frequency, risk = results[0]
+            unstable = (predicted >= 0).astype(np.int8)
+        else:  # no results where not modelled, but risk 0 and stable when stationary
+            stationary = condition == STATIONARY
+            alpha_c, frequency = np.full(count, np.nan), np.full(count, np.nan)
+            growth = np.full((count, self.wheel.size), np.nan)
+            predicted = np.full(count, -1, dtype=np.int16)
+            risk = np.where(stationary, 0.0, np.nan)
+            unstable = np.where(stationary, 0, -1).astype(np.int8)
+            for part, result in zip(parts, results):
+                alpha_c[part], growth[part], predicted[part], frequency[part], risk[part] = result
+                unstable[part] = predicted[part] >= 0
         if not probe:
             statuses = self._latch.run(_IMPOSED[condition], risk, now, s.thresholds, s.hold_s)
         else:
             statuses = np.full(count, Status.STALE, dtype=np.int8)
         return AssessmentColumns(
             mode_names=self.wheel.names,
-            input_names=self.inputs,
+            input_names=self._names,
             risk_samples=s.draws.count if s.draws else 0,
             stale_timeout_s=s.stale_timeout_s,
             stationary_limit_m_s=s.stationary_limit_m_s,
@@ -506,12 +474,25 @@ class Monitor:
             age_s=ages,
         )
 
+    def _model(self, point: list[np.ndarray]) -> tuple[np.ndarray, ...]:
+        """The nominal analysis and the risk at operating points (alpha, speed, load, mu_s, gamma,
+        lateral offset, each (P,)): alpha_c, growth rates (P, modes), predicted mode (−1: stable),
+        its frequency and the risk, each (P,)."""
+        point[1] = np.abs(point[1])
+        s = self._settings
+        batch = analyse_batch(self.wheel, self._contact, *point, s.analysis_method, solver="secular")
+        index = batch.predicted_index
+        predicted = index >= 0
+        frequency = np.where(predicted, batch.frequency_hz[np.arange(len(index)), index], np.nan)
+        risk = self._risk(point) if s.draws else predicted.astype(float)
+        return batch.alpha_c_rad, batch.growth_rate_db_s, index.astype(np.int16), frequency, risk
+
     def _risk(self, point: list[np.ndarray]) -> np.ndarray:
         """Share of the draws with an unstable mode, per point; measured mu_s/gamma replace their draws."""
         draws = self._settings.draws
         alpha, speed, load, mu, gamma, offset = point
-        mu = mu[:, None] if "mu_s" in self._channels else draws.mu_s[None, :]
-        gamma = gamma[:, None] if "gamma" in self._channels else draws.gamma_s_per_m[None, :]
+        mu = mu[:, None] if "mu_s" in self._index else draws.mu_s[None, :]
+        gamma = gamma[:, None] if "gamma" in self._index else draws.gamma_s_per_m[None, :]
         if self._settings.risk_method == "approximate":
             return unstable_share(self.wheel, self._contact, alpha, speed, load, offset, mu, gamma)
         shape = (len(alpha), draws.count)
@@ -539,6 +520,7 @@ class Monitor:
         rate = values["monitor.max_rate_hz"]
         return _Settings(
             ranges=ranges,
+            limits=tuple(np.array([ranges[name][side] for name in self._names]) for side in (0, 1)),
             fallback={name: values[parameter] for name, parameter in _FALLBACK.items()},
             stale_timeout_s=values["monitor.stale_timeout_s"],
             stationary_limit_m_s=max(values["monitor.stationary_speed_m_s"], _MIN_MODEL_SPEED_M_S),
