@@ -98,7 +98,7 @@ def linearise(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw
 
 def _friction_state(magnitude, speed, load, mu_s, gamma_s_per_m, creep_coefficient):
     """μ = μ_s + γ V_x |α| floored (eq. 7) and −x = −K|α|/(μN), as new arrays of the broadcast shape."""
-    shape = np.broadcast_shapes(magnitude.shape, speed.shape, load.shape, np.shape(mu_s), np.shape(gamma_s_per_m))
+    shape = np.broadcast(magnitude, speed, load, mu_s, gamma_s_per_m).shape
     mu = np.multiply(gamma_s_per_m, speed * magnitude, out=np.empty(shape))
     mu += mu_s
     np.maximum(mu, _TINY_MU, out=mu)  # eq. (7), floored

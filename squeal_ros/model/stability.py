@@ -402,7 +402,8 @@ class _LocusTable:
     (R, K) roots (2, 1, or 0 for padding); the 2n roots are ``expand`` (2n, K) of
     [representatives, their conjugates]. ``members`` (2n, K) are the representatives
     of the two roots of mode 0, of mode 1, … at the interval's midpoint (the owners
-    there), ``prices`` (n, K) their dual prices (:func:`_owner_prices`). ``scale`` (K,)
+    there), ``pair_modes`` (2n, 1) the modes of those (0, 0, 1, 1, …), ``prices`` (n, K)
+    their dual prices (:func:`_owner_prices`). ``scale`` (K,)
     is 1/(right − left), NaN for intervals left to dense eig.
     ``modes`` holds 2ΞΩ, Ω², Φ_y² (each (n, 1, 1)) and ``sums`` Σ 2ξω and Σ Φ_y²
     (trace C = Σ 2ξω + c Σ Φ_y²) of the n modes with Φ_y ≠ 0, ``coupled`` (all modes,)
@@ -415,6 +416,7 @@ class _LocusTable:
     multiplicity: np.ndarray
     expand: np.ndarray
     members: np.ndarray
+    pair_modes: np.ndarray
     prices: np.ndarray
     modes: tuple
     sums: tuple
@@ -424,7 +426,7 @@ class _LocusTable:
     def start(self, c):
         """Interpolated representatives at c (P,): real and imaginary parts (R, P) each,
         the interval of each point (P,) and whether it has one that is not left to eig."""
-        k = np.searchsorted(self.left, c, side="right") - 1  # −1 below the first: t < 0 in the last
+        k = self.left.searchsorted(c, side="right") - 1  # −1 below the first: t < 0 in the last
         t = (c - self.left[k]) * self.scale[k]
         usable = (t >= 0.0) & (t <= 1.0)  # False for NaN
         p = self.coefficients.take(k, axis=-1)  # take, not [..., k]: keeps the points axis contiguous
@@ -506,7 +508,7 @@ class _RootLocus:
 
     def table(self, c) -> _LocusTable:
         """The table, with every segment that a value of c (P,) falls in built (the last one also for c above or NaN)."""
-        place = np.searchsorted(self.nodes[:-1], c, side="right")
+        place = self.nodes[:-1].searchsorted(c, side="right")
         if not self._ready[place].all():
             with self._lock:
                 missing = np.flatnonzero(~self.built & np.isin(np.arange(1, self.nodes.size), place))
@@ -541,6 +543,7 @@ class _RootLocus:
             multiplicity=np.ascontiguousarray(multiplicity.T),
             expand=np.ascontiguousarray(expand.T),
             members=np.ascontiguousarray((np.take_along_axis(expand, owned, 1) % size).T),
+            pair_modes=np.repeat(np.arange(self.d.size), 2)[:, None],
             prices=np.ascontiguousarray(prices.T),
             modes=tuple(v[:, None, None] for v in (self.d, self.w2, self.u**2)),
             sums=(_fold_sum(self.d), _fold_sum(self.u**2)),
@@ -605,14 +608,14 @@ def _newton_step(x, y, d, w2, u2, c):
     li = y * t
     q = 1.0 / (lr * lr + li * li)
     w = u2 * q
-    terms = np.empty((6,) + lr.shape)
-    gr = np.multiply(t * lr + y2 * li, q, out=terms[0])  # Λ'/Λ = gr + j gi
-    gi = np.multiply(y2 * lr - t * li, q, out=terms[1])
-    np.multiply(w, lr, out=terms[2])  # u²/Λ = w (lr − j li)
-    np.multiply(w, li, out=terms[3])
-    np.multiply(w, gr * lr + gi * li, out=terms[4])  # u² Λ'/Λ² = w (gr + j gi)(lr − j li)
-    np.multiply(w, gi * lr - gr * li, out=terms[5])
-    g_r, g_i, a_r, a_i, b_r, b_i = _fold_sum(terms.swapaxes(0, 1))  # G; a = a_r − j a_i; a' = −(b_r + j b_i)
+    terms = np.empty(lr.shape[:1] + (6,) + lr.shape[1:])  # modes first: the fold adds contiguous halves
+    gr = np.multiply(t * lr + y2 * li, q, out=terms[:, 0])  # Λ'/Λ = gr + j gi
+    gi = np.multiply(y2 * lr - t * li, q, out=terms[:, 1])
+    np.multiply(w, lr, out=terms[:, 2])  # u²/Λ = w (lr − j li)
+    np.multiply(w, li, out=terms[:, 3])
+    np.multiply(w, gr * lr + gi * li, out=terms[:, 4])  # u² Λ'/Λ² = w (gr + j gi)(lr − j li)
+    np.multiply(w, gi * lr - gr * li, out=terms[:, 5])
+    g_r, g_i, a_r, a_i, b_r, b_i = _fold_sum(terms)  # G; a = a_r − j a_i; a' = −(b_r + j b_i)
     f_r, f_i = 1.0 + c * (x * a_r + y * a_i), c * (y * a_r - x * a_i)
     p_r, p_i = c * (a_r - (x * b_r - y * b_i)), -c * (a_i + (x * b_i + y * b_r))  # f'
     d_r, d_i = (g_r * f_r - g_i * f_i) + p_r, (g_r * f_i + g_i * f_r) + p_i  # G f + f'
@@ -640,22 +643,21 @@ def _owner_prices(share, owners):
     return np.exp(0.5 * (length.mean(axis=-2) - length.mean(axis=-1)))
 
 
-def _optimal_owners(energy, members, prices):
+def _optimal_owners(energy, members, pair_modes, prices):
     """Whether the owners ``members`` maximise the total log-participation, and whether the shares are finite (P,).
 
     ``energy`` (n modes, R, P) the representatives' participation before normalising
     per root; ``members`` (2n, P) the representatives of mode 0's two roots, mode 1's,
-    …; ``prices`` (n, P) their dual prices. They are the optimum of
-    :func:`_assign_owners` where each root's owner maximises its share × price
-    (:func:`_owner_prices`).
+    …, as flat indices into (R, P); ``pair_modes`` (2n, 1) their modes (0, 0, 1, 1, …);
+    ``prices`` (n, P) their dual prices. They are the optimum of :func:`_assign_owners`
+    where each root's owner maximises its share × price (:func:`_owner_prices`).
     """
     n, size, points = energy.shape
     priced = energy * prices[:, None, :]
     best = priced.max(axis=0)  # NaN where any is
     finite = ((best > 0.0) & (best < np.inf)).all(axis=0)
-    flat = members * points + np.arange(points)
-    own = priced.reshape(-1)[flat + np.repeat(np.arange(n) * (size * points), 2)[:, None]]  # (2n, P)
-    return (own >= best.reshape(-1)[flat]).all(axis=0) & finite, finite
+    own = priced.reshape(-1)[members + pair_modes * (size * points)]  # (2n, P)
+    return (own >= best.reshape(-1)[members]).all(axis=0) & finite, finite
 
 
 def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
@@ -688,15 +690,15 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
             done = ~(sx * sx + sy * sy > _NEWTON_TOL**2 * np.maximum(xa * xa + ya * ya, 1.0)).any(axis=0)
             converged[active[done]] = True
             active = active[~done]
-        members = table.members.take(k, axis=1)
-        flat = members * points + np.arange(points)  # the representative of each of the 2n roots, by mode
+        flat = table.members.take(k, axis=1) * points + np.arange(points)  # the representative of each of the 2n roots, by mode
+        owned_x = x.reshape(-1)[flat]
         trace = table.sums[0] + c * table.sums[1]  # Σ Re(roots), over all 2n whatever the padding
-        converged &= np.abs(_fold_sum(x.reshape(-1)[flat]) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
+        converged &= np.abs(_fold_sum(owned_x) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
         converged &= ((y > 0) | (table.multiplicity.take(k, axis=1) < 2)).all(axis=0)
         energy = weights * (table.modes[1] + (x * x + y * y))  # participation, not normalised
-        optimal, finite = _optimal_owners(energy, members, table.prices.take(k, axis=1))
+        optimal, finite = _optimal_owners(energy, flat, table.pair_modes, table.prices.take(k, axis=1))
         converged &= finite
-    growth = x.reshape(-1)[flat].reshape(n, 2, points).max(axis=1).T
+    growth = owned_x.reshape(n, 2, points).max(axis=1).T
     omega_d = np.abs(y.reshape(-1)[flat]).reshape(n, 2, points).max(axis=1).T
     for j in (converged & ~optimal).nonzero()[0]:
         expand = table.expand[:, k[j]]
@@ -918,7 +920,7 @@ class BatchStability:
     @property
     def unstable(self) -> np.ndarray:
         """(P,) True where at least one mode is unstable."""
-        return np.any(self.growth_rate_db_s > 0, axis=1)
+        return (self.growth_rate_db_s > 0).any(axis=1)
 
     @property
     def max_growth_rate_db_s(self) -> np.ndarray:
@@ -927,7 +929,7 @@ class BatchStability:
     @property
     def predicted_index(self) -> np.ndarray:
         """(P,) index of the fastest-growing mode, −1 where stable."""
-        return np.where(self.unstable, np.argmax(self.growth_rate_db_s, axis=1), -1)
+        return np.where(self.unstable, self.growth_rate_db_s.argmax(axis=1), -1)
 
 
 def _check_method(method: str):
