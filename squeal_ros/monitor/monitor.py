@@ -171,25 +171,25 @@ class AssessmentColumns:
 
     def row(self, k: int) -> Assessment:
         """The k-th assessment."""
-        inputs = {name: _optional(float(column[k])) for name, column in self.inputs.items()}
+        inputs = {name: _optional(column.item(k)) for name, column in self.inputs.items()}
         growth = self.growth_rate_db_s[k]
-        modelled = self.condition[k] == MODEL
-        index = int(self.predicted_index[k])
-        alpha_c = _optional(float(self.alpha_c_rad[k]))
-        unstable = int(self.unstable[k])
+        condition = self.condition.item(k)
+        modelled = condition == MODEL
+        index = self.predicted_index.item(k)
+        alpha_c = _optional(self.alpha_c_rad.item(k))
+        unstable = self.unstable.item(k)
         results = dict(
             alpha_c_rad=alpha_c,
             margin_rad=abs(inputs["alpha"]) - alpha_c if alpha_c is not None else None,
             unstable=None if unstable < 0 else bool(unstable),
-            risk=_optional(float(self.risk[k])),
+            risk=_optional(self.risk.item(k)),
             predicted_mode=self.mode_names[index] if index >= 0 else None,
-            predicted_frequency_hz=_optional(float(self.predicted_frequency_hz[k])),
+            predicted_frequency_hz=_optional(self.predicted_frequency_hz.item(k)),
             max_growth_rate_db_s=float(growth.max()) if modelled else None,
         )
-        counts = (dict(zip(self.input_names, map(int, column[k]))) for column in (self.rejected, self.out_of_order))
         return Assessment(
-            stamp_s=float(self.stamp_s[k]),
-            status=Status(int(self.status[k])),
+            stamp_s=self.stamp_s.item(k),
+            status=Status(self.status.item(k)),
             message=self._message(k, inputs, results),
             alpha_rad=inputs["alpha"],
             speed_m_s=inputs["speed"],
@@ -197,17 +197,17 @@ class AssessmentColumns:
             lateral_offset_m=inputs["lateral_offset"],
             mu_s=inputs["mu_s"],
             gamma_s_per_m=inputs["gamma"],
-            stationary=bool(self.condition[k] == STATIONARY),
+            stationary=condition == STATIONARY,
             risk_samples=self.risk_samples,
             mode_names=self.mode_names,
             growth_rate_db_s=tuple(growth.tolist()) if modelled else None,
-            rejected=next(counts),
-            out_of_order=next(counts),
+            rejected=dict(zip(self.input_names, self.rejected[k].tolist())),
+            out_of_order=dict(zip(self.input_names, self.out_of_order[k].tolist())),
             **results,
         )
 
     def _message(self, k: int, inputs: dict, results: dict) -> str:
-        condition = self.condition[k]
+        condition = self.condition.item(k)
         if condition == STALE_INPUTS:
             stale = [
                 f"no valid {name} sample" if math.isinf(age) else f"{name} {age:.3g} s old"

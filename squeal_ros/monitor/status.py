@@ -80,7 +80,7 @@ class StatusLatch:
             while j < count:
                 part = slice(j, min(count, j + window))
                 leaves = other[part]
-                if status is not Status.STALE:  # a risk-driven change waits for the hold time
+                if status is not Status.STALE and leaves.any():  # a risk-driven change waits for the hold time
                     leaves = leaves & (~driven[part] | (stamps[part] - since >= hold_s))
                 if leaves.any():
                     j += int(leaves.argmax())
