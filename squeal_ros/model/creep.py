@@ -148,9 +148,8 @@ def critical_creepage(speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLa
     α_c does not depend on α; the law is symmetric, so |α| > α_c is the condition.
     Returns a float for scalar inputs, else an array.
     """
-    inputs = (speed_m_s, load_n, mu_s, gamma_s_per_m)
-    scalar = all(np.ndim(v) == 0 for v in inputs)
-    speed, load, mu_s_arr, gamma = (np.float64(v) if scalar else np.asarray(v, dtype=float) for v in inputs)
+    speed, load, mu_s_arr, gamma = (np.asarray(v, dtype=float) for v in (speed_m_s, load_n, mu_s, gamma_s_per_m))
+    scalar = not (speed.ndim or load.ndim or mu_s_arr.ndim or gamma.ndim)
     weakening = -gamma * speed * load  # |γ| V_x N (N s/m · m/s)
     if scalar and not weakening > 0:
         return math.nan

@@ -20,12 +20,11 @@ _POINTS_PER_BLOCK = 128  # keeps the (points, draws) temporaries in cache
 def instability_limit(wheel: ModalBasis, phi_y) -> np.ndarray:
     """c_yy (N s/m) below which at least one mode grows by eq. (14), per row of ``phi_y`` (..., n).
 
-    −inf where no mode moves at the contact (Φ_y = 0 for all).
+    −inf where no mode moves at the contact (Φ_y² = 0 for all).
     """
-    phi_y = np.asarray(phi_y, dtype=float)
-    with np.errstate(divide="ignore"):
-        limits = np.where(phi_y != 0, -wheel.modal_damping / np.where(phi_y != 0, phi_y, 1.0) ** 2, -np.inf)
-    return limits.max(axis=-1)
+    squared = np.asarray(phi_y, dtype=float) ** 2
+    moving = squared != 0
+    return np.where(moving, -wheel.modal_damping / np.where(moving, squared, 1.0), -np.inf).max(axis=-1)
 
 
 def unstable_share(wheel: ModalBasis, contact: ContactLaw, alpha_rad, speed_m_s, load_n, lateral_offset_m, mu_s, gamma_s_per_m):

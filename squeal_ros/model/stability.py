@@ -591,8 +591,8 @@ def tabulate(wheel: ModalBasis) -> None:
 
 def _locus_rows(wheel: ModalBasis, u, z):
     """The wheel table row equal to each point's Φ_y where its Φ_z is 0, else −1 (u, z (..., n) → (...))."""
-    equal = (u[..., None, :] == wheel.phi_y).all(axis=-1)
-    return np.where(equal.any(axis=-1) & ~z.any(axis=-1), equal.argmax(axis=-1), -1)
+    on_row = ((u[..., None, :] == wheel.phi_y) & (z[..., None, :] == 0)).all(axis=-1)
+    return np.where(on_row.any(axis=-1), on_row.argmax(axis=-1), -1)
 
 
 def _newton_step(x, y, d, w2, u2, c):
@@ -698,14 +698,15 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
         energy = weights * (table.modes[1] + (x * x + y * y))  # participation, not normalised
         optimal, finite = _optimal_owners(energy, flat, table.pair_modes, table.prices.take(k, axis=1))
         converged &= finite
-    growth = owned_x.reshape(n, 2, points).max(axis=1).T
-    omega_d = np.abs(y.reshape(-1)[flat]).reshape(n, 2, points).max(axis=1).T
+    pairs_x, pairs_y = owned_x.reshape(n, 2, points), np.abs(y.reshape(-1)[flat]).reshape(n, 2, points)
+    growth = np.maximum(pairs_x[:, 0], pairs_x[:, 1]).T  # the larger of each mode's two roots
+    omega_d = np.maximum(pairs_y[:, 0], pairs_y[:, 1]).T
     for j in (converged & ~optimal).nonzero()[0]:
         expand = table.expand[:, k[j]]
         roots = np.concatenate([x[:, j] + 1j * y[:, j], x[:, j] - 1j * y[:, j]])[expand]
         share = energy[:, expand % size, j].T
         growth[j], omega_d[j] = _per_mode(roots, _assign_owners(share / share.sum(axis=1, keepdims=True)))
-    if not table.coupled.all():  # the modes without lateral amplitude, on their own
+    if n < table.coupled.size:  # the modes without lateral amplitude, on their own
         full = [np.repeat(alone[None], points, axis=0) for alone in table.alone]
         full[0][:, table.coupled], full[1][:, table.coupled] = growth, omega_d
         growth, omega_d = full

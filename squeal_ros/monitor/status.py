@@ -34,7 +34,8 @@ class Thresholds:
         warn_at = self.warn_off if current in (Status.WARN, Status.ERROR) else self.warn_on
         if np.ndim(risk) == 0:
             return Status.ERROR if risk >= error_at else Status.WARN if risk >= warn_at else Status.OK
-        return np.where(risk >= error_at, Status.ERROR, np.where(risk >= warn_at, Status.WARN, Status.OK))
+        # the values, not the members: numpy converts IntEnum members slowly
+        return np.where(risk >= error_at, Status.ERROR.value, np.where(risk >= warn_at, Status.WARN.value, Status.OK.value))
 
 
 class StatusLatch:
@@ -69,7 +70,7 @@ class StatusLatch:
         def leaving(current: Status) -> tuple[np.ndarray, np.ndarray]:
             if current not in exits:
                 level = np.where(driven, thresholds.level(current, risks), imposed)
-                exits[current] = level, level != current
+                exits[current] = level, level != current.value
             return exits[current]
 
         statuses = np.empty(count, dtype=np.int8)
@@ -86,10 +87,10 @@ class StatusLatch:
                     j += int(leaves.argmax())
                     break
                 j, window = part.stop, 2 * window
-            statuses[k:j] = status
+            statuses[k:j] = status.value
             if j < count:
                 status, since = Status(int(level[j])), float(stamps[j])
-                statuses[j] = status
+                statuses[j] = status.value
             k = j + 1
         self.status, self.since_s = status, since
         return statuses
