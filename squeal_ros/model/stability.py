@@ -397,8 +397,8 @@ class _LocusTable:
     """The 2n roots of P against c, by intervals starting at ``left`` (K,), ascending.
 
     In each interval R representative roots (the upper one of each conjugate pair, and
-    the real ones) are cubics in t = (c − left) · scale with real and imaginary
-    coefficients ``coefficients`` (2, 4, R, K), each standing for ``multiplicity``
+    the real ones) are cubics in t = (c − left) · scale with coefficients ``coefficients``
+    (4, 2, R, K: by power of t, real and imaginary part), each standing for ``multiplicity``
     (R, K) roots (2, 1, or 0 for padding); the 2n roots are ``expand`` (2n, K) of
     [representatives, their conjugates]. ``members`` (2n, K) are the representatives
     of the two roots of mode 0, of mode 1, … at the interval's midpoint (the owners
@@ -430,7 +430,7 @@ class _LocusTable:
         t = (c - self.left[k]) * self.scale[k]
         usable = (t >= 0.0) & (t <= 1.0)  # False for NaN
         p = self.coefficients.take(k, axis=-1)  # take, not [..., k]: keeps the points axis contiguous
-        s = ((p[:, 3] * t + p[:, 2]) * t + p[:, 1]) * t + p[:, 0]
+        s = ((p[3] * t + p[2]) * t + p[1]) * t + p[0]
         return s[0], s[1], k, usable
 
 
@@ -539,7 +539,7 @@ class _RootLocus:
         self._table = _LocusTable(
             left=c0,
             scale=np.where(good, 1.0 / (c1 - c0), np.nan),
-            coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(0, 2, 3, 1)),
+            coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(2, 0, 3, 1)),
             multiplicity=np.ascontiguousarray(multiplicity.T),
             expand=np.ascontiguousarray(expand.T),
             members=np.ascontiguousarray((np.take_along_axis(expand, owned, 1) % size).T),
@@ -679,15 +679,15 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
         for _ in range(max_iterations):
             if active.size == 0:
                 break
-            xa, ya = x.take(active, axis=1), y.take(active, axis=1)  # take, not [:, active]: contiguous
-            sx, sy, w = _newton_step(xa, ya, *table.modes, c[active])
-            if active.size == points:  # all points (the first step, mostly): no copy
-                weights = w
-            else:
-                weights[:, :, active] = w
-            x[:, active], y[:, active] = xa - sx, ya - sy
+            every = active.size == points  # all points (the first step, mostly): no copies
+            xa, ya = (x, y) if every else (x.take(active, axis=1), y.take(active, axis=1))  # take, not [:, active]: contiguous
+            sx, sy, w = _newton_step(xa, ya, *table.modes, c if every else c[active])
             # NaN counts as done here, and fails the checks below
             done = ~(sx * sx + sy * sy > _NEWTON_TOL**2 * np.maximum(xa * xa + ya * ya, 1.0)).any(axis=0)
+            if every:
+                x, y, weights = xa - sx, ya - sy, w
+            else:
+                x[:, active], y[:, active], weights[:, :, active] = xa - sx, ya - sy, w
             converged[active[done]] = True
             active = active[~done]
         flat = table.members.take(k, axis=1) * points + np.arange(points)  # the representative of each of the 2n roots, by mode
