@@ -97,19 +97,16 @@ def linearise(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw
 
 
 def _friction_state(magnitude, speed, load, mu_s, gamma_s_per_m, creep_coefficient):
-    """μ = μ_s + γ V_x |α| floored (eq. 7) and −x = −K|α|/(μN), as new arrays of the broadcast shape."""
-    shape = np.broadcast(magnitude, speed, load, mu_s, gamma_s_per_m).shape
-    mu = np.multiply(gamma_s_per_m, speed * magnitude, out=np.empty(shape))
-    mu += mu_s
-    np.maximum(mu, _TINY_MU, out=mu)  # eq. (7), floored
-    return mu, np.divide(-(creep_coefficient * magnitude / load), mu, out=np.empty(shape))
+    """μ = μ_s + γ V_x |α| floored (eq. 7) and −x = −K|α|/(μN), of the broadcast shape."""
+    mu = np.maximum(mu_s + gamma_s_per_m * (speed * magnitude), _TINY_MU)  # eq. (7), floored
+    return mu, -(creep_coefficient * magnitude / load) / mu
 
 
 def _damping(mu, decay, speed, load, mu_s, gamma_s_per_m, creep_coefficient):
-    """c_yy = (γ V_x N + e^−x (K μ_s/μ − γ V_x N)) / V_x (eq. 12) from μ and e^−x, in the buffer of ``mu``."""
-    slope = np.divide(mu_s, mu, out=mu)
+    """c_yy = (γ V_x N + e^−x (K μ_s/μ − γ V_x N)) / V_x (eq. 12) from μ and e^−x."""
+    slope = mu_s / mu
     slope *= creep_coefficient
-    weakening = np.multiply(gamma_s_per_m, speed * load, out=np.empty(mu.shape))  # γ V_x N
+    weakening = gamma_s_per_m * (speed * load)  # γ V_x N
     slope -= weakening
     slope *= decay
     slope += weakening
@@ -130,7 +127,7 @@ def lateral_damping(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: Cont
     load = np.asarray(load_n, dtype=float)
     creep_coefficient = contact.creep_coefficient(load)
     mu, minus_x = _friction_state(magnitude, speed, load, mu_s, gamma_s_per_m, creep_coefficient)
-    return _damping(mu, np.exp(minus_x, out=minus_x), speed, load, mu_s, gamma_s_per_m, creep_coefficient)
+    return _damping(mu, np.exp(minus_x), speed, load, mu_s, gamma_s_per_m, creep_coefficient)
 
 
 def critical_creepage(speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw):

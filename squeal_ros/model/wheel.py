@@ -100,17 +100,18 @@ class ModalBasis:
         A scalar offset gives two arrays of shape ``(n_modes,)``; an array of P offsets
         gives shape ``(P, n_modes)``. Offsets outside the table raise ValueError.
         """
-        low, high = self.offset_range_m
-        if np.ndim(lateral_offset_m) == 0 and len(self.offsets_m) == 1:
-            if not math.isfinite(lateral_offset_m):
-                raise ValueError(f"lateral offset {lateral_offset_m!r} m must be finite")
-            return self.phi_y[0], self.phi_z[0]
-        offsets = np.asarray(lateral_offset_m, dtype=float)
         if len(self.offsets_m) == 1:
+            if np.ndim(lateral_offset_m) == 0:
+                if not math.isfinite(lateral_offset_m):
+                    raise ValueError(f"lateral offset {lateral_offset_m!r} m must be finite")
+                return self.phi_y[0], self.phi_z[0]
+            offsets = np.asarray(lateral_offset_m, dtype=float)
             if not np.isfinite(offsets).all():
                 raise ValueError("lateral offsets must be finite (m)")
             rows = np.zeros(offsets.shape, dtype=np.intp)  # the one row for every offset
             return self.phi_y[rows], self.phi_z[rows]
+        low, high = self.offset_range_m
+        offsets = np.asarray(lateral_offset_m, dtype=float)
         if not (np.isfinite(offsets).all() and offsets.min(initial=low) >= low and offsets.max(initial=high) <= high):
             raise ValueError(f"lateral offset must be within [{low}, {high}] m for this wheel")
         flat = offsets.reshape(-1)
