@@ -15,6 +15,8 @@ from .wheel import ModalBasis
 __all__ = ["instability_limit", "unstable_share"]
 
 _POINTS_PER_BLOCK = 128  # keeps the (points, draws) temporaries in cache
+_TABLE_LIMITS: dict = {}  # (f, η, Φ_y table) bytes → instability_limit of each table row, for a few wheels
+_TABLE_LIMITS_SIZE = 8
 
 
 def instability_limit(wheel: ModalBasis, phi_y) -> np.ndarray:
@@ -27,18 +29,33 @@ def instability_limit(wheel: ModalBasis, phi_y) -> np.ndarray:
     return np.where(moving, -wheel.modal_damping / np.where(moving, squared, 1.0), -np.inf).max(axis=-1)
 
 
+def _table_limits(wheel: ModalBasis) -> np.ndarray:
+    """instability_limit of each row of the wheel's Φ_y table, computed once per wheel (a few are kept)."""
+    key = (wheel.natural_frequency_hz.tobytes(), wheel.damping.tobytes(), wheel.phi_y.tobytes())
+    limits = _TABLE_LIMITS.get(key)
+    if limits is None:
+        if len(_TABLE_LIMITS) >= _TABLE_LIMITS_SIZE:
+            _TABLE_LIMITS.clear()
+        limits = _TABLE_LIMITS[key] = instability_limit(wheel, wheel.phi_y)
+    return limits
+
+
 def unstable_share(wheel: ModalBasis, contact: ContactLaw, alpha_rad, speed_m_s, load_n, lateral_offset_m, mu_s, gamma_s_per_m):
     """Share (P,) of the draws for which some mode is unstable by eq. (14), per operating point.
 
     ``alpha_rad``, ``speed_m_s``, ``load_n``, ``lateral_offset_m``: shape (P,) (SI); ``mu_s``
     and ``gamma_s_per_m`` (s/m): the D draws, shape (P, D) or (1, D) (a measured value
     replaces the draws with a column of shape (P, 1)). A point's share depends on that
-    point alone, whatever the batch.
+    point alone, whatever the batch. Where the wheel's amplitudes do not depend on the
+    offset, its one table row's limit serves every point (the offsets are not used).
     """
     alpha, speed, load, offset = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (alpha_rad, speed_m_s, load_n, lateral_offset_m))
     mu_s, gamma = np.atleast_2d(mu_s), np.atleast_2d(gamma_s_per_m)
     draws = max(mu_s.shape[1], gamma.shape[1])  # they broadcast
-    limit = instability_limit(wheel, wheel.amplitudes(offset)[0])
+    if len(wheel.offsets_m) == 1:  # the amplitudes, so the limit, do not depend on the offset
+        limit = np.full(alpha.shape, _table_limits(wheel)[0])
+    else:
+        limit = instability_limit(wheel, wheel.amplitudes(offset)[0])
     share = np.empty(alpha.shape)
     for start in range(0, alpha.size, _POINTS_PER_BLOCK):
         block = slice(start, start + _POINTS_PER_BLOCK)
