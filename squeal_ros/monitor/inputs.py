@@ -36,7 +36,7 @@ class InputChannels:
     def offer(self, stamps_s: np.ndarray, index: np.ndarray, values: np.ndarray, low: np.ndarray, high: np.ndarray):
         """Take P samples in arrival order (float arrays: stamp s, SI value; ``index`` their input).
 
-        ``low``, ``high``: the valid range per input. Returns whether each sample is in order
+        ``low``, ``high``: the valid range per input (finite). Returns whether each sample is in order
         (its stamp not earlier than any before it on its input) (P,); the inputs' values and
         stamps before these samples followed by the samples' own (C + P,) each; and, before the
         samples (row 0) and after each (row k + 1), per input: the index into those of its
@@ -51,7 +51,7 @@ class InputChannels:
         latest[after, index] = np.where(finite, stamps_s, -np.inf)
         np.maximum.accumulate(latest, axis=0, out=latest)
         in_order = finite & (stamps_s >= latest[after - 1, index])
-        good = in_order & np.isfinite(values) & (values >= low[index]) & (values <= high[index])
+        good = in_order & (values >= low[index]) & (values <= high[index])  # finite bounds: NaN and ±inf fail
         counts = np.zeros((2, count + 1, inputs), dtype=np.int64)
         counts[:, 0] = self.counts
         counts[0, after, index] = ~good & (in_order | ~finite)  # rejected

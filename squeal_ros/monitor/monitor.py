@@ -340,12 +340,13 @@ class Monitor:
         clock, (held_values, held_stamps, last_good, counts) = self._ingest(stamps, index, values)
         due = self._due(clock)
         after = due + 1  # the rows of last_good and counts after the samples due
-        columns = self._assess(due, clock[due], (held_values[last_good[after]], held_stamps[last_good[after]]), counts[:, after])
+        good = last_good[after]
+        columns = self._assess(due, clock[due], (held_values[good], held_stamps[good]), counts[:, after])
         probed = []
         for k, now_s in probes:
             at = [k]  # the row after the first k samples
-            held = held_values[last_good[at]], held_stamps[last_good[at]]
-            now = self._assess(np.array([-1]), np.array([float(now_s)]), held, counts[:, at], probe=True)
+            good = last_good[at]
+            now = self._assess(np.array([-1]), np.array([float(now_s)]), (held_values[good], held_stamps[good]), counts[:, at], probe=True)
             last = int(due.searchsorted(k - 1, side="right")) - 1
             if now.condition[0] == STALE_INPUTS:
                 probed.append(now.row(0))
