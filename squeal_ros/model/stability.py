@@ -24,7 +24,7 @@ from functools import cached_property
 import numpy as np
 
 from .contact import ContactLaw
-from .creep import ContactLinearisation, critical_creepage, linearise
+from .creep import ContactLinearisation, critical_creepage, lateral_damping, linearise
 from .reference import OperatingPoint
 from .wheel import ModalBasis
 
@@ -941,6 +941,27 @@ def _check_method(method: str):
 SOLVERS = ("secular", "dense")
 
 
+class _Linearised:
+    """:func:`linearise` at operating points, c_yy (eq. 12, as :func:`lateral_damping` gives it)
+    at once and k_zz, k_yz only when read: points on a root locus need c_yy alone."""
+
+    def __init__(self, contact: ContactLaw, *point):
+        self._contact, self._point = contact, point
+        self.c_yy = lateral_damping(*point, contact)
+
+    @cached_property
+    def _all(self) -> ContactLinearisation:
+        return linearise(*self._point, self._contact)
+
+    @property
+    def k_zz(self):
+        return self._all.k_zz
+
+    @property
+    def k_yz(self):
+        return self._all.k_yz
+
+
 def _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver="dense"):
     if method == "approximate":
         growth = approximate_growth_rates(wheel, lin.c_yy, phi_y)
@@ -1000,7 +1021,7 @@ def analyse_batch(
     if len({column.shape for column in columns}) > 1:
         columns = [column.copy() for column in np.broadcast_arrays(*columns)]
     alpha, speed, load, mu, gamma, offset = columns
-    lin = linearise(alpha, speed, load, mu, gamma, contact)
+    lin = _Linearised(contact, alpha, speed, load, mu, gamma)
     phi_y, phi_z = wheel.amplitudes(offset)
     growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver)
     return BatchStability(

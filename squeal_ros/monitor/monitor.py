@@ -390,7 +390,7 @@ class Monitor:
         """Indices of the samples that bring an assessment: a finite clock at least
         ``min_period_s`` after the previous assessment's."""
         period = self._settings.min_period_s
-        start = int(np.searchsorted(clock, -np.inf, side="right"))  # the clock is finite from here on
+        start = int(clock.searchsorted(-np.inf, side="right"))  # the clock is finite from here on
         if period == 0.0:
             due = np.arange(start, len(clock))
         else:
