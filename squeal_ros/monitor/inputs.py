@@ -54,8 +54,9 @@ class InputChannels:
         good = in_order & (values >= low[index]) & (values <= high[index])  # finite bounds: NaN and ±inf fail
         counts = np.zeros((2, count + 1, inputs), dtype=np.int64)
         counts[:, 0] = self.counts
-        counts[0, after, index] = ~good & (in_order | ~finite)  # rejected
-        counts[1, after, index] = finite & ~in_order  # out of order
+        out_of_order = finite & ~in_order
+        counts[0, after, index] = ~(good | out_of_order)  # rejected: the rest
+        counts[1, after, index] = out_of_order
         counts.cumsum(axis=1, out=counts)
         last_good = np.zeros((count + 1, inputs), dtype=np.intp)
         last_good[0] = np.arange(inputs)

@@ -81,11 +81,12 @@ class StatusLatch:
             while j < count:
                 part = slice(j, min(count, j + window))
                 leaves = other[part]
-                if status is not Status.STALE and leaves.any():  # a risk-driven change waits for the hold time
-                    leaves = leaves & (~driven[part] | (stamps[part] - since >= hold_s))
                 if leaves.any():
-                    j += int(leaves.argmax())
-                    break
+                    if status is not Status.STALE:  # a risk-driven change waits for the hold time
+                        leaves = leaves & (~driven[part] | (stamps[part] - since >= hold_s))
+                    if leaves.any():
+                        j += int(leaves.argmax())
+                        break
                 j, window = part.stop, 2 * window
             statuses[k:j] = status.value
             if j < count:
