@@ -44,24 +44,24 @@ class InputChannels:
         The state is then that after the last sample.
         """
         count, inputs = len(stamps_s), len(self.value)
-        after = np.arange(1, count + 1)  # the row after each sample
+        order = np.arange(count)
+        own = (order + 1) * inputs + index  # flat index of each sample's input in the row after it
         finite = np.isfinite(stamps_s)
         latest = np.full((count + 1, inputs), -np.inf)
         latest[0] = self.latest_stamp_s
-        latest[after, index] = np.where(finite, stamps_s, -np.inf)
+        latest.put(own, np.where(finite, stamps_s, -np.inf))
         np.maximum.accumulate(latest, axis=0, out=latest)
-        in_order = finite & (stamps_s >= latest[after - 1, index])
+        in_order = finite & (stamps_s >= latest.take(own - inputs))
         good = in_order & (values >= low[index]) & (values <= high[index])  # finite bounds: NaN and ±inf fail
+        out_of_order = finite & ~in_order
         counts = np.zeros((2, count + 1, inputs), dtype=np.int64)
         counts[:, 0] = self.counts
-        out_of_order = finite & ~in_order
-        counts[0, after, index] = ~(good | out_of_order)  # rejected: the rest
-        counts[1, after, index] = out_of_order
+        counts[0].put(own, ~(good | out_of_order))  # rejected: the rest
+        counts[1].put(own, out_of_order)
         counts.cumsum(axis=1, out=counts)
         last_good = np.zeros((count + 1, inputs), dtype=np.intp)
         last_good[0] = np.arange(inputs)
-        kept = good.nonzero()[0]
-        last_good[kept + 1, index[kept]] = inputs + kept
+        last_good.put(own, np.where(good, inputs + order, 0))
         np.maximum.accumulate(last_good, axis=0, out=last_good)
         held_values, held_stamps = np.concatenate((self.value, values)), np.concatenate((self.stamp_s, stamps_s))
         self.value, self.stamp_s = held_values[last_good[-1]], held_stamps[last_good[-1]]
