@@ -234,7 +234,7 @@ class _Settings:
 
     ranges: dict[str, tuple[float, float]]
     limits: tuple[np.ndarray, np.ndarray]  # the ranges of the inputs in use: low and high
-    fallback: dict[str, float]
+    fallback: np.ndarray  # the parameter values of the inputs not in use (Monitor._unused)
     stale_timeout_s: float
     stationary_limit_m_s: float
     min_period_s: float
@@ -267,6 +267,7 @@ class Monitor:
         self._contact = contact_law(merged)
         self._names = tuple(name for name, (*_, required) in INPUTS.items() if required or merged[f"inputs.{name}.topic"])
         self._index = {name: k for k, name in enumerate(self._names)}
+        self._unused = tuple(name for name in INPUTS if name not in self._index)  # optional inputs without a topic
         self._channels = InputChannels(len(self._names))
         self._unit_points = unit_sobol(merged["risk.samples"], merged["risk.seed"])
         self._settings = self._derive(merged)
@@ -422,7 +423,8 @@ class Monitor:
         s = self._settings
         count = len(now)
         values, stamps = held
-        inputs = {name: values[:, self._index[name]] if name in self._index else np.full(count, s.fallback[name]) for name in INPUTS}
+        fallback = dict(zip(self._unused, s.fallback[:, None].repeat(count, axis=1)))
+        inputs = {name: values[:, self._index[name]] if name in self._index else fallback[name] for name in INPUTS}
         with np.errstate(over="ignore", invalid="ignore"):  # hostile stamps (±1e308): an infinite age is stale
             ages = now[:, None] - stamps
             ages[np.isnan(ages)] = np.inf
@@ -522,7 +524,7 @@ class Monitor:
         return _Settings(
             ranges=ranges,
             limits=tuple(np.array([ranges[name][side] for name in self._names]) for side in (0, 1)),
-            fallback={name: values[parameter] for name, parameter in _FALLBACK.items()},
+            fallback=np.array([values[_FALLBACK[name]] for name in self._unused], dtype=float),
             stale_timeout_s=values["monitor.stale_timeout_s"],
             stationary_limit_m_s=max(values["monitor.stationary_speed_m_s"], _MIN_MODEL_SPEED_M_S),
             min_period_s=1.0 / rate if rate > 0 else 0.0,
