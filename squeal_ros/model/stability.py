@@ -24,7 +24,7 @@ from functools import cached_property
 import numpy as np
 
 from .contact import ContactLaw
-from .creep import ContactLinearisation, critical_creepage, linearise
+from .creep import ContactLinearisation, critical_creepage, lateral_damping, linearise
 from .reference import OperatingPoint
 from .wheel import ModalBasis
 
@@ -397,12 +397,13 @@ class _LocusTable:
     """The 2n roots of P against c, by intervals starting at ``left`` (K,), ascending.
 
     In each interval R representative roots (the upper one of each conjugate pair, and
-    the real ones) are cubics in t = (c − left) · scale with real and imaginary
-    coefficients ``coefficients`` (2, 4, R, K), each standing for ``multiplicity``
+    the real ones) are cubics in t = (c − left) · scale with coefficients ``coefficients``
+    (4, 2, R, K: by power of t, real and imaginary part), each standing for ``multiplicity``
     (R, K) roots (2, 1, or 0 for padding); the 2n roots are ``expand`` (2n, K) of
     [representatives, their conjugates]. ``members`` (2n, K) are the representatives
     of the two roots of mode 0, of mode 1, … at the interval's midpoint (the owners
-    there), ``prices`` (n, K) their dual prices (:func:`_owner_prices`). ``scale`` (K,)
+    there), ``pair_modes`` (2n, 1) the modes of those (0, 0, 1, 1, …), ``prices`` (n, K)
+    their dual prices (:func:`_owner_prices`). ``scale`` (K,)
     is 1/(right − left), NaN for intervals left to dense eig.
     ``modes`` holds 2ΞΩ, Ω², Φ_y² (each (n, 1, 1)) and ``sums`` Σ 2ξω and Σ Φ_y²
     (trace C = Σ 2ξω + c Σ Φ_y²) of the n modes with Φ_y ≠ 0, ``coupled`` (all modes,)
@@ -415,6 +416,7 @@ class _LocusTable:
     multiplicity: np.ndarray
     expand: np.ndarray
     members: np.ndarray
+    pair_modes: np.ndarray
     prices: np.ndarray
     modes: tuple
     sums: tuple
@@ -424,11 +426,11 @@ class _LocusTable:
     def start(self, c):
         """Interpolated representatives at c (P,): real and imaginary parts (R, P) each,
         the interval of each point (P,) and whether it has one that is not left to eig."""
-        k = np.searchsorted(self.left, c, side="right") - 1  # −1 below the first: t < 0 in the last
+        k = self.left.searchsorted(c, side="right") - 1  # −1 below the first: t < 0 in the last
         t = (c - self.left[k]) * self.scale[k]
         usable = (t >= 0.0) & (t <= 1.0)  # False for NaN
         p = self.coefficients.take(k, axis=-1)  # take, not [..., k]: keeps the points axis contiguous
-        s = ((p[:, 3] * t + p[:, 2]) * t + p[:, 1]) * t + p[:, 0]
+        s = ((p[3] * t + p[2]) * t + p[1]) * t + p[0]
         return s[0], s[1], k, usable
 
 
@@ -506,7 +508,7 @@ class _RootLocus:
 
     def table(self, c) -> _LocusTable:
         """The table, with every segment that a value of c (P,) falls in built (the last one also for c above or NaN)."""
-        place = np.searchsorted(self.nodes[:-1], c, side="right")
+        place = self.nodes[:-1].searchsorted(c, side="right")
         if not self._ready[place].all():
             with self._lock:
                 missing = np.flatnonzero(~self.built & np.isin(np.arange(1, self.nodes.size), place))
@@ -537,10 +539,11 @@ class _RootLocus:
         self._table = _LocusTable(
             left=c0,
             scale=np.where(good, 1.0 / (c1 - c0), np.nan),
-            coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(0, 2, 3, 1)),
+            coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(2, 0, 3, 1)),
             multiplicity=np.ascontiguousarray(multiplicity.T),
             expand=np.ascontiguousarray(expand.T),
             members=np.ascontiguousarray((np.take_along_axis(expand, owned, 1) % size).T),
+            pair_modes=np.repeat(np.arange(self.d.size), 2)[:, None],
             prices=np.ascontiguousarray(prices.T),
             modes=tuple(v[:, None, None] for v in (self.d, self.w2, self.u**2)),
             sums=(_fold_sum(self.d), _fold_sum(self.u**2)),
@@ -588,8 +591,8 @@ def tabulate(wheel: ModalBasis) -> None:
 
 def _locus_rows(wheel: ModalBasis, u, z):
     """The wheel table row equal to each point's Φ_y where its Φ_z is 0, else −1 (u, z (..., n) → (...))."""
-    equal = (u[..., None, :] == wheel.phi_y).all(axis=-1)
-    return np.where(equal.any(axis=-1) & ~z.any(axis=-1), equal.argmax(axis=-1), -1)
+    on_row = ((u[..., None, :] == wheel.phi_y) & (z[..., None, :] == 0)).all(axis=-1)
+    return np.where(on_row.any(axis=-1), on_row.argmax(axis=-1), -1)
 
 
 def _newton_step(x, y, d, w2, u2, c):
@@ -605,14 +608,14 @@ def _newton_step(x, y, d, w2, u2, c):
     li = y * t
     q = 1.0 / (lr * lr + li * li)
     w = u2 * q
-    terms = np.empty((6,) + lr.shape)
-    gr = np.multiply(t * lr + y2 * li, q, out=terms[0])  # Λ'/Λ = gr + j gi
-    gi = np.multiply(y2 * lr - t * li, q, out=terms[1])
-    np.multiply(w, lr, out=terms[2])  # u²/Λ = w (lr − j li)
-    np.multiply(w, li, out=terms[3])
-    np.multiply(w, gr * lr + gi * li, out=terms[4])  # u² Λ'/Λ² = w (gr + j gi)(lr − j li)
-    np.multiply(w, gi * lr - gr * li, out=terms[5])
-    g_r, g_i, a_r, a_i, b_r, b_i = _fold_sum(terms.swapaxes(0, 1))  # G; a = a_r − j a_i; a' = −(b_r + j b_i)
+    terms = np.empty(lr.shape[:1] + (6,) + lr.shape[1:])  # modes first: the fold adds contiguous halves
+    gr = np.multiply(t * lr + y2 * li, q, out=terms[:, 0])  # Λ'/Λ = gr + j gi
+    gi = np.multiply(y2 * lr - t * li, q, out=terms[:, 1])
+    np.multiply(w, lr, out=terms[:, 2])  # u²/Λ = w (lr − j li)
+    np.multiply(w, li, out=terms[:, 3])
+    np.multiply(w, gr * lr + gi * li, out=terms[:, 4])  # u² Λ'/Λ² = w (gr + j gi)(lr − j li)
+    np.multiply(w, gi * lr - gr * li, out=terms[:, 5])
+    g_r, g_i, a_r, a_i, b_r, b_i = _fold_sum(terms)  # G; a = a_r − j a_i; a' = −(b_r + j b_i)
     f_r, f_i = 1.0 + c * (x * a_r + y * a_i), c * (y * a_r - x * a_i)
     p_r, p_i = c * (a_r - (x * b_r - y * b_i)), -c * (a_i + (x * b_i + y * b_r))  # f'
     d_r, d_i = (g_r * f_r - g_i * f_i) + p_r, (g_r * f_i + g_i * f_r) + p_i  # G f + f'
@@ -640,22 +643,21 @@ def _owner_prices(share, owners):
     return np.exp(0.5 * (length.mean(axis=-2) - length.mean(axis=-1)))
 
 
-def _optimal_owners(energy, members, prices):
+def _optimal_owners(energy, members, pair_modes, prices):
     """Whether the owners ``members`` maximise the total log-participation, and whether the shares are finite (P,).
 
     ``energy`` (n modes, R, P) the representatives' participation before normalising
     per root; ``members`` (2n, P) the representatives of mode 0's two roots, mode 1's,
-    …; ``prices`` (n, P) their dual prices. They are the optimum of
-    :func:`_assign_owners` where each root's owner maximises its share × price
-    (:func:`_owner_prices`).
+    …, as flat indices into (R, P); ``pair_modes`` (2n, 1) their modes (0, 0, 1, 1, …);
+    ``prices`` (n, P) their dual prices. They are the optimum of :func:`_assign_owners`
+    where each root's owner maximises its share × price (:func:`_owner_prices`).
     """
     n, size, points = energy.shape
     priced = energy * prices[:, None, :]
     best = priced.max(axis=0)  # NaN where any is
     finite = ((best > 0.0) & (best < np.inf)).all(axis=0)
-    flat = members * points + np.arange(points)
-    own = priced.reshape(-1)[flat + np.repeat(np.arange(n) * (size * points), 2)[:, None]]  # (2n, P)
-    return (own >= best.reshape(-1)[flat]).all(axis=0) & finite, finite
+    own = priced.reshape(-1)[members + pair_modes * (size * points)]  # (2n, P)
+    return (own >= best.reshape(-1)[members]).all(axis=0) & finite, finite
 
 
 def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
@@ -677,33 +679,34 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
         for _ in range(max_iterations):
             if active.size == 0:
                 break
-            xa, ya = x.take(active, axis=1), y.take(active, axis=1)  # take, not [:, active]: contiguous
-            sx, sy, w = _newton_step(xa, ya, *table.modes, c[active])
-            if active.size == points:  # all points (the first step, mostly): no copy
-                weights = w
-            else:
-                weights[:, :, active] = w
-            x[:, active], y[:, active] = xa - sx, ya - sy
+            every = active.size == points  # all points (the first step, mostly): no copies
+            xa, ya = (x, y) if every else (x.take(active, axis=1), y.take(active, axis=1))  # take, not [:, active]: contiguous
+            sx, sy, w = _newton_step(xa, ya, *table.modes, c if every else c[active])
             # NaN counts as done here, and fails the checks below
             done = ~(sx * sx + sy * sy > _NEWTON_TOL**2 * np.maximum(xa * xa + ya * ya, 1.0)).any(axis=0)
+            if every:
+                x, y, weights = xa - sx, ya - sy, w
+            else:
+                x[:, active], y[:, active], weights[:, :, active] = xa - sx, ya - sy, w
             converged[active[done]] = True
             active = active[~done]
-        members = table.members.take(k, axis=1)
-        flat = members * points + np.arange(points)  # the representative of each of the 2n roots, by mode
+        flat = table.members.take(k, axis=1) * points + np.arange(points)  # the representative of each of the 2n roots, by mode
+        owned_x = x.reshape(-1)[flat]
         trace = table.sums[0] + c * table.sums[1]  # Σ Re(roots), over all 2n whatever the padding
-        converged &= np.abs(_fold_sum(x.reshape(-1)[flat]) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
+        converged &= np.abs(_fold_sum(owned_x) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
         converged &= ((y > 0) | (table.multiplicity.take(k, axis=1) < 2)).all(axis=0)
         energy = weights * (table.modes[1] + (x * x + y * y))  # participation, not normalised
-        optimal, finite = _optimal_owners(energy, members, table.prices.take(k, axis=1))
+        optimal, finite = _optimal_owners(energy, flat, table.pair_modes, table.prices.take(k, axis=1))
         converged &= finite
-    growth = x.reshape(-1)[flat].reshape(n, 2, points).max(axis=1).T
-    omega_d = np.abs(y.reshape(-1)[flat]).reshape(n, 2, points).max(axis=1).T
+    pairs_x, pairs_y = owned_x.reshape(n, 2, points), np.abs(y.reshape(-1)[flat]).reshape(n, 2, points)
+    growth = np.maximum(pairs_x[:, 0], pairs_x[:, 1]).T  # the larger of each mode's two roots
+    omega_d = np.maximum(pairs_y[:, 0], pairs_y[:, 1]).T
     for j in (converged & ~optimal).nonzero()[0]:
         expand = table.expand[:, k[j]]
         roots = np.concatenate([x[:, j] + 1j * y[:, j], x[:, j] - 1j * y[:, j]])[expand]
         share = energy[:, expand % size, j].T
         growth[j], omega_d[j] = _per_mode(roots, _assign_owners(share / share.sum(axis=1, keepdims=True)))
-    if not table.coupled.all():  # the modes without lateral amplitude, on their own
+    if n < table.coupled.size:  # the modes without lateral amplitude, on their own
         full = [np.repeat(alone[None], points, axis=0) for alone in table.alone]
         full[0][:, table.coupled], full[1][:, table.coupled] = growth, omega_d
         growth, omega_d = full
@@ -918,7 +921,7 @@ class BatchStability:
     @property
     def unstable(self) -> np.ndarray:
         """(P,) True where at least one mode is unstable."""
-        return np.any(self.growth_rate_db_s > 0, axis=1)
+        return (self.growth_rate_db_s > 0).any(axis=1)
 
     @property
     def max_growth_rate_db_s(self) -> np.ndarray:
@@ -927,7 +930,7 @@ class BatchStability:
     @property
     def predicted_index(self) -> np.ndarray:
         """(P,) index of the fastest-growing mode, −1 where stable."""
-        return np.where(self.unstable, np.argmax(self.growth_rate_db_s, axis=1), -1)
+        return np.where(self.unstable, self.growth_rate_db_s.argmax(axis=1), -1)
 
 
 def _check_method(method: str):
@@ -936,6 +939,27 @@ def _check_method(method: str):
 
 
 SOLVERS = ("secular", "dense")
+
+
+class _Linearised:
+    """:func:`linearise` at operating points, c_yy (eq. 12, as :func:`lateral_damping` gives it)
+    at once and k_zz, k_yz only when read: points on a root locus need c_yy alone."""
+
+    def __init__(self, contact: ContactLaw, *point):
+        self._contact, self._point = contact, point
+        self.c_yy = lateral_damping(*point, contact)
+
+    @cached_property
+    def _all(self) -> ContactLinearisation:
+        return linearise(*self._point, self._contact)
+
+    @property
+    def k_zz(self):
+        return self._all.k_zz
+
+    @property
+    def k_yz(self):
+        return self._all.k_yz
 
 
 def _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver="dense"):
@@ -997,7 +1021,7 @@ def analyse_batch(
     if len({column.shape for column in columns}) > 1:
         columns = [column.copy() for column in np.broadcast_arrays(*columns)]
     alpha, speed, load, mu, gamma, offset = columns
-    lin = linearise(alpha, speed, load, mu, gamma, contact)
+    lin = _Linearised(contact, alpha, speed, load, mu, gamma)
     phi_y, phi_z = wheel.amplitudes(offset)
     growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver)
     return BatchStability(
