@@ -2,6 +2,7 @@
 live path, validation against a known answer, several bags and the topic matching rule."""
 import csv
 import functools
+import gc
 import json
 import math
 import sys
@@ -15,6 +16,7 @@ from mcap_ros2.decoder import DecoderFactory
 from squeal_ros import cli
 from squeal_ros.bag import ResultsWriter, Rosbag2Writer
 from squeal_ros.model.reference import REFERENCE
+from squeal_ros.model.stability import tabulate
 from squeal_ros.monitor import Monitor, Sample, Status
 from squeal_ros.offline import replay
 from squeal_ros.monitor.outputs import OUTPUT_TYPES as OUTPUT_TOPICS
@@ -307,6 +309,7 @@ def test_memory_does_not_grow_with_bag_length(tmp_path, monkeypatch):
     monkeypatch.setattr(replay, "ResultsWriter", functools.partial(replay.ResultsWriter, chunk_size=1 << 16))
     monkeypatch.setattr(replay, "_ROWS_PER_FORMAT", 512)
     config = replay.load_config(str(params_file(tmp_path / "p.yaml", **FLOAT_INPUTS, risk__samples=0)))
+    tabulate(config.wheel)  # the model's tables, built once whatever the bag, are not the bag's memory
 
     def peak(ticks):
         messages = []
@@ -315,6 +318,7 @@ def test_memory_does_not_grow_with_bag_length(tmp_path, monkeypatch):
             messages += [("/angle_of_attack", t, 0.025 if k // 250 % 2 else 0.005), ("/speed", t + 1, V if k % 10 == 0 else 0.1), ("/load", t + 2, N)]
         bag = write_bag(tmp_path / f"b{ticks}.mcap", {"/angle_of_attack": F64, "/speed": F64, "/load": F64}, messages)
         folder, (plan,) = replay.plan_bags([str(bag)], config, tmp_path)
+        gc.collect()  # garbage of earlier tests is not this replay's
         tracemalloc.start()
         summary = replay.replay_bag(plan, config, folder)
         used = tracemalloc.get_traced_memory()[1]
