@@ -725,7 +725,7 @@ def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z
     offset-dependent amplitudes) take the root locus of that row: det(s²I + sC + K)
     depends on c_yy alone, its 2n roots are tabulated against c_yy (a segment of a
     tenth of a decade, the first time a point falls in it: 10–40 ms for a few segments,
-    0.4 s for all 200), and a point takes a Newton step from the roots
+    0.4 s for all 202), and a point takes a Newton step from the roots
     interpolated to its c_yy, in every regime (real, overdamped roots included).
     Other points, where the contact damping is weak against the lowest mode
     (|c_yy| Σ Φ_y² < min ω), use the 2×2 secular determinant S(s) of
