@@ -86,7 +86,7 @@ def test_root_locus_is_built_where_needed_and_the_same_in_any_order(wheel, lin):
             assert np.array_equal(got, expected[k : k + 1], equal_nan=True)
     assert all(np.array_equal(a, b[:1], equal_nan=True) for a, b in zip(first, together))
     lazy.table(lazy.nodes)
-    for field in ("left", "scale", "coefficients", "multiplicity", "expand", "members", "prices"):
+    for field in ("left", "scale", "coefficients", "single", "expand", "members", "prices"):
         assert np.array_equal(getattr(lazy.table(c), field), getattr(whole.table(c), field), equal_nan=True)
 
 

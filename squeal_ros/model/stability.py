@@ -398,8 +398,8 @@ class _LocusTable:
 
     In each interval R representative roots (the upper one of each conjugate pair, and
     the real ones) are cubics in t = (c − left) · scale with coefficients ``coefficients``
-    (4, 2, R, K: by power of t, real and imaginary part), each standing for ``multiplicity``
-    (R, K) roots (2, 1, or 0 for padding); the 2n roots are ``expand`` (2n, K) of
+    (4, 2, R, K: by power of t, real and imaginary part), each standing for two roots (a
+    conjugate pair) or, where ``single`` (R, K), one (real) or none (padding); the 2n roots are ``expand`` (2n, K) of
     [representatives, their conjugates]. ``members`` (2n, K) are the representatives
     of the two roots of mode 0, of mode 1, … at the interval's midpoint (the owners
     there), ``pair_modes`` (2n, 1) the modes of those (0, 0, 1, 1, …), ``prices`` (n, K)
@@ -413,7 +413,7 @@ class _LocusTable:
     left: np.ndarray
     scale: np.ndarray
     coefficients: np.ndarray
-    multiplicity: np.ndarray
+    single: np.ndarray
     expand: np.ndarray
     members: np.ndarray
     pair_modes: np.ndarray
@@ -535,12 +535,12 @@ class _RootLocus:
         representatives = np.where(padded, order[:, :1], order[:, :size])
         expand = np.where(lower, size + np.take_along_axis(position, partner, 1), position)
         cubic = np.take_along_axis(cubic, representatives[:, None, :], 2)  # (K, 4, R)
-        multiplicity = np.where(padded, 0.0, np.where(cubic[:, 0].imag == 0, 1.0, 2.0))
+        single = padded | (cubic[:, 0].imag == 0)
         self._table = _LocusTable(
             left=c0,
             scale=np.where(good, 1.0 / (c1 - c0), np.nan),
             coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(2, 0, 3, 1)),
-            multiplicity=np.ascontiguousarray(multiplicity.T),
+            single=np.ascontiguousarray(single.T),
             expand=np.ascontiguousarray(expand.T),
             members=np.ascontiguousarray((np.take_along_axis(expand, owned, 1) % size).T),
             pair_modes=np.repeat(np.arange(self.d.size), 2)[:, None],
@@ -644,7 +644,7 @@ def _owner_prices(share, owners):
 
 
 def _optimal_owners(energy, members, pair_modes, prices):
-    """Whether the owners ``members`` maximise the total log-participation, and whether the shares are finite (P,).
+    """Whether the owners ``members`` maximise the total log-participation (P,), where the shares are finite (R, P).
 
     ``energy`` (n modes, R, P) the representatives' participation before normalising
     per root; ``members`` (2n, P) the representatives of mode 0's two roots, mode 1's,
@@ -655,9 +655,8 @@ def _optimal_owners(energy, members, pair_modes, prices):
     n, size, points = energy.shape
     priced = energy * prices[:, None, :]
     best = priced.max(axis=0)  # NaN where any is
-    finite = ((best > 0.0) & (best < np.inf)).all(axis=0)
     own = priced.reshape(-1)[members + pair_modes * (size * points)]  # (2n, P)
-    return (own >= best.reshape(-1)[members]).all(axis=0) & finite, finite
+    return (own >= best.reshape(-1)[members]).all(axis=0), (best > 0.0) & (best < np.inf)
 
 
 def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
@@ -694,10 +693,9 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
         owned_x = x.reshape(-1)[flat]
         trace = table.sums[0] + c * table.sums[1]  # Σ Re(roots), over all 2n whatever the padding
         converged &= np.abs(_fold_sum(owned_x) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
-        converged &= ((y > 0) | (table.multiplicity.take(k, axis=1) < 2)).all(axis=0)
         energy = weights * (table.modes[1] + (x * x + y * y))  # participation, not normalised
         optimal, finite = _optimal_owners(energy, flat, table.pair_modes, table.prices.take(k, axis=1))
-        converged &= finite
+        converged &= (((y > 0) | table.single.take(k, axis=1)) & finite).all(axis=0)  # pairs off the real axis, finite shares
     pairs_x, pairs_y = owned_x.reshape(n, 2, points), np.abs(y.reshape(-1)[flat]).reshape(n, 2, points)
     growth = np.maximum(pairs_x[:, 0], pairs_x[:, 1]).T  # the larger of each mode's two roots
     omega_d = np.maximum(pairs_y[:, 0], pairs_y[:, 1]).T
