@@ -52,10 +52,10 @@ def unstable_share(wheel: ModalBasis, contact: ContactLaw, alpha_rad, speed_m_s,
     alpha, speed, load, offset = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (alpha_rad, speed_m_s, load_n, lateral_offset_m))
     mu_s, gamma = np.atleast_2d(mu_s), np.atleast_2d(gamma_s_per_m)
     draws = max(mu_s.shape[1], gamma.shape[1])  # they broadcast
-    if len(wheel.offsets_m) == 1:  # the amplitudes, so the limit, do not depend on the offset
-        limit = np.full(alpha.shape, _table_limits(wheel)[0])
+    if len(wheel.offsets_m) == 1:  # the amplitudes, so the limit, do not depend on the offset: one for all
+        limit = _table_limits(wheel)[0]
     else:
-        limit = instability_limit(wheel, wheel.amplitudes(offset)[0])
+        limit = instability_limit(wheel, wheel.amplitudes(offset)[0])[:, None]
     share = np.empty(alpha.shape)
     for start in range(0, alpha.size, _POINTS_PER_BLOCK):
         block = slice(start, start + _POINTS_PER_BLOCK)
@@ -63,5 +63,5 @@ def unstable_share(wheel: ModalBasis, contact: ContactLaw, alpha_rad, speed_m_s,
             alpha[block, None], speed[block, None], load[block, None],
             mu_s[block] if mu_s.shape[0] > 1 else mu_s, gamma[block] if gamma.shape[0] > 1 else gamma, contact,
         )
-        share[block] = (c_yy < limit[block, None]).sum(axis=1) / draws
+        share[block] = (c_yy < (limit[block] if np.ndim(limit) else limit)).sum(axis=1) / draws
     return share
