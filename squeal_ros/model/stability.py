@@ -502,18 +502,20 @@ class _RootLocus:
         self.built = np.zeros(self.nodes.size - 1, dtype=bool)
         self._ready = np.zeros(self.nodes.size, dtype=bool)  # by searchsorted in the segment starts: below them, then each segment
         self._ready[0] = True  # nothing to build below the first node
+        self._complete = False  # every segment built: nothing left to check
         self._intervals = None  # what _locus_intervals gives, for the segments built, ascending
         self._table = None
         self._lock = threading.Lock()
 
     def table(self, c) -> _LocusTable:
         """The table, with every segment that a value of c (P,) falls in built (the last one also for c above or NaN)."""
-        place = self.nodes[:-1].searchsorted(c, side="right")
-        if not self._ready[place].all():
-            with self._lock:
-                missing = np.flatnonzero(~self.built & np.isin(np.arange(1, self.nodes.size), place))
-                if missing.size:
-                    self._add(missing)
+        if not self._complete:
+            place = self.nodes[:-1].searchsorted(c, side="right")
+            if not self._ready[place].all():
+                with self._lock:
+                    missing = np.flatnonzero(~self.built & np.isin(np.arange(1, self.nodes.size), place))
+                    if missing.size:
+                        self._add(missing)
         return self._table
 
     def _add(self, segments):
@@ -524,6 +526,7 @@ class _RootLocus:
             by_c = np.argsort(parts[0])
             parts = [part[by_c] for part in parts]
         self._intervals, self.built[segments], self._ready[segments + 1] = parts, True, True
+        self._complete = bool(self.built.all())
         c0, c1, cubic, partner, good, owned, prices = parts
         # representatives first (in root order), then the lower roots; padded with the first
         lower = cubic[:, 0].imag < 0
@@ -592,6 +595,8 @@ def tabulate(wheel: ModalBasis) -> None:
 def _locus_rows(wheel: ModalBasis, u, z):
     """The wheel table row equal to each point's Φ_y where its Φ_z is 0, else −1 (u, z (..., n) → (...))."""
     on_row = ((u[..., None, :] == wheel.phi_y) & (z[..., None, :] == 0)).all(axis=-1)
+    if len(wheel.phi_y) == 1:
+        return np.where(on_row[..., 0], 0, -1)
     return np.where(on_row.any(axis=-1), on_row.argmax(axis=-1), -1)
 
 
