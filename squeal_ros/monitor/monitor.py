@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..model.risk import unstable_share
+from ..model.creep import critical_creepage
 from ..model.stability import analyse_batch, tabulate
 from ..model.wheel import ModalBasis
 from ..parameters import INPUTS, ParameterError, check_consistency, contact_law, defaults, spec, validate
@@ -275,6 +276,7 @@ class Monitor:
         self._clock_s = -math.inf
         self._last_due_s = -math.inf
         self._latch = StatusLatch()
+        self._last_alpha_c = np.full((4, 1), np.nan), np.full(1, np.nan)  # (V_x, N, μ_s, γ) and α_c of the last point modelled
         self._last: AssessmentColumns | Assessment | None = None  # materialised when first read
 
     @property
@@ -488,7 +490,20 @@ class Monitor:
         predicted = index >= 0
         frequency = np.where(predicted, batch.frequency_hz[np.arange(len(index)), index], np.nan)
         risk = self._risk(point) if s.draws else predicted.astype(float)
-        return batch.alpha_c_rad, batch.growth_rate_db_s, index.astype(np.int16), frequency, risk
+        return self._alpha_c(*point[1:5]), batch.growth_rate_db_s, index.astype(np.int16), frequency, risk
+
+    def _alpha_c(self, speed, load, mu, gamma) -> np.ndarray:
+        """α_c at operating points (critical_creepage), computed where (V_x, N, μ_s, γ) differ bit for
+        bit from the point before's (the first point's: from the previous call's last) and repeated
+        elsewhere: α_c does not depend on α, and a sample mostly brings a new α alone."""
+        key = np.array([speed, load, mu, gamma])
+        last_key, last_alpha_c = self._last_alpha_c
+        new = (key.view(np.int64) != np.concatenate((last_key, key[:, :-1]), axis=1).view(np.int64)).any(axis=0)
+        fresh = new.nonzero()[0]
+        computed = critical_creepage(*key[:, fresh], self._contact) if fresh.size else last_alpha_c[:0]
+        alpha_c = np.concatenate((last_alpha_c, computed))[new.cumsum()]
+        self._last_alpha_c = key[:, -1:], alpha_c[-1:]
+        return alpha_c
 
     def _risk(self, point: list[np.ndarray]) -> np.ndarray:
         """Share of the draws with an unstable mode, per point; measured mu_s/gamma replace their draws."""
