@@ -337,7 +337,7 @@ class Monitor:
         values = np.asarray(values, dtype=float).reshape(-1)
         if not len(stamps) == len(index) == len(values):
             raise ValueError(f"{len(stamps)} stamps, {len(index)} input indices and {len(values)} values")
-        if len(index) and not (0 <= index.min() and index.max() < len(self._names)):
+        if len(index) and index.view(np.uintp).max() >= len(self._names):  # negative ones too: huge as unsigned
             raise ValueError(f"input indices must be within [0, {len(self._names) - 1}] (inputs {', '.join(self._names)})")
         before = self._last
         clock, (held_values, held_stamps, last_good, counts) = self._ingest(stamps, index, values)

@@ -19,6 +19,10 @@ class Status(IntEnum):
     STALE = 3
 
 
+# The levels as plain ints, for numpy (which converts IntEnum members slowly).
+_OK, _WARN, _ERROR = int(Status.OK), int(Status.WARN), int(Status.ERROR)
+
+
 @dataclass(frozen=True)
 class Thresholds:
     """Risk thresholds: a level is entered at or above ``*_on`` and left below ``*_off``."""
@@ -34,8 +38,7 @@ class Thresholds:
         warn_at = self.warn_off if current in (Status.WARN, Status.ERROR) else self.warn_on
         if np.ndim(risk) == 0:
             return Status.ERROR if risk >= error_at else Status.WARN if risk >= warn_at else Status.OK
-        # the values, not the members: numpy converts IntEnum members slowly
-        return np.where(risk >= error_at, Status.ERROR.value, np.where(risk >= warn_at, Status.WARN.value, Status.OK.value))
+        return np.where(risk >= error_at, _ERROR, np.where(risk >= warn_at, _WARN, _OK))
 
 
 class StatusLatch:
@@ -70,7 +73,7 @@ class StatusLatch:
         def leaving(current: Status) -> tuple[np.ndarray, np.ndarray]:
             if current not in exits:
                 level = np.where(driven, thresholds.level(current, risks), imposed)
-                exits[current] = level, level != current.value
+                exits[current] = level, level != int(current)
             return exits[current]
 
         statuses = np.empty(count, dtype=np.int8)
@@ -88,10 +91,10 @@ class StatusLatch:
                         j += int(leaves.argmax())
                         break
                 j, window = part.stop, 2 * window
-            statuses[k:j] = status.value
+            statuses[k:j] = int(status)
             if j < count:
                 status, since = Status(int(level[j])), float(stamps[j])
-                statuses[j] = status.value
+                statuses[j] = int(status)
             k = j + 1
         self.status, self.since_s = status, since
         return statuses
