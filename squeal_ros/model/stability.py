@@ -399,12 +399,12 @@ class _LocusTable:
     In each interval R representative roots (the upper one of each conjugate pair, and
     the real ones) are cubics in t = (c − left) · scale with coefficients ``coefficients``
     (4, 2, R, K: by power of t, real and imaginary part), each standing for two roots (a
-    conjugate pair) or, where ``single`` (R, K), one (real) or none (padding); the 2n roots are ``expand`` (2n, K) of
-    [representatives, their conjugates]. ``members`` (2n, K) are the representatives
-    of the two roots of mode 0, of mode 1, … at the interval's midpoint (the owners
-    there), ``pair_modes`` (2n, 1) the modes of those (0, 0, 1, 1, …), ``prices`` (n, K)
-    their dual prices (:func:`_owner_prices`). ``scale`` (K,)
-    is 1/(right − left), NaN for intervals left to dense eig.
+    conjugate pair) or, where ``single`` (R, K), for one (real) or none (padding); the 2n
+    roots are ``expand`` (2n, K) of [representatives, their conjugates]. ``members``
+    (2n, K) are the representatives of the two roots of mode 0, of mode 1, … at the
+    interval's midpoint (the owners there), ``pair_modes`` (2n, 1) the modes of those
+    (0, 0, 1, 1, …), ``prices`` (n, K) their dual prices (:func:`_owner_prices`).
+    ``scale`` (K,) is 1/(right − left), NaN for intervals left to dense eig.
     ``modes`` holds 2ΞΩ, Ω², Φ_y² (each (n, 1, 1)) and ``sums`` Σ 2ξω and Σ Φ_y²
     (trace C = Σ 2ξω + c Σ Φ_y²) of the n modes with Φ_y ≠ 0, ``coupled`` (all modes,)
     which those are, and ``alone`` the growth and ω_d of every mode on its own.

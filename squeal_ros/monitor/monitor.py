@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from ..model.risk import unstable_share
 from ..model.creep import critical_creepage
+from ..model.risk import unstable_share
 from ..model.stability import analyse_batch, tabulate
 from ..model.wheel import ModalBasis
 from ..parameters import INPUTS, ParameterError, check_consistency, contact_law, defaults, spec, validate
@@ -233,8 +233,7 @@ class AssessmentColumns:
 class _Settings:
     """What the monitor derives from its parameters (replaced whole on reconfiguration)."""
 
-    ranges: dict[str, tuple[float, float]]
-    limits: tuple[np.ndarray, np.ndarray]  # the ranges of the inputs in use: low and high
+    limits: tuple[np.ndarray, np.ndarray]  # the valid range of each input in use: low, high (finite)
     fallback: np.ndarray  # the parameter values of the inputs not in use (Monitor._unused)
     stale_timeout_s: float
     stationary_limit_m_s: float
@@ -537,7 +536,6 @@ class Monitor:
             raise ParameterError(f"operating.lateral_offset_m must be within the wheel's offsets [{table_low}, {table_high}] m")
         rate = values["monitor.max_rate_hz"]
         return _Settings(
-            ranges=ranges,
             limits=tuple(np.array([ranges[name][side] for name in self._names]) for side in (0, 1)),
             fallback=np.array([values[_FALLBACK[name]] for name in self._unused], dtype=float),
             stale_timeout_s=values["monitor.stale_timeout_s"],
