@@ -398,13 +398,13 @@ class _LocusTable:
 
     In each interval R representative roots (the upper one of each conjugate pair, and
     the real ones) are cubics in t = (c − left) · scale with coefficients ``coefficients``
-    (4, 2, R, K: by power of t, real and imaginary part), each standing for ``multiplicity``
-    (R, K) roots (2, 1, or 0 for padding); the 2n roots are ``expand`` (2n, K) of
-    [representatives, their conjugates]. ``members`` (2n, K) are the representatives
-    of the two roots of mode 0, of mode 1, … at the interval's midpoint (the owners
-    there), ``pair_modes`` (2n, 1) the modes of those (0, 0, 1, 1, …), ``prices`` (n, K)
-    their dual prices (:func:`_owner_prices`). ``scale`` (K,)
-    is 1/(right − left), NaN for intervals left to dense eig.
+    (4, 2, R, K: by power of t, real and imaginary part), each standing for two roots (a
+    conjugate pair) or, where ``single`` (R, K), for one (real) or none (padding); the 2n
+    roots are ``expand`` (2n, K) of [representatives, their conjugates]. ``members``
+    (2n, K) are the representatives of the two roots of mode 0, of mode 1, … at the
+    interval's midpoint (the owners there), ``pair_modes`` (2n, 1) the modes of those
+    (0, 0, 1, 1, …), ``prices`` (n, K) their dual prices (:func:`_owner_prices`).
+    ``scale`` (K,) is 1/(right − left), NaN for intervals left to dense eig.
     ``modes`` holds 2ΞΩ, Ω², Φ_y² (each (n, 1, 1)) and ``sums`` Σ 2ξω and Σ Φ_y²
     (trace C = Σ 2ξω + c Σ Φ_y²) of the n modes with Φ_y ≠ 0, ``coupled`` (all modes,)
     which those are, and ``alone`` the growth and ω_d of every mode on its own.
@@ -413,7 +413,7 @@ class _LocusTable:
     left: np.ndarray
     scale: np.ndarray
     coefficients: np.ndarray
-    multiplicity: np.ndarray
+    single: np.ndarray
     expand: np.ndarray
     members: np.ndarray
     pair_modes: np.ndarray
@@ -502,18 +502,20 @@ class _RootLocus:
         self.built = np.zeros(self.nodes.size - 1, dtype=bool)
         self._ready = np.zeros(self.nodes.size, dtype=bool)  # by searchsorted in the segment starts: below them, then each segment
         self._ready[0] = True  # nothing to build below the first node
+        self._complete = False  # every segment built: nothing left to check
         self._intervals = None  # what _locus_intervals gives, for the segments built, ascending
         self._table = None
         self._lock = threading.Lock()
 
     def table(self, c) -> _LocusTable:
         """The table, with every segment that a value of c (P,) falls in built (the last one also for c above or NaN)."""
-        place = self.nodes[:-1].searchsorted(c, side="right")
-        if not self._ready[place].all():
-            with self._lock:
-                missing = np.flatnonzero(~self.built & np.isin(np.arange(1, self.nodes.size), place))
-                if missing.size:
-                    self._add(missing)
+        if not self._complete:
+            place = self.nodes[:-1].searchsorted(c, side="right")
+            if not self._ready[place].all():
+                with self._lock:
+                    missing = np.flatnonzero(~self.built & np.isin(np.arange(1, self.nodes.size), place))
+                    if missing.size:
+                        self._add(missing)
         return self._table
 
     def _add(self, segments):
@@ -524,6 +526,7 @@ class _RootLocus:
             by_c = np.argsort(parts[0])
             parts = [part[by_c] for part in parts]
         self._intervals, self.built[segments], self._ready[segments + 1] = parts, True, True
+        self._complete = bool(self.built.all())
         c0, c1, cubic, partner, good, owned, prices = parts
         # representatives first (in root order), then the lower roots; padded with the first
         lower = cubic[:, 0].imag < 0
@@ -535,12 +538,12 @@ class _RootLocus:
         representatives = np.where(padded, order[:, :1], order[:, :size])
         expand = np.where(lower, size + np.take_along_axis(position, partner, 1), position)
         cubic = np.take_along_axis(cubic, representatives[:, None, :], 2)  # (K, 4, R)
-        multiplicity = np.where(padded, 0.0, np.where(cubic[:, 0].imag == 0, 1.0, 2.0))
+        single = padded | (cubic[:, 0].imag == 0)
         self._table = _LocusTable(
             left=c0,
             scale=np.where(good, 1.0 / (c1 - c0), np.nan),
             coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(2, 0, 3, 1)),
-            multiplicity=np.ascontiguousarray(multiplicity.T),
+            single=np.ascontiguousarray(single.T),
             expand=np.ascontiguousarray(expand.T),
             members=np.ascontiguousarray((np.take_along_axis(expand, owned, 1) % size).T),
             pair_modes=np.repeat(np.arange(self.d.size), 2)[:, None],
@@ -592,6 +595,8 @@ def tabulate(wheel: ModalBasis) -> None:
 def _locus_rows(wheel: ModalBasis, u, z):
     """The wheel table row equal to each point's Φ_y where its Φ_z is 0, else −1 (u, z (..., n) → (...))."""
     on_row = ((u[..., None, :] == wheel.phi_y) & (z[..., None, :] == 0)).all(axis=-1)
+    if len(wheel.phi_y) == 1:
+        return np.where(on_row[..., 0], 0, -1)
     return np.where(on_row.any(axis=-1), on_row.argmax(axis=-1), -1)
 
 
@@ -644,7 +649,7 @@ def _owner_prices(share, owners):
 
 
 def _optimal_owners(energy, members, pair_modes, prices):
-    """Whether the owners ``members`` maximise the total log-participation, and whether the shares are finite (P,).
+    """Whether the owners ``members`` maximise the total log-participation (P,), where the shares are finite (R, P).
 
     ``energy`` (n modes, R, P) the representatives' participation before normalising
     per root; ``members`` (2n, P) the representatives of mode 0's two roots, mode 1's,
@@ -655,9 +660,8 @@ def _optimal_owners(energy, members, pair_modes, prices):
     n, size, points = energy.shape
     priced = energy * prices[:, None, :]
     best = priced.max(axis=0)  # NaN where any is
-    finite = ((best > 0.0) & (best < np.inf)).all(axis=0)
     own = priced.reshape(-1)[members + pair_modes * (size * points)]  # (2n, P)
-    return (own >= best.reshape(-1)[members]).all(axis=0) & finite, finite
+    return (own >= best.reshape(-1)[members]).all(axis=0), (best > 0.0) & (best < np.inf)
 
 
 def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
@@ -694,10 +698,9 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
         owned_x = x.reshape(-1)[flat]
         trace = table.sums[0] + c * table.sums[1]  # Σ Re(roots), over all 2n whatever the padding
         converged &= np.abs(_fold_sum(owned_x) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
-        converged &= ((y > 0) | (table.multiplicity.take(k, axis=1) < 2)).all(axis=0)
         energy = weights * (table.modes[1] + (x * x + y * y))  # participation, not normalised
         optimal, finite = _optimal_owners(energy, flat, table.pair_modes, table.prices.take(k, axis=1))
-        converged &= finite
+        converged &= (((y > 0) | table.single.take(k, axis=1)) & finite).all(axis=0)  # pairs off the real axis, finite shares
     pairs_x, pairs_y = owned_x.reshape(n, 2, points), np.abs(y.reshape(-1)[flat]).reshape(n, 2, points)
     growth = np.maximum(pairs_x[:, 0], pairs_x[:, 1]).T  # the larger of each mode's two roots
     omega_d = np.maximum(pairs_y[:, 0], pairs_y[:, 1]).T

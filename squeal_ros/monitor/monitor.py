@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..model.creep import critical_creepage
 from ..model.risk import unstable_share
 from ..model.stability import analyse_batch, tabulate
 from ..model.wheel import ModalBasis
@@ -232,8 +233,7 @@ class AssessmentColumns:
 class _Settings:
     """What the monitor derives from its parameters (replaced whole on reconfiguration)."""
 
-    ranges: dict[str, tuple[float, float]]
-    limits: tuple[np.ndarray, np.ndarray]  # the ranges of the inputs in use: low and high
+    limits: tuple[np.ndarray, np.ndarray]  # the valid range of each input in use: low, high (finite)
     fallback: np.ndarray  # the parameter values of the inputs not in use (Monitor._unused)
     stale_timeout_s: float
     stationary_limit_m_s: float
@@ -275,6 +275,7 @@ class Monitor:
         self._clock_s = -math.inf
         self._last_due_s = -math.inf
         self._latch = StatusLatch()
+        self._last_alpha_c = np.full((4, 1), np.nan), np.full(1, np.nan)  # (V_x, N, μ_s, γ) and α_c of the last point modelled
         self._last: AssessmentColumns | Assessment | None = None  # materialised when first read
 
     @property
@@ -335,7 +336,7 @@ class Monitor:
         values = np.asarray(values, dtype=float).reshape(-1)
         if not len(stamps) == len(index) == len(values):
             raise ValueError(f"{len(stamps)} stamps, {len(index)} input indices and {len(values)} values")
-        if len(index) and not (0 <= index.min() and index.max() < len(self._names)):
+        if len(index) and index.view(np.uintp).max() >= len(self._names):  # negative ones too: huge as unsigned
             raise ValueError(f"input indices must be within [0, {len(self._names) - 1}] (inputs {', '.join(self._names)})")
         before = self._last
         clock, (held_values, held_stamps, last_good, counts) = self._ingest(stamps, index, values)
@@ -488,7 +489,20 @@ class Monitor:
         predicted = index >= 0
         frequency = np.where(predicted, batch.frequency_hz[np.arange(len(index)), index], np.nan)
         risk = self._risk(point) if s.draws else predicted.astype(float)
-        return batch.alpha_c_rad, batch.growth_rate_db_s, index.astype(np.int16), frequency, risk
+        return self._alpha_c(*point[1:5]), batch.growth_rate_db_s, index.astype(np.int16), frequency, risk
+
+    def _alpha_c(self, speed, load, mu, gamma) -> np.ndarray:
+        """α_c at operating points (critical_creepage), computed where (V_x, N, μ_s, γ) differ bit for
+        bit from the point before's (the first point's: from the previous call's last) and repeated
+        elsewhere: α_c does not depend on α, and a sample mostly brings a new α alone."""
+        key = np.array([speed, load, mu, gamma])
+        last_key, last_alpha_c = self._last_alpha_c
+        new = (key.view(np.int64) != np.concatenate((last_key, key[:, :-1]), axis=1).view(np.int64)).any(axis=0)
+        fresh = new.nonzero()[0]
+        computed = critical_creepage(*key[:, fresh], self._contact) if fresh.size else last_alpha_c[:0]
+        alpha_c = np.concatenate((last_alpha_c, computed))[new.cumsum()]
+        self._last_alpha_c = key[:, -1:], alpha_c[-1:]
+        return alpha_c
 
     def _risk(self, point: list[np.ndarray]) -> np.ndarray:
         """Share of the draws with an unstable mode, per point; measured mu_s/gamma replace their draws."""
@@ -522,7 +536,6 @@ class Monitor:
             raise ParameterError(f"operating.lateral_offset_m must be within the wheel's offsets [{table_low}, {table_high}] m")
         rate = values["monitor.max_rate_hz"]
         return _Settings(
-            ranges=ranges,
             limits=tuple(np.array([ranges[name][side] for name in self._names]) for side in (0, 1)),
             fallback=np.array([values[_FALLBACK[name]] for name in self._unused], dtype=float),
             stale_timeout_s=values["monitor.stale_timeout_s"],
