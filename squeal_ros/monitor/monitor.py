@@ -434,10 +434,9 @@ class Monitor:
             friction = _friction(inputs) > 0
         condition = np.where(stale, STALE_INPUTS, np.where(slow, STATIONARY, np.where(friction, MODEL, OUTSIDE))).astype(np.int8)
         rows = (condition == MODEL).nonzero()[0] if not probe else np.zeros(0, dtype=np.intp)
-        if len(rows) == count:  # all modelled (mostly): slices, no copies
-            parts = [slice(start, start + _POINTS_PER_CALL) for start in range(0, count, _POINTS_PER_CALL)]
-        else:
-            parts = [rows[start:start + _POINTS_PER_CALL] for start in range(0, len(rows), _POINTS_PER_CALL)]
+        # copies for the model, not views into the held columns: with views, numpy 1.26 on AVX-512 gave
+        # results differing in the last bit with the memory layout (update and process disagreed)
+        parts = [rows[start:start + _POINTS_PER_CALL] for start in range(0, len(rows), _POINTS_PER_CALL)]
         results = [self._model([inputs[name][part] for name in _MODEL_INPUTS]) for part in parts]
         if len(rows) == count and len(parts) == 1:  # in one call (live, mostly): the model's columns as they are
             alpha_c, growth, predicted, frequency, risk = results[0]
