@@ -197,3 +197,63 @@ def test_special_wheels_agree_with_dense(name):
     phi_y, phi_z = amplitudes(basis, c.size)
     for result, expected in zip(batch_eigenvalues(basis, lin, phi_y, phi_z), coupled_eigenvalues(basis, lin, phi_y, phi_z)):
         assert np.allclose(result, expected, rtol=1e-7, atol=1e-9 * basis.omega.max())
+
+
+
+def test_root_locus_read_while_another_thread_builds_waits_for_the_whole_table(wheel, lin, monkeypatch):
+    """A thread asking for a segment while another is building it gets the finished table
+    (it used to see the segment flagged as built before its table was stored: None)."""
+    import threading
+
+    u, d, w2 = wheel.phi_y[0], wheel.modal_damping, wheel.omega**2
+    c = np.asarray(lin.c_yy, dtype=float)[:1]
+    expected = stability._locus_eigenvalues(stability._RootLocus(d, w2, u), c, 30)
+    shared = stability._RootLocus(d, w2, u)
+    building, fold_sum = threading.Event(), stability._fold_sum
+
+    def slow_fold_sum(x):  # the table's last step (Σ over the modes' 1-D arrays), slowed down in the builder
+        if threading.current_thread() is builder and np.ndim(x) == 1:
+            building.set()
+            threading.Event().wait(0.05)
+        return fold_sum(x)
+
+    results = {}
+    builder = threading.Thread(target=lambda: results.setdefault("builder", stability._locus_eigenvalues(shared, c, 30)))
+    monkeypatch.setattr(stability, "_fold_sum", slow_fold_sum)
+    builder.start()
+    assert building.wait(10)
+    results["reader"] = stability._locus_eigenvalues(shared, c, 30)
+    builder.join()
+    monkeypatch.setattr(stability, "_fold_sum", fold_sum)
+    for got in results.values():
+        assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(got, expected))
+
+
+def test_root_locus_shared_by_threads_gives_each_the_single_thread_result(wheel, lin):
+    """Threads starting together on an empty locus (as Dask's threaded workers do) each get
+    the roots a locus of their own gives, bit for bit, and no half-built table."""
+    import threading
+
+    u, d, w2 = wheel.phi_y[0], wheel.modal_damping, wheel.omega**2
+    c = np.asarray(lin.c_yy, dtype=float)[:12]
+    groups = [c[k::3] for k in range(3)]  # different points, some segments shared
+    expected = [stability._locus_eigenvalues(stability._RootLocus(d, w2, u), g, 30) for g in groups]
+    for _trial in range(3):
+        shared = stability._RootLocus(d, w2, u)
+        barrier, results, errors = threading.Barrier(len(groups)), [None] * len(groups), []
+
+        def solve(k):
+            barrier.wait()
+            try:
+                results[k] = stability._locus_eigenvalues(shared, groups[k], 30)
+            except Exception as error:  # noqa: BLE001 - reported below
+                errors.append(error)
+
+        threads = [threading.Thread(target=solve, args=(k,)) for k in range(len(groups))]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        assert not errors
+        for got, want in zip(results, expected):
+            assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(got, want))

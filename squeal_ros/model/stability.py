@@ -393,35 +393,69 @@ def _miss(guess, exact):
 
 
 @dataclass(frozen=True)
-class _LocusTable:
-    """The 2n roots of P against c, by intervals starting at ``left`` (K,), ascending.
+class _Intervals:
+    """Intervals of a root locus, ascending in c; field k describes interval k.
 
-    In each interval R representative roots (the upper one of each conjugate pair, and
-    the real ones) are cubics in t = (c − left) · scale with coefficients ``coefficients``
-    (4, 2, R, K: by power of t, real and imaginary part), each standing for two roots (a
-    conjugate pair) or, where ``single`` (R, K), for one (real) or none (padding); the 2n
-    roots are ``expand`` (2n, K) of [representatives, their conjugates]. ``members``
-    (2n, K) are the representatives of the two roots of mode 0, of mode 1, … at the
-    interval's midpoint (the owners there), ``pair_modes`` (2n, 1) the modes of those
-    (0, 0, 1, 1, …), ``prices`` (n, K) their dual prices (:func:`_owner_prices`).
-    ``scale`` (K,) is 1/(right − left), NaN for intervals left to dense eig.
-    ``modes`` holds 2ΞΩ, Ω², Φ_y² (each (n, 1, 1)) and ``sums`` Σ 2ξω and Σ Φ_y²
-    (trace C = Σ 2ξω + c Σ Φ_y²) of the n modes with Φ_y ≠ 0, ``coupled`` (all modes,)
-    which those are, and ``alone`` the growth and ω_d of every mode on its own.
+    Along an interval the 2n roots are cubics in t = (c − left)/(right − left) (Hermite
+    interpolants of the roots and slopes at both ends), in the order of the roots at
+    the left end.
     """
 
-    left: np.ndarray
-    scale: np.ndarray
-    coefficients: np.ndarray
-    single: np.ndarray
-    expand: np.ndarray
-    members: np.ndarray
-    pair_modes: np.ndarray
-    prices: np.ndarray
-    modes: tuple
-    sums: tuple
-    coupled: np.ndarray
-    alone: tuple
+    left: np.ndarray  # (K,) c at the left end, N s/m
+    right: np.ndarray  # (K,)
+    cubic: np.ndarray  # (K, 4, 2n) complex coefficients of t⁰ … t³ of each root
+    partner: np.ndarray  # (K, 2n) index of the conjugate of each root at the left end
+    interpolated: np.ndarray  # (K,) False: the interpolant missed, points there go to dense eig
+    members: np.ndarray  # (K, 2n) roots owned at the midpoint: mode 0's two, mode 1's two, …
+    prices: np.ndarray  # (K, n) dual prices of those owners (:func:`_owner_prices`)
+
+    def merged(self, other: "_Intervals") -> "_Intervals":
+        """Both sets of intervals together, ascending."""
+        parts = {name: np.concatenate([getattr(self, name), getattr(other, name)]) for name in self.__dataclass_fields__}
+        by_c = np.argsort(parts["left"])
+        return _Intervals(**{name: part[by_c] for name, part in parts.items()})
+
+
+@dataclass(frozen=True)
+class _LocusTable:
+    """The intervals of a locus arranged for :func:`_locus_eigenvalues` (points on the last axis).
+
+    Of each conjugate pair only the upper root is interpolated, so an interval has R
+    representatives (the upper roots and the real ones, padded to the same R for all).
+    """
+
+    left: np.ndarray  # (K,) left ends, ascending
+    scale: np.ndarray  # (K,) 1/(right − left); NaN where the interval goes to dense eig
+    coefficients: np.ndarray  # (4, 2, R, K) real and imaginary coefficients of t⁰ … t³
+    single: np.ndarray  # (R, K) the representative is one root (real) or padding, not a pair
+    expand: np.ndarray  # (2n, K) the 2n roots as indices into [representatives, their conjugates]
+    members: np.ndarray  # (2n, K) representatives of mode 0's two roots, mode 1's, … at the midpoint
+    pair_modes: np.ndarray  # (2n, 1) the mode of each member: 0, 0, 1, 1, …
+    prices: np.ndarray  # (n, K) dual prices of those owners
+    modes: tuple  # 2ΞΩ, Ω², Φ_y² of the coupled modes, each (n, 1, 1)
+    sums: tuple  # Σ 2ξω and Σ Φ_y²: trace C = Σ 2ξω + c Σ Φ_y²
+    coupled: np.ndarray  # (all modes,) which modes have Φ_y ≠ 0
+    alone: tuple  # growth and ω_d of every mode on its own (1/s, rad/s)
+
+    @classmethod
+    def of(cls, intervals: _Intervals, locus: "_RootLocus") -> "_LocusTable":
+        n = locus.d.size
+        representatives, expand, single, size = _representatives(intervals, n)
+        cubic = np.take_along_axis(intervals.cubic, representatives[:, None, :], 2)  # (K, 4, R)
+        return cls(
+            left=intervals.left,
+            scale=np.where(intervals.interpolated, 1.0 / (intervals.right - intervals.left), np.nan),
+            coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(2, 0, 3, 1)),
+            single=np.ascontiguousarray((single | (cubic[:, 0].imag == 0)).T),
+            expand=np.ascontiguousarray(expand.T),
+            members=np.ascontiguousarray((np.take_along_axis(expand, intervals.members, 1) % size).T),
+            pair_modes=np.repeat(np.arange(n), 2)[:, None],
+            prices=np.ascontiguousarray(intervals.prices.T),
+            modes=tuple(v[:, None, None] for v in (locus.d, locus.w2, locus.u**2)),
+            sums=(_fold_sum(locus.d), _fold_sum(locus.u**2)),
+            coupled=locus.coupled,
+            alone=locus.alone,
+        )
 
     def start(self, c):
         """Interpolated representatives at c (P,): real and imaginary parts (R, P) each,
@@ -434,54 +468,108 @@ class _LocusTable:
         return s[0], s[1], k, usable
 
 
-def _locus_intervals(d, w2, u, c0, c1):
+def _representatives(intervals: _Intervals, n):
+    """Per interval (K): the representatives (K, R) — upper and real roots first in root
+    order, padded with the first —, the 2n roots as indices into [representatives,
+    conjugates] (K, 2n), which representatives are padding (K, R), and R."""
+    lower = intervals.cubic[:, 0].imag < 0
+    count = 2 * n - lower.sum(axis=1)
+    size = int(count[intervals.interpolated].max(initial=n))
+    order = np.argsort(lower, axis=1, kind="stable")
+    position = np.argsort(order, axis=1)
+    padding = np.arange(size) >= count[:, None]
+    representatives = np.where(padding, order[:, :1], order[:, :size])
+    expand = np.where(lower, size + np.take_along_axis(position, intervals.partner, 1), position)
+    return representatives, expand, padding, size
+
+
+def _hermite(c0, s0, ds0, c1, s1, ds1):
+    """Cubics (4, M, 2n) in t through the roots s0, s1 (M, 2n) with slopes ds/dc at c0, c1 (M,).
+
+    The roots at c1 are first matched to those at c0 (:func:`_continuation`); a real
+    root at c0 stays real and a lower one is its partner's conjugate, exactly. Returns
+    the cubics, each root's partner at c0 and whether the matching was unambiguous (M,).
+    """
+    h = (c1 - c0)[:, None]
+    order, continued = _continuation(s0, h * ds0, s1, h * ds1)
+    s1, g1, g0 = np.take_along_axis(s1, order, 1), h * np.take_along_axis(ds1, order, 1), h * ds0
+    cubic = np.stack([s0, g0, 3.0 * (s1 - s0) - 2.0 * g0 - g1, 2.0 * (s0 - s1) + g0 + g1])
+    partner = np.argmax(s0[:, :, None] == s0.conj()[:, None, :], axis=2)
+    cubic = np.where(s0.imag < 0, np.take_along_axis(cubic, partner[None], 2).conj(), cubic)
+    return np.where(s0.imag == 0, cubic.real, cubic), partner, continued
+
+
+@dataclass
+class _Nodes:
+    """Ends of intervals still to be checked: c (M,), the roots there and their slopes (M, 2n)."""
+
+    c: np.ndarray
+    roots: np.ndarray
+    slopes: np.ndarray
+
+    @classmethod
+    def at(cls, d, w2, u, c, roots=None):
+        roots = _locus_roots(d, w2, u, c) if roots is None else roots
+        return cls(c, roots, _locus_slopes(d, w2, u, c, roots))
+
+    def pick(self, mask):
+        return _Nodes(self.c[mask], self.roots[mask], self.slopes[mask])
+
+    def then(self, other):
+        return _Nodes(*(np.concatenate([a, b]) for a, b in zip((self.c, self.roots, self.slopes), (other.c, other.roots, other.slopes))))
+
+
+def _locus_intervals(d, w2, u, c0, c1) -> _Intervals:
     """The intervals of the locus between the nodes c0 and c1 (M,), each on its own.
 
-    Cubic Hermite interpolants between the roots at the nodes (dense eig), each interval
-    halved until its midpoint is within _LOCUS_TOL of the roots there (Newton from the
-    interpolant, or dense eig where that fails); where that fails down to
-    _LOCUS_MIN_WIDTH (two real roots merging into a pair: ds/dc infinite) the interval is
-    left to dense eig. Returns, per interval, ascending: left and right ends, the cubics of
-    the 2n roots (K, 4, 2n) in the order of the roots at the left end, the partner
-    (conjugate) of each root there, whether the interval is interpolated (not left to eig),
-    the roots owned by mode 0, 1, … at its midpoint (K, 2n) and their prices (K, n).
+    Each interval is halved until the cubic's midpoint is within _LOCUS_TOL of the
+    roots there (Newton from it, or dense eig); an interval still missing at
+    _LOCUS_MIN_WIDTH (two real roots merging into a pair: ds/dc infinite) is left to
+    dense eig. The owners of the roots are those at each interval's midpoint.
     """
-    s0, s1 = _locus_roots(d, w2, u, c0), _locus_roots(d, w2, u, c1)
-    left, right = (c0, s0, _locus_slopes(d, w2, u, c0, s0)), (c1, s1, _locus_slopes(d, w2, u, c1, s1))
+    left, right = _Nodes.at(d, w2, u, c0), _Nodes.at(d, w2, u, c1)
     kept = []
-    while left[0].size:
-        (c0, s0, ds0), (c1, s1, ds1) = left, right
-        h = (c1 - c0)[:, None]
-        order, continued = _continuation(s0, h * ds0, s1, h * ds1)
-        s1, g1, g0 = np.take_along_axis(s1, order, 1), h * np.take_along_axis(ds1, order, 1), h * ds0
-        cubic = np.stack([s0, g0, 3.0 * (s1 - s0) - 2.0 * g0 - g1, 2.0 * (s0 - s1) + g0 + g1])  # (4, M, 2n)
-        # exact symmetry: a real root at the left end stays real, a lower root is its partner's conjugate
-        partner = np.argmax(s0[:, :, None] == s0.conj()[:, None, :], axis=2)
-        cubic = np.where(s0.imag < 0, np.take_along_axis(cubic, partner[None], 2).conj(), cubic)
-        cubic = np.where(s0.imag == 0, cubic.real, cubic)
-        middle = 0.5 * (c0 + c1)
+    while left.c.size:
+        cubic, partner, continued = _hermite(left.c, left.roots, left.slopes, right.c, right.roots, right.slopes)
+        middle = 0.5 * (left.c + right.c)
         guess = cubic[0] + cubic[1] / 2 + cubic[2] / 4 + cubic[3] / 8
-        sm, polished = _locus_polish(d, w2, u, middle, guess)  # the roots there; by eig where Newton fails
-        sm[~polished] = _locus_roots(d, w2, u, middle[~polished])
-        dsm = _locus_slopes(d, w2, u, middle, sm)
+        exact, polished = _locus_polish(d, w2, u, middle, guess)
+        exact[~polished] = _locus_roots(d, w2, u, middle[~polished])
         with np.errstate(invalid="ignore"):
-            good = continued & np.all(np.isfinite(cubic), axis=(0, 2)) & (_miss(guess, sm) <= _LOCUS_TOL)
-        narrow = ~good & (c1 - c0 <= _LOCUS_MIN_WIDTH * np.maximum(np.abs(c0), np.abs(c1)))
+            good = continued & np.all(np.isfinite(cubic), axis=(0, 2)) & (_miss(guess, exact) <= _LOCUS_TOL)
+        narrow = right.c - left.c <= _LOCUS_MIN_WIDTH * np.maximum(np.abs(left.c), np.abs(right.c))
         keep = good | narrow
-        kept.append((c0[keep], c1[keep], cubic[:, keep].swapaxes(0, 1), partner[keep], good[keep], guess[keep]))
+        members, prices = _midpoint_owners(d, w2, u, guess[keep], good[keep])
+        kept.append(_Intervals(left.c[keep], right.c[keep], cubic[:, keep].swapaxes(0, 1), partner[keep], good[keep], members, prices))
         split = ~keep
-        node = (middle[split], sm[split], dsm[split])
-        left = tuple(np.concatenate([a[split], b]) for a, b in zip(left, node))
-        right = tuple(np.concatenate([b, a[split]]) for a, b in zip(right, node))
-    c0, c1, cubic, partner, good, guess = (np.concatenate(parts) for parts in zip(*kept))
-    by_c = np.argsort(c0)
-    c0, c1, cubic, partner, good, guess = c0[by_c], c1[by_c], cubic[by_c], partner[by_c], good[by_c], guess[by_c]
-    # owners at the midpoints, which _optimal_owners checks point by point
+        half = _Nodes.at(d, w2, u, middle[split], exact[split])
+        left, right = left.pick(split).then(half), half.then(right.pick(split))
+    intervals = kept[0]
+    for more in kept[1:]:
+        intervals = intervals.merged(more)
+    return intervals
+
+
+def _midpoint_owners(d, w2, u, roots, interpolated):
+    """Owners of the roots (M, 2n) at the midpoints of M intervals, as :func:`_Intervals`'s
+    ``members`` and ``prices``, which :func:`_optimal_owners` checks point by point."""
     with np.errstate(all="ignore"):
-        energy = u**2 * (w2 + np.abs(guess[..., None]) ** 2) / np.abs((guess[..., None] + d) * guess[..., None] + w2) ** 2
-    share = np.where(good[:, None, None], energy / energy.sum(axis=-1, keepdims=True), 1.0)
+        energy = u**2 * (w2 + np.abs(roots[..., None]) ** 2) / np.abs((roots[..., None] + d) * roots[..., None] + w2) ** 2
+    share = np.where(interpolated[:, None, None], energy / energy.sum(axis=-1, keepdims=True), 1.0)
     owners = _assign_owners(share)
-    return c0, c1, cubic, partner, good, np.argsort(owners, axis=1, kind="stable"), _owner_prices(share, owners)
+    return np.argsort(owners, axis=1, kind="stable"), _owner_prices(share, owners)
+
+
+@dataclass(frozen=True)
+class _Built:
+    """What a locus has built, published as one object so that readers never see a table
+    without the flags that say what it holds, or the reverse."""
+
+    intervals: _Intervals | None
+    table: _LocusTable | None
+    segments: np.ndarray  # (segments,) built
+    ready: np.ndarray  # (nodes,) by searchsorted in the segment starts: below them, then each segment built
+    complete: bool = False  # every segment built: nothing left to check
 
 
 class _RootLocus:
@@ -492,6 +580,7 @@ class _RootLocus:
     (:func:`_locus_intervals`), the first time a point falls in it, so a segment's table,
     and a point's result, do not depend on which others were needed before. Modes without
     lateral amplitude keep their own roots, −d_i/2 ± j (ω_i² − d_i²/4)^½, and are left out.
+    Safe to share between threads: builds hold a lock, and what is built is replaced whole.
     """
 
     def __init__(self, d, w2, u):
@@ -499,60 +588,38 @@ class _RootLocus:
         self.d, self.w2, self.u = d[self.coupled], w2[self.coupled], u[self.coupled]
         magnitudes = 10.0 ** (np.arange(_LOCUS_DECADES * _LOCUS_PER_DECADE + 1) / _LOCUS_PER_DECADE)
         self.nodes = np.concatenate([-magnitudes[::-1], [0.0], magnitudes])
-        self.built = np.zeros(self.nodes.size - 1, dtype=bool)
-        self._ready = np.zeros(self.nodes.size, dtype=bool)  # by searchsorted in the segment starts: below them, then each segment
-        self._ready[0] = True  # nothing to build below the first node
-        self._complete = False  # every segment built: nothing left to check
-        self._intervals = None  # what _locus_intervals gives, for the segments built, ascending
-        self._table = None
+        ready = np.zeros(self.nodes.size, dtype=bool)
+        ready[0] = True  # nothing to build below the first node
+        self._built = _Built(None, None, np.zeros(self.nodes.size - 1, dtype=bool), ready)
         self._lock = threading.Lock()
+
+    @property
+    def built(self) -> np.ndarray:
+        """(segments,) which segments are built."""
+        return self._built.segments
 
     def table(self, c) -> _LocusTable:
         """The table, with every segment that a value of c (P,) falls in built (the last one also for c above or NaN)."""
-        if not self._complete:
-            place = self.nodes[:-1].searchsorted(c, side="right")
-            if not self._ready[place].all():
-                with self._lock:
-                    missing = np.flatnonzero(~self.built & np.isin(np.arange(1, self.nodes.size), place))
-                    if missing.size:
-                        self._add(missing)
-        return self._table
+        built = self._built  # read once: the table and its flags belong together
+        if built.complete:
+            return built.table
+        place = self.nodes[:-1].searchsorted(c, side="right")
+        if not built.ready[place].all():
+            with self._lock:
+                built = self._built
+                missing = np.flatnonzero(~built.segments & np.isin(np.arange(1, self.nodes.size), place))
+                if missing.size:
+                    built = self._built = self._add(built, missing)
+        return built.table
 
-    def _add(self, segments):
-        """Build the segments (indices) and the table of all those built."""
-        parts = _locus_intervals(self.d, self.w2, self.u, self.nodes[segments], self.nodes[segments + 1])
-        if self._intervals is not None:
-            parts = [np.concatenate([old, new]) for old, new in zip(self._intervals, parts)]
-            by_c = np.argsort(parts[0])
-            parts = [part[by_c] for part in parts]
-        self._intervals, self.built[segments], self._ready[segments + 1] = parts, True, True
-        self._complete = bool(self.built.all())
-        c0, c1, cubic, partner, good, owned, prices = parts
-        # representatives first (in root order), then the lower roots; padded with the first
-        lower = cubic[:, 0].imag < 0
-        count = 2 * self.d.size - lower.sum(axis=1)
-        size = int(count[good].max(initial=self.d.size))
-        order = np.argsort(lower, axis=1, kind="stable")
-        position = np.argsort(order, axis=1)
-        padded = np.arange(size) >= count[:, None]
-        representatives = np.where(padded, order[:, :1], order[:, :size])
-        expand = np.where(lower, size + np.take_along_axis(position, partner, 1), position)
-        cubic = np.take_along_axis(cubic, representatives[:, None, :], 2)  # (K, 4, R)
-        single = padded | (cubic[:, 0].imag == 0)
-        self._table = _LocusTable(
-            left=c0,
-            scale=np.where(good, 1.0 / (c1 - c0), np.nan),
-            coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(2, 0, 3, 1)),
-            single=np.ascontiguousarray(single.T),
-            expand=np.ascontiguousarray(expand.T),
-            members=np.ascontiguousarray((np.take_along_axis(expand, owned, 1) % size).T),
-            pair_modes=np.repeat(np.arange(self.d.size), 2)[:, None],
-            prices=np.ascontiguousarray(prices.T),
-            modes=tuple(v[:, None, None] for v in (self.d, self.w2, self.u**2)),
-            sums=(_fold_sum(self.d), _fold_sum(self.u**2)),
-            coupled=self.coupled,
-            alone=self.alone,
-        )
+    def _add(self, built: _Built, segments) -> _Built:
+        """``built`` with the segments (indices) added."""
+        intervals = _locus_intervals(self.d, self.w2, self.u, self.nodes[segments], self.nodes[segments + 1])
+        if built.intervals is not None:
+            intervals = built.intervals.merged(intervals)
+        done, ready = built.segments.copy(), built.ready.copy()
+        done[segments], ready[segments + 1] = True, True
+        return _Built(intervals, _LocusTable.of(intervals, self), done, ready, bool(done.all()))
 
 
 def _repeated_modes(d, w2):
@@ -629,23 +696,33 @@ def _newton_step(x, y, d, w2, u2, c):
 
 
 def _owner_prices(share, owners):
-    """Dual prices μ (..., n) of owners (..., 2n) optimal for shares (..., 2n roots, n modes).
+    """Dual prices μ (..., n) under which the owners (..., 2n) are optimal for the shares (..., 2n roots, n modes).
 
-    The owners maximise Σ log share over the assignments of two roots per mode if and
-    only if prices exist under which each root's owner maximises share × μ (LP duality).
-    With the loss of log-share in moving a root from mode a to mode b as the length of
-    a → b, log μ = φ for any φ with φ_b − φ_a ≤ d(a, b), the shortest distance; the mean
-    of the distances from, and minus those to, every mode is one well inside that set,
-    so that the prices still hold for the points around the one they were found at.
+    Owners maximise Σ log share over the assignments of two roots per mode exactly when
+    prices exist under which each root's owner maximises share × μ (LP duality), i.e.
+    log μ_b − log μ_a ≤ d(a, b), the cheapest chain of moves of roots from mode a to mode b
+    (:func:`_move_lengths`, :func:`_shortest_paths`). The prices taken, the mean distance
+    from each mode minus the mean distance to it, lie well inside that set, so they also
+    hold at points near the one they were found at.
     """
+    distance = _shortest_paths(_move_lengths(share, owners))
+    return np.exp(0.5 * (distance.mean(axis=-2) - distance.mean(axis=-1)))
+
+
+def _move_lengths(share, owners):
+    """(..., n, n): the least log-share lost by moving one of mode a's roots to mode b."""
     n = share.shape[-1]
     log = np.log(np.maximum(share, 1e-300))
-    move = np.take_along_axis(log, owners[..., None], -1) - log  # moving each root to each mode
-    members = np.argsort(owners, axis=-1, kind="stable")[..., None]  # mode 0's two roots, mode 1's, …
-    length = np.take_along_axis(move, members, -2).reshape(move.shape[:-2] + (n, 2, n)).min(axis=-2)
-    for m in range(n):
+    loss = np.take_along_axis(log, owners[..., None], -1) - log  # (..., 2n roots, n modes)
+    by_mode = np.argsort(owners, axis=-1, kind="stable")[..., None]  # mode 0's two roots, mode 1's, …
+    return np.take_along_axis(loss, by_mode, -2).reshape(loss.shape[:-2] + (n, 2, n)).min(axis=-2)
+
+
+def _shortest_paths(length):
+    """Floyd–Warshall on edge lengths (..., n, n): the shortest distances."""
+    for m in range(length.shape[-1]):
         length = np.minimum(length, length[..., :, m : m + 1] + length[..., m : m + 1, :])
-    return np.exp(0.5 * (length.mean(axis=-2) - length.mean(axis=-1)))
+    return length
 
 
 def _optimal_owners(energy, members, pair_modes, prices):
