@@ -25,7 +25,7 @@ setup(
     extras_require={
         "plot": ["matplotlib>=3.6"],
         "fleet": ["dask[distributed]>=2024.1"],
-        "parquet": ["pyarrow>=14"],
+        "parquet": ["pyarrow>=14,<26"],
         "test": [
             "pytest>=7",
             "hypothesis>=6.80",
@@ -34,7 +34,7 @@ setup(
             "matplotlib>=3.6",
             "colcon-common-extensions>=0.3",
             "dask[distributed]>=2024.1",
-            "pyarrow>=14",
+            "pyarrow>=14,<26",
         ],
     },
     zip_safe=True,

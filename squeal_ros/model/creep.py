@@ -146,18 +146,20 @@ def critical_creepage(speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLa
     Returns a float for scalar inputs, else an array.
     """
     speed, load, mu_s_arr, gamma = (np.asarray(v, dtype=float) for v in (speed_m_s, load_n, mu_s, gamma_s_per_m))
-    scalar = not (speed.ndim or load.ndim or mu_s_arr.ndim or gamma.ndim)
     weakening = -gamma * speed * load  # |γ| V_x N (N s/m · m/s)
-    if scalar and not weakening > 0:
-        return math.nan
-    creep_coefficient = contact.creep_coefficient(load)
+    if not (speed.ndim or load.ndim or mu_s_arr.ndim or gamma.ndim):  # a scalar: no lanes to mask
+        return float(_critical_creepage(weakening, load, mu_s_arr, contact)) if weakening > 0 else math.nan
     with np.errstate(all="ignore"):  # lanes without a root (weakening <= 0) are masked below
-        beta = creep_coefficient / weakening
-        x = np.where(beta >= 1.0, np.log1p(beta + np.log1p(beta)), np.sqrt(2.0 * beta))
-        for _ in range(6):
-            growth = np.expm1(x)
-            x = x - (growth - x - beta) / growth
-        alpha_c = x * mu_s_arr * load / (creep_coefficient + weakening * x)
-    if scalar:
-        return float(alpha_c)
+        alpha_c = _critical_creepage(weakening, load, mu_s_arr, contact)
     return np.where(weakening > 0, alpha_c, np.nan)
+
+
+def _critical_creepage(weakening, load, mu_s, contact):
+    """α_c of :func:`critical_creepage` from |γ| V_x N > 0: Newton on e^x − 1 − x = β."""
+    creep_coefficient = contact.creep_coefficient(load)
+    beta = creep_coefficient / weakening
+    x = np.where(beta >= 1.0, np.log1p(beta + np.log1p(beta)), np.sqrt(2.0 * beta))
+    for _ in range(6):
+        growth = np.expm1(x)
+        x = x - (growth - x - beta) / growth
+    return x * mu_s * load / (creep_coefficient + weakening * x)

@@ -47,6 +47,7 @@ __all__ = [
 
 METHODS = ("approximate", "coupled")
 _DB_PER_NEPER = 10.0 / np.log(10.0)
+_TINY = np.finfo(float).tiny
 
 
 def growth_rate_db_s(real_part):
@@ -75,13 +76,12 @@ def state_matrix(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z) -> 
     n = wheel.size
     c_yy, k_zz, k_yz = (np.asarray(v, dtype=float)[..., None, None] for v in (lin.c_yy, lin.k_zz, lin.k_yz))
     phi_y, phi_z = np.asarray(phi_y, dtype=float), np.asarray(phi_z, dtype=float)
-    damping = wheel.damping_matrix + c_yy * (phi_y[..., :, None] * phi_y[..., None, :])
-    stiffness = wheel.stiffness_matrix + (k_zz * phi_z[..., :, None] + k_yz * phi_y[..., :, None]) * phi_z[..., None, :]
-    shape = np.broadcast_shapes(damping.shape, stiffness.shape)[:-2]
-    matrix = np.zeros(shape + (2 * n, 2 * n))
-    matrix[..., :n, n:] = np.eye(n)
-    matrix[..., n:, :n] = -stiffness
-    matrix[..., n:, n:] = -damping
+    damping = c_yy * (phi_y[..., :, None] * phi_y[..., None, :])
+    stiffness = (k_zz * phi_z[..., :, None] + k_yz * phi_y[..., :, None]) * phi_z[..., None, :]
+    matrix = np.empty(np.broadcast(damping, stiffness).shape[:-2] + (2 * n, 2 * n))
+    matrix[...] = wheel.free_state_matrix
+    matrix[..., n:, n:] -= damping
+    matrix[..., n:, :n] -= stiffness
     return matrix
 
 
@@ -104,7 +104,8 @@ def _fold_sum(x):
 
 def _shares(energy):
     """Participation shares from energies with the modes on the first axis: (n, ...) → (..., n)."""
-    return np.moveaxis(energy / np.maximum(_fold_sum(energy), np.finfo(float).tiny), 0, -1)
+    shares = energy / np.maximum(_fold_sum(energy), _TINY)
+    return shares.transpose(tuple(range(1, shares.ndim)) + (0,))
 
 
 def _assignments(costs) -> np.ndarray:
@@ -161,7 +162,11 @@ def _participation(displacements, roots, omega):
 
     ``displacements`` (..., roots, modes) complex; ``roots`` (..., roots).
     """
-    modal = np.moveaxis(displacements, -1, 0)
+    return _modal_shares(np.moveaxis(displacements, -1, 0), roots, omega)
+
+
+def _modal_shares(modal, roots, omega):
+    """:func:`_participation` of displacements with the modes first, ``modal`` (n, ..., roots): (..., roots, n)."""
     stiffness = (omega**2).reshape((-1,) + (1,) * roots.ndim)
     return _shares((modal.real**2 + modal.imag**2) * (stiffness + (roots.real**2 + roots.imag**2)))
 
@@ -175,6 +180,8 @@ def _assign_owners(share):
     owner = np.argmax(share, axis=-1)
     n = share.shape[-1]
     counts = (owner[..., None] == np.arange(n)).sum(axis=-2)
+    if (counts == 2).all():
+        return owner
     flat_owner = owner.reshape(-1, share.shape[-2])
     flat_share = share.reshape(-1, share.shape[-2], n)
     ambiguous = np.flatnonzero(~np.all(counts.reshape(-1, n) == 2, axis=1))
@@ -191,7 +198,7 @@ def _per_mode(roots, owner):
     arrays of shape (..., n).
     """
     order = np.argsort(owner, axis=-1, kind="stable")
-    pairs = np.take_along_axis(roots, order, axis=-1).reshape(roots.shape[:-1] + (-1, 2))
+    pairs = (roots[order] if roots.ndim == 1 else np.take_along_axis(roots, order, axis=-1)).reshape(roots.shape[:-1] + (-1, 2))
     return pairs.real.max(axis=-1), np.abs(pairs.imag).max(axis=-1)
 
 
@@ -206,8 +213,9 @@ def coupled_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi
     """
     n = wheel.size
     roots, vectors = np.linalg.eig(state_matrix(wheel, lin, phi_y, phi_z))
-    displacements = np.swapaxes(vectors[..., :n, :], -1, -2)  # (..., 2n roots, n modes)
-    return _per_mode(roots, _assign_owners(_participation(displacements, roots, wheel.omega)))
+    stack = tuple(range(vectors.ndim - 2))
+    modal = vectors[..., :n, :].transpose((vectors.ndim - 2,) + stack + (vectors.ndim - 1,))  # (n modes, ..., 2n roots)
+    return _per_mode(roots, _assign_owners(_modal_shares(modal, roots, wheel.omega)))
 
 
 def _secular_sums(s, d, w2, u, z):

@@ -81,6 +81,17 @@ class ModalBasis:
         """Ω², the modal stiffness matrix of eq. (9) (1/s²)."""
         return np.diag(self.omega**2)
 
+    @cached_property
+    def free_state_matrix(self) -> np.ndarray:
+        """[[0, I], [−Ω², −2ΞΩ]]: the first-order form of eq. (9) without contact (2n, 2n)."""
+        n = self.size
+        matrix = np.zeros((2 * n, 2 * n))
+        matrix[:n, n:] = np.eye(n)
+        matrix[n:, :n] = -self.stiffness_matrix
+        matrix[n:, n:] = -self.damping_matrix
+        matrix.setflags(write=False)
+        return matrix
+
     @property
     def offset_range_m(self) -> tuple[float, float]:
         """Lateral offsets the tables cover (m); ±inf when amplitudes do not depend on it."""
