@@ -49,7 +49,7 @@
         type: "std_msgs/msg/Float64"
         # Field path of the alpha value in the message, e.g. twist.twist.linear.x [read-only]
         field: "data"
-        # Factor from the message unit to rad (e.g. 0.001 for mrad, 1/3.6 for km/h) (within [-1e+09, 1e+09]) [read-only]
+        # Factor from the message value to alpha in rad (e.g. 0.001 for mrad) (within [-1e+09, 1e+09]) [read-only]
         scale: 1.0
         # Smallest valid alpha in rad; smaller samples are rejected (within [-1e+12, 1e+12])
         min: -0.2
@@ -62,7 +62,7 @@
         type: "nav_msgs/msg/Odometry"
         # Field path of the speed value in the message, e.g. twist.twist.linear.x [read-only]
         field: "twist.twist.linear.x"
-        # Factor from the message unit to m/s (e.g. 0.001 for mrad, 1/3.6 for km/h) (within [-1e+09, 1e+09]) [read-only]
+        # Factor from the message value to speed in m/s (e.g. 1/3.6 for km/h) (within [-1e+09, 1e+09]) [read-only]
         scale: 1.0
         # Smallest valid speed in m/s; smaller samples are rejected (within [-1e+12, 1e+12])
         min: -60.0
@@ -75,7 +75,7 @@
         type: "geometry_msgs/msg/WrenchStamped"
         # Field path of the load value in the message, e.g. twist.twist.linear.x [read-only]
         field: "wrench.force.z"
-        # Factor from the message unit to N (e.g. 0.001 for mrad, 1/3.6 for km/h) (within [-1e+09, 1e+09]) [read-only]
+        # Factor from the message value to load in N (e.g. 1000 for kN) (within [-1e+09, 1e+09]) [read-only]
         scale: 1.0
         # Smallest valid load in N; smaller samples are rejected (within [-1e+12, 1e+12])
         min: 1000.0
@@ -88,7 +88,7 @@
         type: "std_msgs/msg/Float64"
         # Field path of the lateral_offset value in the message, e.g. twist.twist.linear.x [read-only]
         field: "data"
-        # Factor from the message unit to m (e.g. 0.001 for mrad, 1/3.6 for km/h) (within [-1e+09, 1e+09]) [read-only]
+        # Factor from the message value to lateral_offset in m (e.g. 0.001 for mm) (within [-1e+09, 1e+09]) [read-only]
         scale: 1.0
         # Smallest valid lateral_offset in m; smaller samples are rejected (within [-1e+12, 1e+12])
         min: -0.05
@@ -101,11 +101,11 @@
         type: "std_msgs/msg/Float64"
         # Field path of the mu_s value in the message, e.g. twist.twist.linear.x [read-only]
         field: "data"
-        # Factor from the message unit to - (e.g. 0.001 for mrad, 1/3.6 for km/h) (within [-1e+09, 1e+09]) [read-only]
+        # Factor from the message value to the dimensionless mu_s (e.g. 0.01 for percent) (within [-1e+09, 1e+09]) [read-only]
         scale: 1.0
-        # Smallest valid mu_s in -; smaller samples are rejected (within [-1e+12, 1e+12])
+        # Smallest valid mu_s (dimensionless); smaller samples are rejected (within [-1e+12, 1e+12])
         min: 0.05
-        # Largest valid mu_s in -; larger samples are rejected (within [-1e+12, 1e+12])
+        # Largest valid mu_s (dimensionless); larger samples are rejected (within [-1e+12, 1e+12])
         max: 1.0
       gamma:
         # Topic of the gamma input (optional; empty = use the parameter value); relative names follow the namespace [read-only]
@@ -114,7 +114,7 @@
         type: "std_msgs/msg/Float64"
         # Field path of the gamma value in the message, e.g. twist.twist.linear.x [read-only]
         field: "data"
-        # Factor from the message unit to s/m (e.g. 0.001 for mrad, 1/3.6 for km/h) (within [-1e+09, 1e+09]) [read-only]
+        # Factor from the message value to gamma in s/m (e.g. 0.001 for s/km) (within [-1e+09, 1e+09]) [read-only]
         scale: 1.0
         # Smallest valid gamma in s/m; smaller samples are rejected (within [-1e+12, 1e+12])
         min: -5.0

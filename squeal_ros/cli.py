@@ -202,10 +202,14 @@ def _cmd_stability(args) -> int:
         plot_stability(result, args.plot)
     if args.json:
         print(json.dumps(stability_json(result)))
-    else:
-        _print_stability(result)
+        return 0
+    _print_stability(result)
+    if args.plot:
+        print(f"plot written to {args.plot}")
     return 0
 
+
+_SI_UNITS = {field: unit or "dimensionless" for field, _metavar, unit, _source in _POINT_OPTIONS.values()}
 
 # study parameters: CLI name -> (OperatingPoint field, Table 1 key, display unit, display scale)
 _STUDY = {
@@ -229,9 +233,12 @@ def run_study(setup: Setup, name: str, values, method: str) -> list[Stability]:
     return results
 
 
+_STUDY_PLOT_POINTS = 61  # the default plot's sweep between Table 1's minimum and maximum
+
+
 def _cmd_study(args) -> int:
     setup = load_setup(args)
-    _field, table_key, unit, scale = _STUDY[args.param]
+    field, table_key, unit, scale = _STUDY[args.param]
     values = args.values if args.values else list(TABLE1_RANGES[table_key])
     for value in values:
         check_option(setup.values, args.param, value)
@@ -239,18 +246,26 @@ def _cmd_study(args) -> int:
     if args.plot:
         from .plots import plot_study
 
-        plot_study(args.param, values, results, args.plot, unit, scale)
+        if args.values:
+            plot_study(args.param, values, results, args.plot, unit, scale)
+        else:  # a curve through Table 1's range, its three values marked
+            sweep = np.linspace(values[0], values[-1], _STUDY_PLOT_POINTS)
+            marked = list(zip(values, ("min", "ref", "max")))
+            plot_study(args.param, sweep, run_study(setup, args.param, sweep, args.method), args.plot, unit, scale, marked)
     if args.json:
         print(json.dumps({"param": args.param, "values": list(map(float, values)), "method": args.method, "results": [stability_json(r) for r in results]}))
         return 0
     labels = ["min", "ref", "max"] if not args.values else [""] * len(values)
     header = f"{args.param + (f' ({unit})' if unit else ''):<22}{'alpha_c (mrad)':>15}" + "".join(f"{n:>8}" for n in setup.wheel.names)
-    print(f"growth rates (dB/s), method {args.method}; others at the reference")
+    shown = f"; {args.param} shown in {unit} (--values in {_SI_UNITS[field]})" if scale != 1.0 else ""
+    print(f"growth rates (dB/s), method {args.method}; others at the reference{shown}")
     print(header)
     for label, value, result in zip(labels, values, results):
         cells = "".join(f"{g:>8.1f}" for g in result.growth_rate_db_s)
         alpha_c = "none" if result.alpha_c_rad is None else f"{1e3 * result.alpha_c_rad:.1f}"
         print(f"{(label + ' ' if label else '') + f'{value * scale:g}':<22}{alpha_c:>15}{cells}")
+    if args.plot:
+        print(f"plot written to {args.plot}")
     return 0
 
 
@@ -298,10 +313,13 @@ def _cmd_map(args) -> int:
         plot_map(alpha, speed, np.array(result["max_growth_rate_db_s"]), alpha_c, args.plot, title)
     if args.json:
         print(json.dumps(result))
-    elif not args.plot:
-        unstable = np.array(result["max_growth_rate_db_s"]) > 0
-        print(f"{unstable.mean():.0%} of the {unstable.size} grid points squeal; alpha_c from "
-              f"{_mrad(min(a for a in result['alpha_c'] if a is not None))} to {_mrad(max(a for a in result['alpha_c'] if a is not None))}")
+        return 0
+    growth = np.array(result["max_growth_rate_db_s"])
+    alpha_c = [a for a in result["alpha_c"] if a is not None]
+    print(f"{(growth > 0).mean():.0%} of the {growth.size} grid points squeal (largest growth rate {growth.max():.1f} dB/s); "
+          + (f"alpha_c from {_mrad(min(alpha_c))} to {_mrad(max(alpha_c))}" if alpha_c else "no alpha_c (gamma >= 0)"))
+    if args.plot:
+        print(f"plot written to {args.plot}")
     return 0
 
 
@@ -346,6 +364,8 @@ def _cmd_simulate(args) -> int:
           f"mean f_y / T_y = {result.mean_force_ratio:.4f}")
     for frequency, level in result.harmonics[:3]:
         print(f"  harmonic {frequency:8.1f} Hz: {level:6.1f} dB re peak")
+    if args.plot:
+        print(f"plot written to {args.plot}")
     return 0
 
 
@@ -412,7 +432,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     study = commands.add_parser("study", help="one-parameter sweep in the layout of the paper's Tables 2-4")
     study.add_argument("--param", required=True, choices=list(_STUDY), help="parameter to sweep")
-    study.add_argument("--values", nargs="+", type=_finite_float, metavar="V", help="values in SI units (default: Table 1 min, reference, max)")
+    study.add_argument("--values", nargs="+", type=_finite_float, metavar="V", help="values in SI units: rad, m/s, N, -, s/m, m (default: Table 1 min, reference, max); shown in mrad, km/h, kN")
     _add_point_options(study)
     study.add_argument("--method", choices=METHODS, default="approximate", help="approximate (default, as Tables 2-4) or coupled")
     _add_outputs(study, "alpha_c and growth rates against the parameter")

@@ -72,21 +72,24 @@ INPUTS = {
     "mu_s": ("", "std_msgs/msg/Float64", "data", 1.0, (0.05, 1.0), False),
     "gamma": ("", "std_msgs/msg/Float64", "data", 1.0, (-5.0, 0.0), False),
 }
-_INPUT_UNITS = {"alpha": "rad", "speed": "m/s", "load": "N", "lateral_offset": "m", "mu_s": "-", "gamma": "s/m"}
+_INPUT_UNITS = {"alpha": "rad", "speed": "m/s", "load": "N", "lateral_offset": "m", "mu_s": "", "gamma": "s/m"}
+_SCALE_EXAMPLES = {"alpha": "0.001 for mrad", "speed": "1/3.6 for km/h", "load": "1000 for kN", "lateral_offset": "0.001 for mm",
+                   "mu_s": "0.01 for percent", "gamma": "0.001 for s/km"}
 
 
 def _input_specs():
     specs = []
     for name, (topic, type_name, field, scale, (low, high), required) in INPUTS.items():
         unit = _INPUT_UNITS[name]
+        target, within = (f"{name} in {unit}", f"in {unit}") if unit else (f"the dimensionless {name}", "(dimensionless)")
         need = "required" if required else "optional; empty = use the parameter value"
         specs += [
             ParameterSpec(f"inputs.{name}.topic", topic, f"Topic of the {name} input ({need}); relative names follow the namespace", read_only=True),
             ParameterSpec(f"inputs.{name}.type", type_name, f"Message type of the {name} input", read_only=True),
             ParameterSpec(f"inputs.{name}.field", field, f"Field path of the {name} value in the message, e.g. twist.twist.linear.x", read_only=True),
-            ParameterSpec(f"inputs.{name}.scale", scale, f"Factor from the message unit to {unit} (e.g. 0.001 for mrad, 1/3.6 for km/h)", -1e9, 1e9, read_only=True),
-            ParameterSpec(f"inputs.{name}.min", low, f"Smallest valid {name} in {unit}; smaller samples are rejected", -1e12, 1e12),
-            ParameterSpec(f"inputs.{name}.max", high, f"Largest valid {name} in {unit}; larger samples are rejected", -1e12, 1e12),
+            ParameterSpec(f"inputs.{name}.scale", scale, f"Factor from the message value to {target} (e.g. {_SCALE_EXAMPLES[name]})", -1e9, 1e9, read_only=True),
+            ParameterSpec(f"inputs.{name}.min", low, f"Smallest valid {name} {within}; smaller samples are rejected", -1e12, 1e12),
+            ParameterSpec(f"inputs.{name}.max", high, f"Largest valid {name} {within}; larger samples are rejected", -1e12, 1e12),
         ]
     return specs
 

@@ -48,27 +48,43 @@ def plot_stability(result, path) -> None:
     ax.axhline(0, color="black", linewidth=0.8)
     ax.set_ylabel("growth rate Δ (dB/s)")
     ax.set_xlabel("wheel mode (damped frequency)")
+    from matplotlib.patches import Patch
+
+    ax.legend(handles=[Patch(color="tab:red", label="unstable (Δ > 0): may squeal"), Patch(color="tab:blue", label="stable (Δ ≤ 0)")],
+              loc="upper left", fontsize=9, ncol=2)
+    low, high = min(growth.min(), 0.0), max(growth.max(), 0.0)
+    ax.set_ylim(low - 0.05 * (high - low), high + 0.2 * (high - low))  # room for the legend
     verdict = f"squeal: {result.predicted_mode} at {result.predicted_frequency_hz:.0f} Hz" if result.is_unstable else "stable"
-    ax.set_title(f"{verdict} ({result.method}); red = unstable\n{_operating_point_title(result.operating_point)}", fontsize=10)
+    ax.set_title(f"{verdict} ({result.method})\n{_operating_point_title(result.operating_point)}", fontsize=11)
     _save(fig, path)
 
 
-def plot_study(param: str, values, results, path, unit: str = "", scale: float = 1.0) -> None:
-    """α_c and every mode's growth rate against the swept parameter (shown in ``unit`` = SI × ``scale``)."""
+def plot_study(param: str, values, results, path, unit: str = "", scale: float = 1.0, marked=()) -> None:
+    """α_c and every mode's growth rate against the swept parameter (shown in ``unit`` = SI × ``scale``).
+
+    ``results`` at ``values`` are drawn as curves; ``marked`` (value, label) pairs, e.g.
+    Table 1's minimum, reference and maximum, as labelled points on them.
+    """
     plt = _pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     x = scale * np.asarray(values, dtype=float)
+    dense = len(x) > 12
+    style = "-" if dense else "o-"
     alpha_c = [np.nan if r.alpha_c_rad is None else 1e3 * r.alpha_c_rad for r in results]
-    top.plot(x, alpha_c, "o-", color="black")
+    top.plot(x, alpha_c, style, color="black")
     top.set_ylabel("critical angle α_c (mrad)")
     growth = np.array([r.growth_rate_db_s for r in results])
     for i, name in enumerate(results[0].names):
-        bottom.plot(x, growth[:, i], "o-", label=name)
+        bottom.plot(x, growth[:, i], style, label=name)
+    for value, label in marked:
+        for axis in (top, bottom):
+            axis.axvline(scale * value, color="grey", linewidth=0.8, linestyle=":")
+        top.annotate(label, (scale * value, 1.0), xycoords=("data", "axes fraction"), ha="center", va="bottom", fontsize=9)
     bottom.axhline(0, color="black", linewidth=0.8)
     bottom.set_ylabel("growth rate Δ (dB/s)")
     bottom.set_xlabel(f"{param} ({unit})" if unit else param)
     bottom.legend(ncol=4, fontsize=9)
-    top.set_title(f"parameter study: {param} ({results[0].method}), others at the reference")
+    fig.suptitle(f"parameter study: {param} ({results[0].method}), others at the reference")
     _save(fig, path)
 
 
@@ -81,13 +97,15 @@ def plot_map(alpha, speed, max_growth, alpha_c, path, title="") -> None:
     low, high = np.nanmin(max_growth), np.nanmax(max_growth)
     norm = TwoSlopeNorm(vcenter=0.0, vmin=min(low, -1e-3), vmax=max(high, 1e-3))
     mesh = ax.pcolormesh(3.6 * speed, 1e3 * alpha, max_growth, cmap="RdBu_r", norm=norm, shading="auto")
-    fig.colorbar(mesh, ax=ax, label="largest growth rate Δ (dB/s)")
+    bar = fig.colorbar(mesh, ax=ax, label="largest growth rate Δ (dB/s): red squeals, blue is stable")
+    bar.set_ticks(sorted({*np.linspace(norm.vmin, 0.0, 5), *np.linspace(0.0, norm.vmax, 5)}))
+    bar.ax.yaxis.set_major_formatter("{x:.0f}")
     ax.plot(3.6 * speed, 1e3 * alpha_c, color="black", linewidth=2, label="α_c (critical angle)")
     ax.set_xlabel("rolling speed V_x (km/h)")
     ax.set_ylabel("angle of attack α (mrad)")
     ax.set_ylim(1e3 * alpha[0], 1e3 * alpha[-1])
     ax.legend(loc="upper right")
-    ax.set_title(title or "stability map (red: squeal, blue: stable)", fontsize=10)
+    ax.set_title(title or "stability map", fontsize=12)
     _save(fig, path)
 
 
@@ -100,6 +118,7 @@ def plot_simulation(result, path) -> None:
     history.set_xlabel("time (s)")
     history.set_ylabel("lateral contact velocity v_y (m/s)")
     history.set_title("time history of v_y (Fig. 6)")
+    _zoom(history, result)
     levels.plot(result.window_time_s, result.level_db, color="black", linewidth=2, label="v_y")
     for i, name in enumerate(result.names):
         style = "-o" if name == result.dominant_mode else "--"
@@ -107,7 +126,10 @@ def plot_simulation(result, path) -> None:
                     markersize=4, linewidth=1, label=name)
     levels.set_xlabel("time (s)")
     levels.set_ylabel("level (dB re 1e-9 m/s)")
-    levels.set_ylim(bottom=max(np.nanmin(result.level_db) - 10, np.nanmax(result.level_db) - 120))
+    every = np.concatenate([result.level_db.ravel(), result.modal_level_db.ravel()])
+    every = every[np.isfinite(every)]
+    top_level = every.max()
+    levels.set_ylim(max(every.min(), top_level - 150.0) - 5.0, top_level + 5.0)
     levels.set_title("short-time levels: v_y and modal contributions (Fig. 8)")
     levels.legend(ncol=3, fontsize=8)
     settled = result.time_s >= result.analysis_start_s
@@ -125,3 +147,17 @@ def plot_simulation(result, path) -> None:
     spectrum.set_title(f"spectrum of v_y (Fig. 10): fundamental {result.fundamental_hz or 0:.0f} Hz")
     fig.suptitle(_operating_point_title(result.operating_point), fontsize=11)
     _save(fig, path)
+
+
+def _zoom(history, result, cycles=5) -> None:
+    """Split the history's axes: the whole run above, its last few cycles below (the whole
+    run at kHz is a solid band that hides the waveform)."""
+    outer = history.get_subplotspec().subgridspec(2, 1, height_ratios=[2, 1], hspace=0.8)
+    history.set_subplotspec(outer[0])
+    zoom = history.figure.add_subplot(outer[1])
+    period = 1.0 / result.fundamental_hz if result.fundamental_hz else 0.01 * (result.time_s[-1] - result.time_s[0])
+    shown = result.time_s >= result.time_s[-1] - cycles * period
+    zoom.plot(1e3 * result.time_s[shown], result.vy_m_s[shown], linewidth=0.9, color="black")
+    zoom.set_xlabel("time (ms)")
+    zoom.set_ylabel("v_y (m/s)")
+    zoom.set_title(f"the last {cycles} cycles", fontsize=10)

@@ -44,8 +44,10 @@ def resolve_data_file(name: str, folder: str) -> Path:
         return path
     if path.is_dir():
         raise FileNotFoundError(f"{name} is a directory, not a {folder[:-1]} file")
+    if path.name != name:  # a path, not a bare name: nowhere else to look
+        raise FileNotFoundError(f"{name}: no such file")
     candidates = [_PACKAGE_ROOT.parent / "config" / folder / name]  # source tree
-    if len(_PACKAGE_ROOT.parents) > 3:  # <prefix>/lib/pythonX.Y/site-packages/squeal_ros -> <prefix>/share (pip, colcon)
+    if _PACKAGE_ROOT.parent.name in ("site-packages", "dist-packages"):  # <prefix>/lib/pythonX.Y/site-packages/squeal_ros -> <prefix>/share (pip, colcon)
         candidates.append(_PACKAGE_ROOT.parents[3] / "share" / "squeal_ros" / "config" / folder / name)
     try:  # only present where ROS 2 is installed
         from ament_index_python.packages import get_package_share_directory

@@ -79,6 +79,7 @@ def test_study_follows_table1_by_default(capsys):
         (["stability", "--gamma", "0.2"], "--gamma = 0.2 must be within [-5, 0] s/m"),
         (["stability", "--gamma", "-5", "--speed", "50", "--alpha", "0.2"], "must stay positive"),
         (["stability", "--wheel", "missing.yaml"], "--wheel: missing.yaml: no such file"),
+        (["stability", "--wheel", "/nonexistent.yaml"], "--wheel: /nonexistent.yaml: no such file\n"),
         (["stability", "--params-file", "missing.yaml"], "cannot read parameter file"),
         (["stability", "--method", "exact"], "invalid choice"),
         (["study", "--param", "load", "--values", "1e9"], "--load = 1e+09 must be within"),
@@ -119,6 +120,28 @@ def test_plots_are_written(tmp_path, capsys, argv):
     path = tmp_path / "plot.png"
     assert main(argv + ["--plot", str(path)]) == 0
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+    out = capsys.readouterr().out
+    assert out.endswith(f"plot written to {path}\n") and out.count("\n") > 1  # the results too
+
+
+def test_study_says_which_units_it_shows(capsys):
+    assert main(["study", "--param", "speed", "--values", "5", "10"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert "speed shown in km/h (--values in m/s)" in out[0]
+    assert [line.split()[0] for line in out[2:]] == ["18", "36"]
+
+
+def test_replay_line_carries_the_validation():
+    from squeal_ros.offline.replay import summary_line
+
+    episode = {"predicted_mode": "0L3", "predicted_frequency_hz": 1153.97, "max_growth_rate_db_s": 80.0}
+    quiet = {"predicted_mode": "0L2", "predicted_frequency_hz": 447.0, "max_growth_rate_db_s": 20.0}
+    summary = {"assessments": 10, "episodes": [quiet, episode], "time_at_risk_fraction": 0.5, "validation": None}
+    assert summary_line(summary) == "10 assessments, 2 episodes (mode 0L3 at 1154 Hz), 50.0% time at risk, no observed squeal to validate against"
+    summary["validation"] = {"topic": "/observed_squeal", "hits": 1, "observed_episodes": 2, "misses": 1, "false_alarms": 0,
+                             "f1": 0.8929, "median_onset_lead_s": 1.37}
+    assert summary_line(summary).endswith(
+        "; against /observed_squeal: 1 of 2 squeals predicted, 1 missed, 0 false alarms, F1 0.89, onset lead 1.37 s (median)")
 
 
 SIMULATE_KEYS = {"limit_cycle", "time_to_limit_cycle_s", "dominant_mode", "fundamental_hz", "vy_amplitude_m_s",

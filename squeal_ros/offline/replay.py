@@ -582,6 +582,25 @@ def add_replay_command(subparsers) -> None:
     configure_replay_parser(subparsers.add_parser("replay", help="replay recorded bags through the monitor, results as files"))
 
 
+def summary_line(summary: dict) -> str:
+    """One line of a bag's summary: assessments, episodes and their mode, time at risk, validation."""
+    risk, episodes = summary["time_at_risk_fraction"], summary["episodes"]
+    line = f"{summary['assessments']} assessments, {len(episodes)} episodes"
+    if episodes:
+        loudest = max(episodes, key=lambda episode: episode["max_growth_rate_db_s"])
+        line += f" (mode {loudest['predicted_mode']} at {loudest['predicted_frequency_hz']:.0f} Hz)"
+    line += f", {'no' if risk is None else f'{risk:.1%}'} time at risk"
+    check = summary["validation"]
+    if check is None:
+        return line + ", no observed squeal to validate against"
+    lead, f1 = check["median_onset_lead_s"], check["f1"]
+    return (
+        line + f"; against {check['topic']}: {check['hits']} of {check['observed_episodes']} squeals predicted, "
+        f"{check['misses']} missed, {check['false_alarms']} false alarms, F1 {'n/a' if f1 is None else f'{f1:.2f}'}"
+        + ("" if lead is None else f", onset lead {lead:.2f} s (median)")
+    )
+
+
 def run_replay_cli(args) -> int:
     """``squeal-ros replay``: 0 when every bag was complete, 3 when one was damaged; UsageError otherwise."""
     config = load_config(args.params_file)
@@ -602,12 +621,7 @@ def run_replay_cli(args) -> int:
         if args.json:
             print(json.dumps(summary, allow_nan=False), flush=True)
         elif not args.quiet:
-            risk = summary["time_at_risk_fraction"]
-            print(
-                f"{plan.path}: {summary['assessments']} assessments, {len(summary['episodes'])} episodes, "
-                f"{'no' if risk is None else f'{risk:.1%}'} time at risk -> {plan.output(folder, '.*')}",
-                flush=True,
-            )
+            print(f"{plan.path}: {summary_line(summary)} -> {plan.output(folder, '.*')}", flush=True)
         if not summary["complete"]:
             incomplete += 1
             print(f"squeal-ros: warning: {plan.path} is incomplete: {summary['error']}", file=sys.stderr)
