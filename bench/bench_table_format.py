@@ -74,6 +74,31 @@ def us_per_row(module, columns: list[table_format.Column]) -> tuple[float, bytes
     return (time.perf_counter() - start) / len(columns[0]) * 1e6, text
 
 
+def pyarrow_us_per_row(columns: list[table_format.Column]) -> float:
+    """The same table through pyarrow.csv.write_csv (shortest round-trip floats, NaN empty,
+    categories as dictionary arrays, booleans as nullable bool): conversion included."""
+    import io
+
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    start = time.perf_counter()
+    arrays = []
+    for col in columns:
+        if col.kind == "category":
+            index = col.values
+            labels = pa.array(col.options["labels"])
+            arrays.append(pa.DictionaryArray.from_arrays(pa.array(index, mask=index < 0, type=pa.int32()), labels))
+        elif col.kind in ("real", "fixed"):
+            arrays.append(pa.array(col.values, from_pandas=True))  # NaN -> null (empty field)
+        else:
+            arrays.append(pa.array(col.values))
+    table = pa.Table.from_arrays(arrays, names=[f"c{k}" for k in range(len(arrays))])
+    sink = io.BytesIO()
+    pacsv.write_csv(table, sink, pacsv.WriteOptions(include_header=False, quoting_style="none"))
+    return (time.perf_counter() - start) / len(columns[0]) * 1e6
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=300.0, help="length of the generated bag replayed for the tables")
@@ -100,6 +125,8 @@ def main() -> None:
                 raise SystemExit(f"{label}: the outputs differ")
         print(f"  {label:18s}  " + "   ".join(f"{name}: median {np.median(v):.3f} us/row (fastest {min(v):.3f})"
                                              for name, v in seconds.items()))
+        arrow = [pyarrow_us_per_row(cases[k % len(cases)]) for k in range(args.repeats)]
+        print(f"  {label:18s}  pyarrow.csv.write_csv: median {np.median(arrow):.3f} us/row (fastest {min(arrow):.3f})")
     values = distinct[0].values
     start = time.perf_counter()
     for _ in range(args.repeats):

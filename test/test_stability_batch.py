@@ -155,7 +155,7 @@ def offset_wheel(wheel, vertical):
 
 @pytest.mark.parametrize("vertical", [False, True])
 def test_offset_dependent_amplitudes(wheel, lin, vertical):
-    """Table rows (Φ_z = 0) take the locus, other points the secular/dense path: all agree with dense eig, batch invariant."""
+    """Table rows (Φ_z = 0) take the locus, other points dense eig: all agree with dense eig, batch invariant."""
     basis = offset_wheel(wheel, vertical)
     count = lin.c_yy.size
     offsets = np.random.default_rng(5).choice([-0.02, -0.013, 0.0, 0.004, 0.01, 0.02], count)

@@ -1,16 +1,14 @@
 """Linear stability of the wheel modes (paper, Sections 3.5–3.6 and Appendix B).
 
-* :func:`approximate_growth_rates` — eq. (14), each mode alone with the exact c_yy.
-* :func:`approximate_critical_damping` — eq. (15).
-* :func:`coupled_eigenvalues` — complex eigenvalues of eq. (10) (mode coupling and
-  vertical dynamics), each matched to the wheel mode it comes from by participation.
-* :func:`batch_eigenvalues` — the same for many operating points at once, using the
-  structure of eq. (10): diagonal modal matrices plus rank-1/rank-2 contact terms,
-  so that det(s²I + sC + K) = Π Λ_i(s) · S(s) with a 2×2 secular determinant S(s).
-  Without vertical amplitudes the roots depend on c_yy alone: tabulated against it
-  (segment by segment, where points need them), they take one Newton step per point; otherwise the Ehrlich–Aberth iteration
-  finds all 2n together. A point's result never depends on the batch around it.
-* :func:`loop_gains` — Appendix B, eq. (B.6)–(B.9).
+* :func:`approximate_growth_rates`, :func:`approximate_critical_damping` — eq. (14), (15):
+  each mode alone with the exact c_yy.
+* :func:`coupled_eigenvalues` — the complex eigenvalues of eq. (10) by dense eig, each
+  attributed to the wheel mode it comes from by participation, not by frequency order.
+* :func:`batch_eigenvalues` — the same for many points: with Φ_z = 0,
+  det(s²I + sC + K) = Π Λ_i(s) · (1 + s c_yy Σ Φ_yi²/Λ_i(s)) depends on c_yy alone, so its
+  roots are tabulated against c_yy per wheel and each point takes a Newton step from
+  them; other points take stacked dense eig. A point's result never depends on its batch.
+* :func:`loop_gains`, :func:`loop_gain_crossing` — Appendix B, eq. (B.6)–(B.9).
 * :func:`analyse` / :func:`analyse_batch` — everything for operating points.
 
 Growth rates Re(λ) are in 1/s; :func:`growth_rate_db_s` gives Δ = 10 Re(λ)/ln 10 (dB/s).
@@ -216,101 +214,6 @@ def coupled_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi
     stack = tuple(range(vectors.ndim - 2))
     modal = vectors[..., :n, :].transpose((vectors.ndim - 2,) + stack + (vectors.ndim - 1,))  # (n modes, ..., 2n roots)
     return _per_mode(roots, _assign_owners(_modal_shares(modal, roots, wheel.omega)))
-
-
-def _secular_sums(s, d, w2, u, z):
-    """Sums a_xy = Σ x_i y_i / Λ_i(s) and b_xy = d a_xy / ds over the modes, Λ_i = s² + d_i s + ω_i².
-
-    Shapes: s (P, R); d, w2, u, z (P, n). Returns 1/Λ (P, R, n), Σ Λ_i'/Λ_i (P, R) and
-    the sums (a_uu, a_uz, a_zz, b_uu, b_uz, b_zz), each (P, R) — 0 where Φ_z = 0.
-    """
-    sc = s[..., None]
-    inv = 1.0 / ((sc + d[:, None, :]) * sc + w2[:, None, :])
-    log_lambda = (2.0 * sc + d[:, None, :]) * inv  # Λ'/Λ
-    dinv = -log_lambda * inv
-
-    def sums(weights):
-        weights = weights[:, None, :]
-        return (inv * weights).sum(axis=-1), (dinv * weights).sum(axis=-1)
-
-    a_uu, b_uu = sums(u * u)
-    if np.any(z):
-        (a_uz, b_uz), (a_zz, b_zz) = sums(u * z), sums(z * z)
-    else:  # no vertical dynamics: S = 1 + s c a_uu (rank one)
-        a_uz = b_uz = a_zz = b_zz = 0.0
-    return inv, log_lambda.sum(axis=-1), (a_uu, a_uz, a_zz, b_uu, b_uz, b_zz)
-
-
-def _secular_log_derivative(s, d, w2, u, z, c, kzz, kyz):
-    """P'(s)/P(s) for P(s) = det(s²I + sC + K) = Π Λ_i(s) · S(s), eq. (10).
-
-    S = det(I + Wᵀ Λ⁻¹ U) = 1 + k_zz a_zz + k_yz a_uz + s c a_uu + s c k_zz (a_uu a_zz − a_uz²)
-    with U = [Φ_yᵀ Φ_zᵀ], W = [s c Φ_yᵀ + k_yz Φ_zᵀ, k_zz Φ_zᵀ]. c, kzz, kyz have shape (P,).
-    """
-    _, log_lambda, (a_uu, a_uz, a_zz, b_uu, b_uz, b_zz) = _secular_sums(s, d, w2, u, z)
-    c, kzz, kyz = c[:, None], kzz[:, None], kyz[:, None]
-    det2 = a_uu * a_zz - a_uz * a_uz
-    ddet2 = b_uu * a_zz + a_uu * b_zz - 2.0 * a_uz * b_uz
-    sc = s * c
-    secular = 1.0 + kzz * a_zz + kyz * a_uz + sc * (a_uu + kzz * det2)
-    dsecular = kzz * b_zz + kyz * b_uz + c * (a_uu + kzz * det2) + sc * (b_uu + kzz * ddet2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return log_lambda + dsecular / secular
-
-
-def _eigenvectors(s, d, w2, u, z, c, kzz, kyz):
-    """Modal displacements w (P, R, n) of the roots s of eq. (10), from the null vector of T.
-
-    T = I + Wᵀ Λ⁻¹ U is singular at a root; with its null vector y, w = Λ⁻¹ (Φ_yᵀ y₁ + Φ_zᵀ y₂).
-    """
-    inv, _, (a_uu, a_uz, a_zz, _b_uu, _b_uz, _b_zz) = _secular_sums(s, d, w2, u, z)
-    c, kzz, kyz = c[:, None], kzz[:, None], kyz[:, None]
-    t11, t12 = 1.0 + s * c * a_uu + kyz * a_uz, s * c * a_uz + kyz * a_zz
-    t21, t22 = kzz * a_uz + 0.0 * s, 1.0 + kzz * a_zz + 0.0 * s
-    use_first = np.abs(t12) + np.abs(t11) >= np.abs(t22) + np.abs(t21)
-    y1 = np.where(use_first, -t12, t22)
-    y2 = np.where(use_first, t11, -t21)
-    return inv * (u[:, None, :] * y1[..., None] + z[:, None, :] * y2[..., None])
-
-
-def _aberth(roots, d, w2, u, z, c, kzz, kyz, max_iterations, tol):
-    """Ehrlich–Aberth iteration on the secular form of eq. (10) for P points at once.
-
-    ``roots`` (P, n) are starting values in the upper half-plane; as the polynomial is
-    real, each root also repels the conjugates of all of them. Returns all 2n roots
-    (P, 2n) and which points converged (all steps below ``tol`` relative, roots still
-    in the upper half-plane, and Vieta's sum of the roots, −trace(C), respected).
-    """
-    roots = roots.copy()
-    count = roots.shape[1]
-    diagonal = np.arange(count)
-    active = np.arange(roots.shape[0])
-    converged = np.zeros(roots.shape[0], dtype=bool)
-    for _ in range(max_iterations):
-        s = roots[active]
-        log_derivative = _secular_log_derivative(
-            s, d[active], w2[active], u[active], z[active], c[active], kzz[active], kyz[active]
-        )
-        with np.errstate(divide="ignore", invalid="ignore"):  # NaN steps fail the checks below
-            newton = 1.0 / log_derivative
-        gaps = s[:, :, None] - s[:, None, :]
-        gaps[:, diagonal, diagonal] = 1.0
-        repulsion = (1.0 / gaps).sum(axis=-1) - 1.0 + (1.0 / (s[:, :, None] - s[:, None, :].conj())).sum(axis=-1)
-        with np.errstate(invalid="ignore"):
-            step = newton / (1.0 - newton * repulsion)
-        # a root hit exactly makes 0·∞ = NaN: it needs no further step
-        step = np.where(np.isfinite(step), step, 0.0)
-        roots[active] = s - step
-        done = np.all(np.abs(step) <= tol * np.maximum(np.abs(s), 1.0), axis=1)
-        converged[active[done]] = True
-        active = active[~done]
-        if active.size == 0:
-            break
-    converged &= np.all(roots.imag > 0, axis=1)
-    roots = np.concatenate([roots, roots.conj()], axis=1)
-    trace = -(d + c[:, None] * u**2).sum(axis=1)
-    converged &= np.abs(roots.sum(axis=1) - trace) <= 1e-8 * np.abs(roots).sum(axis=1)
-    return roots, converged
 
 
 # --- Φ_z = 0: root locus in c_yy, then Newton -------------------------------------------
@@ -632,7 +535,7 @@ class _RootLocus:
 
 def _repeated_modes(d, w2):
     """Whether two modes share ω and 2ξω (to 1e-9): their roots then sit on poles of
-    the secular form, where Λ⁻¹ Φ_y is no eigenvector, so dense eig has to decide."""
+    1 + s c a(s), where Λ⁻¹ Φ_y is no eigenvector, so dense eig has to decide."""
     w = np.sqrt(w2)
     close = (np.abs(w[:, None] - w) <= 1e-9 * w) & (np.abs(d[:, None] - d) <= 1e-9 * w)
     return np.count_nonzero(close) > w.size
@@ -801,11 +704,11 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
     return growth, omega_d, converged
 
 
-_BLOCK = 256  # points per block: keeps the (points, n, n) complex temporaries in cache
+_BLOCK = 256  # points per block of stacked dense eig: keeps the (points, 2n, 2n) temporaries in cache
 _LOCUS_BLOCK = 512  # points per block on a locus: (n, R, points) temporaries against per-call overhead
 
 
-def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z, max_iterations=30, tol=1e-11):
+def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z, max_iterations=30):
     """Eigenvalues of eq. (10) for P operating points at once.
 
     ``lin`` holds arrays of shape (P,), ``phi_y``/``phi_z`` shape (P, n). Points whose
@@ -813,16 +716,12 @@ def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z
     offset-dependent amplitudes) take the root locus of that row: det(s²I + sC + K)
     depends on c_yy alone, its 2n roots are tabulated against c_yy (a segment of a
     tenth of a decade, the first time a point falls in it: 10–40 ms for a few segments,
-    0.4 s for all 202), and a point takes a Newton step from the roots
-    interpolated to its c_yy, in every regime (real, overdamped roots included).
-    Other points, where the contact damping is weak against the lowest mode
-    (|c_yy| Σ Φ_y² < min ω), use the 2×2 secular determinant S(s) of
-    det(s²I + sC + K) = Π Λ_i(s) · S(s) and the Ehrlich–Aberth iteration (steps below
-    ``tol``); the rest, and any point that does not converge within ``max_iterations``,
-    stacked dense eig. Roots are attributed to modes by participation as in
-    :func:`coupled_eigenvalues`. Each point's result depends on its own inputs only,
-    bit for bit, whatever the batch around it. Returns (growth 1/s, damped ω rad/s),
-    each of shape (P, n).
+    0.4 s for all 202), and a point takes Newton steps (at most ``max_iterations``) from
+    the roots interpolated to its c_yy, in every regime (real, overdamped roots included).
+    Other points (vertical amplitudes, Φ_y between table rows), and any point not solved
+    on its locus, take stacked dense eig (:func:`coupled_eigenvalues`). Each point's
+    result depends on its own inputs only, bit for bit, whatever the batch around it.
+    Returns (growth 1/s, damped ω rad/s), each of shape (P, n).
     """
     n = wheel.size
     c = np.atleast_1d(np.asarray(lin.c_yy, dtype=float))
@@ -839,53 +738,15 @@ def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z
             block = points[start : start + _LOCUS_BLOCK]
             growth[block], omega_d[block], solved[block] = _locus_eigenvalues(locus, c[block], max_iterations)
     rest = (~solved).nonzero()[0]
-    if rest.size:  # off the loci (Φ_z ≠ 0, or Φ_y between table rows), or not solved on one
+    if rest.size:  # off the loci, or not solved on one
         kzz = np.broadcast_to(np.asarray(lin.k_zz, dtype=float), c.shape)
         kyz = np.broadcast_to(np.asarray(lin.k_yz, dtype=float), c.shape)
         u = np.broadcast_to(phi_y, c.shape + (n,))
         z = np.broadcast_to(phi_z, c.shape + (n,))
-        failed, others = rest[rows[rest] >= 0], rest[rows[rest] < 0]
-        if failed.size:
-            stack = ContactLinearisation(kzz[failed], c[failed], kyz[failed], np.nan)
-            growth[failed], omega_d[failed] = coupled_eigenvalues(wheel, stack, u[failed], z[failed])
-        for start in range(0, others.size, _BLOCK):
-            block = others[start : start + _BLOCK]
-            growth[block], omega_d[block] = _block_eigenvalues(
-                wheel, c[block], kzz[block], kyz[block], u[block], z[block], max_iterations, tol
-            )
-    return growth, omega_d
-
-
-def _block_eigenvalues(wheel, c, kzz, kyz, u, z, max_iterations, tol):
-    """:func:`batch_eigenvalues` for one block of points (arrays (P,) and (P, n))."""
-    n = wheel.size
-    points = c.shape[0]
-    d = np.broadcast_to(wheel.modal_damping, (points, n))
-    w2 = np.broadcast_to(wheel.omega**2, (points, n))
-    growth = np.empty((points, n))
-    omega_d = np.empty((points, n))
-    # each mode alone: s² + (d_i + c u_i²) s + (ω_i² + k_zz z_i² + k_yz u_i z_i) = 0
-    b = d + c[:, None] * u**2
-    q = w2 + kzz[:, None] * z**2 + kyz[:, None] * u * z
-    disc = np.sqrt((b * b - 4.0 * q).astype(complex))
-    weak = ((c <= 0) | (c * (u * u).sum(axis=1) < wheel.omega.min())) & np.all(disc.imag > 0, axis=1)
-    # no contact amplitude, or repeated modes: roots on the secular form's poles, left to eig
-    weak &= (u.any(axis=1) | z.any(axis=1)) & (not _repeated_modes(wheel.modal_damping, wheel.omega**2))
-    secular = np.flatnonzero(weak)
-    solved = np.zeros(points, dtype=bool)
-    if secular.size:
-        args = (a[secular] for a in (d, w2, u, z, c, kzz, kyz))
-        roots, ok = _aberth((-b[secular] + disc[secular]) / 2.0, *args, max_iterations, tol)
-        idx, roots = secular[ok], roots[ok]
-        if idx.size:
-            vectors = _eigenvectors(roots, d[idx], w2[idx], u[idx], z[idx], c[idx], kzz[idx], kyz[idx])
-            owner = _assign_owners(_participation(vectors, roots, wheel.omega))
-            growth[idx], omega_d[idx] = _per_mode(roots, owner)
-            solved[idx] = True
-    dense = np.flatnonzero(~solved)
-    if dense.size:
-        stack = ContactLinearisation(kzz[dense], c[dense], kyz[dense], np.nan)
-        growth[dense], omega_d[dense] = coupled_eigenvalues(wheel, stack, u[dense], z[dense])
+        for start in range(0, rest.size, _BLOCK):
+            block = rest[start : start + _BLOCK]
+            stack = ContactLinearisation(kzz[block], c[block], kyz[block], np.nan)
+            growth[block], omega_d[block] = coupled_eigenvalues(wheel, stack, u[block], z[block])
     return growth, omega_d
 
 
