@@ -44,6 +44,16 @@ def test_lateral_damping_is_linearise_c_yy_bit_for_bit(contact, alpha, speed, lo
     assert draws[0, 0] == draws[1, 0] == expected
 
 
+def test_load_scaling_is_the_same_for_a_scalar_and_an_array(contact):
+    """K(N) and δ_s(N) of one load alone and inside an array agree bit for bit (at 143 482.8 N,
+    cbrt(N) ** 2 differs in the last bit between a scalar, where ** is pow(), and an array)."""
+    load = 143482.8
+    for law in (contact.creep_coefficient, contact.static_penetration):
+        assert law(load) == law(np.array([load, 45e3]))[0] == law(np.full((2, 1), load))[0, 0]
+    assert lateral_damping(0.02, 5.0, load, 0.4, -0.1, contact) == lateral_damping(
+        np.full((2, 1), 0.02), np.full((2, 1), 5.0), np.full((2, 1), load), np.array([[0.4, 0.3]]), np.array([[-0.1, -0.2]]), contact)[0, 0]
+
+
 def test_law_is_odd_and_saturates(contact):
     xi = np.linspace(-0.05, 0.05, 101)
     forces = creep_force(N, xi, V, MU, GAMMA, contact)

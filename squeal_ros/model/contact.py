@@ -323,8 +323,10 @@ class ContactLaw:
 
     def creep_coefficient(self, normal_force_n):
         """K(f_z) = G a b C22 in N (array-friendly)."""
-        return self.creep_coefficient_unit * np.cbrt(normal_force_n) ** 2
+        root = np.cbrt(normal_force_n)
+        return self.creep_coefficient_unit * (root * root)  # not root ** 2: on a scalar that is pow(), on an array a product
 
     def static_penetration(self, load_n):
         """δ_s(N) in m, eq. (A.1)."""
-        return self.penetration_unit * np.cbrt(load_n) ** 2
+        root = np.cbrt(load_n)
+        return self.penetration_unit * (root * root)
