@@ -27,13 +27,13 @@ from typing import Any
 import numpy as np
 
 from ..model.creep import critical_creepage
-from ..model.risk import unstable_share
+from ..model.unstable_share import unstable_share
 from ..model.stability import analyse_batch, tabulate
 from ..model.wheel import ModalBasis
 from ..parameters import INPUTS, ParameterError, check_consistency, contact_law, defaults, spec, validate
 from ..wheel_file import load_wheel
 from .inputs import InputChannels, as_float
-from .risk import FrictionDraws, unit_sobol
+from .friction_draws import FrictionDraws, unit_sobol
 from .status import Status, StatusLatch, Thresholds
 
 __all__ = ["Assessment", "AssessmentColumns", "Monitor", "Sample"]

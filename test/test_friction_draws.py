@@ -1,4 +1,4 @@
-"""The squeal risk: determinism, its limits, and the approximate criterion against the coupled one."""
+"""The Sobol friction draws of the squeal risk (monitor/friction_draws.py), and the risk: determinism, its limits, the approximate criterion against the coupled one."""
 import itertools
 
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 from squeal_ros.model.reference import KMH, REFERENCE, TABLE1_RANGES
 from squeal_ros.model.stability import analyse_batch
 from squeal_ros.monitor import Monitor, Sample
-from squeal_ros.monitor.risk import unit_sobol
+from squeal_ros.monitor.friction_draws import unit_sobol
 
 V, N = REFERENCE.speed_m_s, REFERENCE.load_n
 ALPHAS = np.linspace(0.0, 0.03, 31)
@@ -92,3 +92,19 @@ def test_approximate_and_coupled_criteria_agree_on_stability(wheel, contact):
     coupled = analyse_batch(wheel, contact, *grid.T, method="coupled")
     assert 0.3 < coupled.unstable.mean() < 0.8
     assert np.mean(approximate.unstable != coupled.unstable) <= 0.001
+
+
+def test_unscrambled_sobol_dimensions_are_scipy_qmc():
+    """The generating matrices of the first two Sobol dimensions equal scipy.stats.qmc.Sobol's
+    (unscrambled; scipy takes the points in Gray-code order, point k being our point k ^ (k >> 1))."""
+    from scipy.stats import qmc
+
+    from squeal_ros.monitor import friction_draws
+
+    index = np.arange(1024)
+    ours = np.zeros((index.size, 2), dtype=np.int64)
+    for dimension in range(2):
+        for j, column in enumerate(friction_draws._columns(dimension)[:10]):
+            ours[:, dimension] ^= ((index >> j) & 1) * column
+    expected = qmc.Sobol(2, scramble=False).random_base2(10)
+    assert np.array_equal(ours[index ^ (index >> 1)] / float(1 << friction_draws._BITS), expected)

@@ -1,10 +1,10 @@
-"""The risk kernel (model/risk.py) against eq. (14) mode by mode and against analyse_batch."""
+"""The risk kernel (model/unstable_share.py) against eq. (14) mode by mode and against analyse_batch."""
 import numpy as np
 
 from squeal_ros.model.creep import linearise
-from squeal_ros.model.risk import instability_limit, unstable_share
+from squeal_ros.model.unstable_share import instability_limit, unstable_share
 from squeal_ros.model.stability import analyse_batch, approximate_growth_rates
-from squeal_ros.monitor.risk import FrictionDraws, unit_sobol
+from squeal_ros.monitor.friction_draws import FrictionDraws, unit_sobol
 
 
 def draws(count=64):

@@ -1,4 +1,4 @@
-"""The fixed (mu_s, gamma) sample set of the squeal risk: scrambled Sobol points."""
+"""The fixed (mu_s, gamma) sample set of the squeal risk: scrambled Sobol points (2 dimensions)."""
 from __future__ import annotations
 
 import numpy as np
