@@ -4,7 +4,8 @@ Eigenvalues of eq. (10) for the 8-mode reference wheel: `batch_eigenvalues` (roo
 and Newton) against dense `coupled_eigenvalues`, side by side in one run, for 10^4
 points (half alpha 0-10 mrad, the creep regime; half 15-30 mrad, slip) and for single
 points (latency of one call, cycling over points of the same mix); medians. Then the
-single-point latency of `analyse` (8-mode reference and 40-mode synthetic wheels), and
+single-point latency of `analyse` (8-mode reference and 40-mode synthetic wheels; beside
+it, dense eig of the state matrix alone, which it cannot do without), and
 `analyse_batch` over 10^4 random points against a loop of `analyse` calls.
 
     python bench/bench_stability.py
@@ -91,10 +92,16 @@ def main():
     wheels = {"8-mode reference": load_wheel("metro_0p85.yaml"), "40-mode synthetic": synthetic_wheel(40)}
     eigenvalue_benchmark(wheels["8-mode reference"], contact)
     for label, wheel in wheels.items():
+        p = REFERENCE
+        lin = linearise(p.alpha_rad, p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, contact)
+        matrix = stability.state_matrix(wheel, lin, *wheel.amplitudes(p.lateral_offset_m))
+        eig, _ = latency(lambda: np.linalg.eig(matrix), 3000)  # what analyse cannot do without
         for method in ("coupled", "approximate"):
             analyse(wheel, contact, REFERENCE, method)
             median, p99 = latency(lambda: analyse(wheel, contact, REFERENCE, method), 3000)
-            print(f"single point, {label}, {method}: median {1e6 * median:.0f} us, p99 {1e6 * p99:.0f} us")
+            print(f"single point, {label}, {method}: median {1e6 * median:.0f} us, p99 {1e6 * p99:.0f} us"
+                  + (f" (dense eig of the {matrix.shape[0]}x{matrix.shape[0]} state matrix alone: median {1e6 * eig:.0f} us)"
+                     if method == "coupled" else ""))
     wheel = wheels["8-mode reference"]
     count, loop_count = 10_000, 2_000
     mixed = random_points(count)

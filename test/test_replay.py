@@ -165,6 +165,7 @@ def test_summary_contents(curve):
     assert summary["out_of_order"] == {"alpha": 0, "speed": 0, "load": 1}
     assert summary["assessments"] == len(rows) == 600  # one per sample (no rate limit), STALE ones included
     assert summary["duration_s"] == pytest.approx(19.9, abs=1e-8)
+    assert len(repr(summary["duration_s"]).split(".")[1]) <= 9  # from the integer ns: no float-seconds tail
     starts = [round(e["start_s"] - T0 * 1e-9, 2) for e in summary["episodes"]]
     ends = [round(e["end_s"] - T0 * 1e-9, 2) for e in summary["episodes"]]
     assert (starts, ends) == ([6.0, 15.0], [12.0, 16.0])
@@ -206,7 +207,7 @@ def live_rows(mcap_path, values, wheel):
     monitor = Monitor(values, wheel)
     inputs = {"/" + values[f"inputs.{name}.topic"]: name for name in monitor.inputs}
     fields = {name: values[f"inputs.{name}.field"].split(".") for name in monitor.inputs}
-    rows = []
+    rows, stamps_ns = [], {}  # stamp in s of each sample so far → its ns
     with open(mcap_path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         for _schema, channel, message, ros_msg in reader.iter_decoded_messages(topics=list(inputs), log_time_order=True):
@@ -216,9 +217,14 @@ def live_rows(mcap_path, values, wheel):
                 value = getattr(value, part)
             header = getattr(ros_msg, "header", None)
             stamp = header.stamp.sec + 1e-9 * header.stamp.nanosec if header else 1e-9 * message.log_time
+            ns = header.stamp.sec * 10**9 + header.stamp.nanosec if header else message.log_time
+            stamps_ns[stamp] = max(ns, stamps_ns.get(stamp, ns))  # stamps a float cannot tell apart: the latest
             assessment = monitor.update(Sample(stamp, name, values[f"inputs.{name}.scale"] * value))
             if assessment is not None:
-                rows.append([str(message.log_time), *(csv_text(name, value) for name, value in assessment.flat().items())])
+                texts = {key: csv_text(key, field) for key, field in assessment.flat().items()}
+                stamp_ns = stamps_ns[assessment.stamp_s]  # the monitor's clock is a sample's stamp: written from its ns
+                texts["stamp_s"] = f"{stamp_ns // 10**9}.{stamp_ns % 10**9:09d}"
+                rows.append([str(message.log_time), *texts.values()])
     return rows
 
 

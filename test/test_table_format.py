@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from squeal_ros.offline import table_format
-from squeal_ros.offline.table_format import boolean, category, cell_text, fixed, format_rows, integer, real
+from squeal_ros.offline.table_format import boolean, category, cell_text, fixed, format_rows, integer, nanoseconds, real
 
 NAN, INF = float("nan"), float("inf")
 
@@ -318,3 +318,23 @@ def test_any_run_structure_is_the_values_one_by_one(runs, chunk, block):
         assert lines(columns) == expected_rows(columns)
     finally:
         table_format._CHUNK, table_format._BLOCK = original
+
+
+def seconds_text(ns: int) -> str:
+    """Integer nanoseconds as seconds with nine decimals, by integer arithmetic."""
+    whole, fraction = divmod(abs(ns), 10**9)
+    return f"{'-' if ns < 0 else ''}{whole}.{fraction:09d}"
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.integers(-(2 ** 63), 2 ** 63 - 1), min_size=1, max_size=40), st.integers(0, 2))
+def test_nanoseconds_are_written_exactly(values, repeats):
+    column = np.repeat(np.array(values, dtype=np.int64), repeats + 1)  # runs too
+    assert lines([nanoseconds(column)]) == [seconds_text(int(v)) for v in column]
+
+
+def test_nanoseconds_of_a_bag_stamp():
+    assert cell_text("nanoseconds", 1780300800002000093) == "1780300800.002000093"
+    assert cell_text("nanoseconds", 1780300800002000000) == "1780300800.002000000"
+    with pytest.raises(ValueError, match="int64"):
+        nanoseconds(np.array([2**63], dtype=np.uint64))

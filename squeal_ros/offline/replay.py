@@ -29,7 +29,7 @@ a path of an input), ``<name>`` being the bag directory's name or the .mcap file
   message on, reflecting every input message logged until then (the node's timer).
 * ``<name>.assessments.csv``: one row per assessment with a header: ``log_time_ns``, then the
   fields of :meth:`Assessment.flat` (every field but the message, which /diagnostics carries):
-  ``stamp_s`` as ``%.9f`` (s), other reals as ``%.12g`` (SI units), integers, booleans as
+  ``stamp_s`` in s with nine decimals from the bag's integer ns, other reals as ``%.12g`` (SI units), integers, booleans as
   true/false, the status and mode by name, empty for None (:mod:`.table_format`).
 * ``<name>.summary.json``: bag (as given), complete, error (null or why the bag is incomplete),
   duration_s (log time of the first to the last input sample), samples / rejected /
@@ -79,7 +79,7 @@ from ..monitor.monitor import STATIONARY
 from ..monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diagnostic_status, growth_rates_layout, output_columns
 from ..progress import ProgressBar
 from ..wheel_file import WheelFileError
-from .table_format import Column, boolean, category, fixed, format_rows, integer, real
+from .table_format import Column, boolean, category, format_rows, integer, nanoseconds, real
 from .validation import DEFAULT_TOLERANCE_S, EpisodeTracker, confusion_counts, match_episodes, rates
 
 __all__ = [
@@ -278,6 +278,20 @@ def sample_stamps_s(batch: SampleBatch) -> np.ndarray:
     return np.where(batch.stamp_ns != NO_STAMP, header, 1e-9 * batch.log_time_ns.astype(np.float64))
 
 
+def _stamps_ns(batch: SampleBatch, stamps_s: np.ndarray, columns: AssessmentColumns, held: tuple[float, int]) -> np.ndarray:
+    """The assessments' stamps in integer ns: the monitor's clock is the stamp of a sample (of the
+    batch, or ``held``, the last clock as (s, ns)), and it is written from that sample's own ns
+    (header.stamp or log time; of samples a float cannot tell apart, the latest stamp); a clock
+    that is no sample's stamp, rounded to the ns."""
+    sample_s = np.concatenate([stamps_s, [held[0]]])
+    sample_ns = np.concatenate([np.where(batch.stamp_ns != NO_STAMP, batch.stamp_ns, batch.log_time_ns), [held[1]]])
+    order = np.lexsort((sample_ns, sample_s))
+    known = sample_s[order]
+    place = np.searchsorted(known, columns.stamp_s, side="right") - 1
+    found = (place >= 0) & (known[np.maximum(place, 0)] == columns.stamp_s)
+    return np.where(found, sample_ns[order[np.maximum(place, 0)]], np.rint(np.nan_to_num(columns.stamp_s) * 1e9).astype(np.int64))
+
+
 class AtomicText:
     """A file written under a temporary name beside ``path`` and renamed onto it by :meth:`commit`.
 
@@ -302,10 +316,11 @@ class AtomicText:
             os.remove(self._temporary)
 
 
-def table_columns(columns: AssessmentColumns, log_ns: np.ndarray) -> list:
-    """The CSV columns of assessments in the order of the header: log_time_ns, then :meth:`Assessment.flat`."""
+def table_columns(columns: AssessmentColumns, log_ns: np.ndarray, stamp_ns: np.ndarray) -> list:
+    """The CSV columns of assessments in the order of the header: log_time_ns, then :meth:`Assessment.flat`
+    with the stamps written from their integer nanoseconds ``stamp_ns``."""
     c = columns
-    table = [integer(log_ns), fixed(c.stamp_s), category(c.status, [status.name for status in Status])]
+    table = [integer(log_ns), nanoseconds(stamp_ns), category(c.status, [status.name for status in Status])]
     table += [real(c.inputs[name]) for name in ("alpha", "speed", "load", "lateral_offset", "mu_s", "gamma")]
     table += [boolean((c.condition == STATIONARY).astype(np.int8)), real(c.alpha_c_rad), real(c.margin_rad), boolean(c.unstable),
               real(c.risk), integer(np.full(len(c), c.risk_samples)), category(c.predicted_index, c.mode_names),
@@ -335,6 +350,7 @@ class _Replay:
         self.next_tick_ns: int | None = None
         self.samples = dict.fromkeys(self.names, 0)
         self.first_log_ns: int | None = None
+        self.clock = (np.nan, 0)  # the last assessment's stamp: s, and the ns it was written from
         self.last_log_ns: int | None = None
         self.assessments = 0
         self.last: AssessmentColumns | None = None
@@ -384,14 +400,16 @@ class _Replay:
         assessed = log_ns[columns.trigger]
         self._publish(columns, assessed, [(int(np.searchsorted(columns.trigger, cut)), tick, state) for (cut, tick), state in zip(ticks, states)])
         if len(columns):
-            self._record(columns, assessed)
+            stamp_ns = _stamps_ns(batch, stamps, columns, self.clock)
+            self.clock = (float(columns.stamp_s[-1]), int(stamp_ns[-1]))
+            self._record(columns, assessed, stamp_ns)
 
     def _diagnostics(self, now_ns: int, assessment: Assessment) -> None:
         """The /diagnostics message of one tick (log time)."""
         self.results.write(DIAGNOSTICS_TOPIC, now_ns, diagnostic_array(assessment, now_ns, self.hardware_id))
 
-    def _record(self, columns: AssessmentColumns, log_ns: np.ndarray) -> None:
-        self._tabulate(table_columns(columns, log_ns))
+    def _record(self, columns: AssessmentColumns, log_ns: np.ndarray, stamp_ns: np.ndarray) -> None:
+        self._tabulate(table_columns(columns, log_ns, stamp_ns))
         alarm = ~np.isnan(columns.risk) & np.isin(columns.status, _ALARM)
         episodes = self.alarms.add(columns.stamp_s, alarm)
         self._note(columns, episodes)
@@ -478,7 +496,7 @@ class _Replay:
             "bag": self.plan.path,
             "complete": error is None,
             "error": error,
-            "duration_s": None if self.first_log_ns is None else 1e-9 * (self.last_log_ns - self.first_log_ns),
+            "duration_s": None if self.first_log_ns is None else (self.last_log_ns - self.first_log_ns) / 1e9,  # 16.74, not 16.740000000000002
             "samples": self.samples,
             "rejected": self._last_counts(self.last.rejected) if self.last else zeros,
             "out_of_order": self._last_counts(self.last.out_of_order) if self.last else zeros,

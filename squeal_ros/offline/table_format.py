@@ -66,7 +66,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["Column", "boolean", "category", "cell_text", "fixed", "format_rows", "integer", "real"]
+__all__ = ["Column", "boolean", "category", "cell_text", "fixed", "format_rows", "integer", "nanoseconds", "real"]
 
 _U64 = np.uint64
 _CHUNK = 32768  # rows rendered at a time (runs are looked for within them)
@@ -336,6 +336,18 @@ def fixed(values, decimals: int = 9, name: str = "") -> Column:
     return Column("fixed", v, name, decimals=int(decimals))
 
 
+_NS_PER_S = 1_000_000_000
+
+
+def nanoseconds(values, name: str = "") -> Column:
+    """Integer nanoseconds written as seconds with nine decimals, exactly (``-`` for negatives):
+    1780300800002000000 → ``1780300800.002000000``; the whole int64 range."""
+    v = _integer_array(values, f"nanoseconds column {name!r}")
+    if v.dtype == np.uint64 and v.size and v.max() > np.iinfo(np.int64).max:
+        raise ValueError(f"nanoseconds column {name!r}: a value above the int64 range")
+    return Column("nanoseconds", v.astype(np.int64, copy=False), name)
+
+
 _BOOLEAN_LABELS = ("false", "true")
 
 
@@ -550,6 +562,26 @@ def _render_integer(col: Column, v: np.ndarray, sep: int) -> list[np.ndarray]:
     return _right_aligned(_groups(mag, _ngroups_for(mag.max(initial=0))), neg, None, 0, sep)
 
 
+def _fraction_tail(f: np.ndarray, decimals: int) -> tuple[list[np.ndarray], int]:
+    """The words of ``.`` and the ``decimals`` digits of the integers f (0 <= f < 10**decimals), and the length."""
+    fgroups = -(-decimals // 4)
+    fwords = _group_words(_groups(f, fgroups))
+    skip = 4 * fgroups - decimals  # leading zeros of the rendering that are not decimals
+    tail = _shift_bytes(fwords, 1 - skip, (decimals + 1 + 7) // 8)  # room for the point at byte 0
+    if skip:
+        tail[0] &= ~_U64(0xFF)
+    tail[0] |= _U64(_DOT)
+    return tail, decimals + 1
+
+
+def _render_nanoseconds(col: Column, ns: np.ndarray, sep: int) -> list[np.ndarray]:
+    neg = ns < 0
+    magnitude = np.where(neg, -(ns + 1), ns).astype(np.uint64) + neg  # |ns|, INT64_MIN included
+    whole, fraction = np.divmod(magnitude, np.uint64(_NS_PER_S))
+    tail, tail_len = _fraction_tail(fraction.astype(np.int64), 9)
+    return _right_aligned(_groups(whole, _ngroups_for(whole.max(initial=0))), neg, tail, tail_len, sep)
+
+
 def _render_fixed(col: Column, x: np.ndarray, sep: int) -> list[np.ndarray]:
     decimals = col.options["decimals"]
     neg = np.signbit(x)
@@ -575,14 +607,7 @@ def _render_fixed(col: Column, x: np.ndarray, sep: int) -> list[np.ndarray]:
         ip = whole.astype(np.uint64)
         ip += carry
         f[carry] = 0.0
-        fgroups = -(-decimals // 4)
-        fwords = _group_words(_groups(f.astype(np.int64), fgroups))
-        skip = 4 * fgroups - decimals  # leading zeros of the rendering that are not decimals
-        tail = _shift_bytes(fwords, 1 - skip, (decimals + 1 + 7) // 8)  # room for the point at byte 0
-        if skip:
-            tail[0] &= ~_U64(0xFF)
-        tail[0] |= _U64(_DOT)
-        tail_len = decimals + 1
+        tail, tail_len = _fraction_tail(f.astype(np.int64), decimals)
     words = _right_aligned(_groups(ip, _ngroups_for(ip.max(initial=0))), neg, tail, tail_len, sep)
     if special is not None:
         for w in words:
@@ -613,7 +638,8 @@ def _render_category(col: Column, index: np.ndarray, sep: int) -> list[np.ndarra
     return [np.take(t, index) for t in _label_words(col.options["labels"], sep)]
 
 
-_RENDER = {"real": _render_real, "integer": _render_integer, "fixed": _render_fixed, "category": _render_category}
+_RENDER = {"real": _render_real, "integer": _render_integer, "fixed": _render_fixed, "category": _render_category,
+           "nanoseconds": _render_nanoseconds}
 
 
 # ---------------------------------------------------------------------------------- tables
@@ -621,7 +647,7 @@ _RENDER = {"real": _render_real, "integer": _render_integer, "fixed": _render_fi
 # average (measured): a real or fixed field costs ~80-160 ns to render, an integer ~20-110 ns,
 # repeating one of its words ~1.5 ns plus ~5 ns per row for the index of the runs; a label is
 # itself one table lookup. Looking for the runs costs ~1 ns per row.
-_RUN_ROWS_THAT_PAY = {"real": 1.5, "fixed": 1.5, "integer": 2.0, "category": math.inf}
+_RUN_ROWS_THAT_PAY = {"real": 1.5, "fixed": 1.5, "nanoseconds": 1.5, "integer": 2.0, "category": math.inf}
 
 
 def _masked(words: list) -> list[np.ndarray]:
@@ -728,7 +754,7 @@ def format_rows(columns: Sequence[Column]) -> bytes:
     return b"".join(pieces)
 
 
-_CONSTRUCTORS = {"integer": integer, "real": real, "fixed": fixed, "boolean": boolean, "category": category}
+_CONSTRUCTORS = {"integer": integer, "real": real, "fixed": fixed, "nanoseconds": nanoseconds, "boolean": boolean, "category": category}
 
 
 def cell_text(kind, value, **options) -> str:
