@@ -21,6 +21,7 @@ constructors below, and each field is written exactly by the rule of its kind:
 * :func:`boolean`: int8 codes -1 (missing) / 0 / 1 as ``""`` / ``false`` / ``true``.
 * :func:`category`: ``labels[index]``, index -1 an empty field; labels are printable ASCII
   without ``,`` or ``"`` (no CSV quoting is ever needed).
+* :func:`nanoseconds`: integer ns as seconds with nine decimals, exactly (``-`` for negatives).
 
 :func:`cell_text` gives the text of one value exactly as a table writes it.
 
@@ -47,15 +48,9 @@ exact fractions (the only Python loop, over those values alone). E comes from ``
 corrected both ways: a mantissa of 10**digits moves it up, one below 10**(digits-1) down, and
 one of exactly 10**(digits-1) is retried one lower (the smallest E that fits is %e's).
 
-Speed (2 cores, noisy VM, numpy 2.4; bench/bench_table_format.py): the replay's own tables, 32
-columns and 16384 rows a call, ~2.4 us per row in a process that has run the replay, ~3.0 us in
-a fresh one (3.4 and 4.0 us before runs were rendered once, the NULs deleted by
-``bytes.translate`` rather than a boolean mask and rows rendered 32768 at a time rather than
-8192); a column of distinct reals ~0.14 us per row (0.21 in a fresh process, where 8192 rows
-at a time gave 0.18). Rows are rendered whole calls of the replay at a time: a real rendering
-costs ~130 us per call however few its values, more than the page faults that larger
-temporaries cost in a fresh process (glibc gives freed memory back to the kernel until the
-process has freed a large array).
+Why: the replay writes one row per input sample, and Python's ``%`` formatting costs ~10 µs a
+row; this costs a few µs (figures: README, Performance; ``bench/bench_table_format.py``). Rows
+are rendered a whole call of the replay at a time, as a rendering costs per call as well as per row.
 """
 from __future__ import annotations
 
