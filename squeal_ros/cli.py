@@ -395,6 +395,70 @@ def _cmd_make_bag(args) -> int:
     return 0
 
 
+def _read_profile_csv(path: str):
+    """The ``r_m,z_m`` CSV of a cross-section ('#' lines are comments) as a validated Profile."""
+    from .wheel_fem.profile import Profile
+
+    rows = [line.strip() for line in open(path, encoding="utf-8") if line.strip() and not line.lstrip().startswith("#")]
+    if not rows or [c.strip() for c in rows[0].split(",")] != ["r_m", "z_m"]:
+        raise UsageError(f"{path}: needs a header line 'r_m,z_m' then one point per line")
+    points = []
+    for number, row in enumerate(rows[1:], start=2):
+        cells = row.split(",")
+        try:
+            points.append((float(cells[0]), float(cells[1])) if len(cells) == 2 else None)
+        except ValueError:
+            points.append(None)
+        if points[-1] is None:
+            raise UsageError(f"{path}: data row {number - 1} {row!r} must be two numbers r_m,z_m")
+    return Profile.from_points([p[0] for p in points], [p[1] for p in points], where=path)
+
+
+def _cmd_wheel_modes(args) -> int:
+    import yaml
+
+    try:
+        from .wheel_fem import Material, compute_wheel_modes
+    except ImportError as error:
+        raise UsageError(f"wheel-modes needs the fem extra ({error}): pip install 'squeal_ros[fem]'") from None
+    from .wheel_fem.report import assign_damping, modes_json, wheel_file_header, wheel_file_modes
+    from .wheel_file import format_wheel, write_wheel
+
+    profile = _read_profile_csv(args.profile)
+    per_mode = None
+    if args.damping_file:
+        try:
+            per_mode = yaml.safe_load(open(args.damping_file, encoding="utf-8"))
+        except yaml.YAMLError:
+            per_mode = None
+        if not isinstance(per_mode, dict):
+            raise UsageError(f"--damping-file {args.damping_file}: needs a mapping of mode name (or 'default') to eta")
+    material = Material(args.young_modulus, args.poisson_ratio, args.density)
+    result = compute_wheel_modes(
+        profile, material, bore=args.bore, max_frequency_hz=args.max_frequency_hz, harmonics=args.harmonics,
+        contact_z_m=args.contact_z, lateral_offsets_m=args.lateral_offsets, mesh_size_m=args.mesh_size,
+    )
+    damping = assign_damping(result, args.damping, {str(k): v for k, v in (per_mode or {}).items()})
+    if args.output:
+        name = os.path.splitext(os.path.basename(args.output))[0]
+        header = wheel_file_header(result, os.path.basename(args.profile), "scipy.sparse.linalg.eigsh, shift-invert")
+        text = format_wheel(name, f"Axisymmetric FE modes of {os.path.basename(args.profile)}", wheel_file_modes(result, damping),
+                            result.lateral_offsets_m, header)
+        write_wheel(args.output, text)
+    if args.plot:
+        from .plots import plot_wheel_modes
+
+        plot_wheel_modes(result, args.plot)
+    if args.json:
+        print(json.dumps(modes_json(result, damping)))
+    else:
+        centre = int(np.argmin(np.abs(result.lateral_offsets_m)))
+        print(f"{'mode':8s} {'n':>3s} {'f (Hz)':>9s} {'phi_y':>9s} {'phi_z':>9s}  ({result.mass_kg:.1f} kg, bore {result.bore})")
+        for mode in result.modes:
+            print(f"{mode.name:8s} {mode.harmonic:3d} {mode.natural_frequency_hz:9.1f} {mode.phi_y[centre]:9.5f} {mode.phi_z[centre]:9.5f}")
+    return 0
+
+
 def _add_outputs(parser: argparse.ArgumentParser, plot_help: str) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--plot", metavar="FILE.png", help=plot_help + " (needs matplotlib)")
@@ -463,6 +527,25 @@ def _build_parser() -> argparse.ArgumentParser:
     stability_map.add_argument("--method", choices=METHODS, default="coupled")
     _add_outputs(stability_map, "colour map of the largest growth rate with the alpha_c line")
     stability_map.set_defaults(handler=_cmd_map)
+
+    wheel_modes = commands.add_parser("wheel-modes", help="a wheel file from a cross-section by axisymmetric finite elements (fem extra)")
+    wheel_modes.add_argument("profile", metavar="PROFILE.csv", help="cross-section polygon, columns r_m,z_m")
+    wheel_modes.add_argument("--output", metavar="WHEEL.yaml", help="wheel file to write")
+    wheel_modes.add_argument("--young-modulus", type=_finite_float, default=210e9, metavar="PA", help="Pa (default 2.1e11)")
+    wheel_modes.add_argument("--poisson-ratio", type=_finite_float, default=0.3, metavar="X", help="(default 0.3)")
+    wheel_modes.add_argument("--density", type=_finite_float, default=7850.0, metavar="KG_M3", help="kg/m^3 (default 7850)")
+    wheel_modes.add_argument("--bore", choices=("clamped", "free"), default="clamped", help="bore fixed (on the axle, default) or free")
+    wheel_modes.add_argument("--harmonics", type=int, metavar="N", help="Fourier harmonics n = 0..N (default: until one has no mode below the cut-off)")
+    wheel_modes.add_argument("--max-frequency-hz", type=_finite_float, default=6000.0, metavar="F", help="cut-off in Hz (default 6000)")
+    wheel_modes.add_argument("--contact-z", type=_finite_float, metavar="M", help="contact z on the tread in m (default: 70 mm from the rim's flange-side face)")
+    wheel_modes.add_argument("--lateral-offsets", nargs="+", type=_finite_float, default=[-0.03, -0.02, -0.01, 0.0, 0.01, 0.02, 0.03],
+                             metavar="M", help="offsets u_y+ along z in m (default -0.03 .. 0.03 by 0.01)")
+    damping = wheel_modes.add_mutually_exclusive_group()
+    damping.add_argument("--damping", type=_finite_float, metavar="ETA", help="structural damping factor of every mode (default: the paper's)")
+    damping.add_argument("--damping-file", metavar="F", help="YAML mapping mode name (or 'default') to eta")
+    wheel_modes.add_argument("--mesh-size", type=_finite_float, default=0.01, metavar="M", help="element edge in m (default 0.01)")
+    _add_outputs(wheel_modes, "mesh and mode shapes")
+    wheel_modes.set_defaults(handler=_cmd_wheel_modes)
     return parser
 
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PlotsUnavailable", "plot_map", "plot_simulation", "plot_stability", "plot_study"]
+__all__ = ["PlotsUnavailable", "plot_map", "plot_simulation", "plot_stability", "plot_study", "plot_wheel_modes"]
 
 
 class PlotsUnavailable(ImportError):
@@ -124,4 +124,39 @@ def plot_simulation(result, path) -> None:
     spectrum.set_xlim(0, min(result.spectrum_hz[-1], 12000.0))
     spectrum.set_title(f"spectrum of v_y (Fig. 10): fundamental {result.fundamental_hz or 0:.0f} Hz")
     fig.suptitle(_operating_point_title(result.operating_point), fontsize=11)
+    _save(fig, path)
+
+
+def plot_wheel_modes(result, path, columns: int = 6) -> None:
+    """The cross-section's mesh with the contact point, then each mode's deformed section
+    (U_r, U_z in the plane, colour |U| with U_θ) labelled with its name and frequency."""
+    plt = _pyplot()
+    from matplotlib.tri import Triangulation
+
+    r, z = result.points
+    panels = len(result.modes) + 1
+    rows = -(-panels // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(2.4 * columns, 2.9 * rows), squeeze=False)
+    outline = np.vstack([result.profile.points, result.profile.points[:1]])
+    size = max(np.ptp(r), np.ptp(z))
+    mesh_axes = axes[0][0]
+    mesh_axes.triplot(Triangulation(z, r, result.triangles.T), lw=0.3, color="0.3")
+    mesh_axes.plot(result.contact_m[1], result.contact_m[0], "o", color="tab:red", ms=4)
+    mesh_axes.set_title(f"mesh: {result.triangles.shape[1]} triangles\n{result.mass_kg:.0f} kg, bore {result.bore}", fontsize=8)
+    for index, (mode, shape) in enumerate(zip(result.modes, result.shapes), start=1):
+        ax = axes[index // columns][index % columns]
+        magnitude = np.sqrt((shape**2).sum(axis=0))
+        scale = 0.08 * size / magnitude.max()
+        deformed = Triangulation(z + scale * shape[2], r + scale * shape[0], result.triangles.T)
+        ax.plot(outline[:, 1], outline[:, 0], color="0.7", lw=0.6)
+        ax.tripcolor(deformed, magnitude, shading="gouraud", cmap="viridis")
+        ax.set_title(f"{mode.name}  n = {mode.harmonic}\n{mode.natural_frequency_hz:.0f} Hz", fontsize=8)
+    for ax in axes.ravel():
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.grid(False)
+    for ax in axes.ravel()[panels:]:
+        ax.set_visible(False)
+    fig.suptitle("cross-section (z across, r up) and mode shapes of the cos nθ twin at θ = 0", fontsize=10)
     _save(fig, path)

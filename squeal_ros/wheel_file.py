@@ -13,17 +13,21 @@ Format (README, "Wheel files")::
         phi_z: 0.0                     #   one value per lateral offset when lateral_offsets_m is given
 
 Bare names (``metro_0p85.yaml``) are looked up in the package's ``config/wheels``.
+:func:`format_wheel` writes the same format (``squeal-ros wheel-modes``), with a header of
+comments saying how the file was made and a comment on each mode.
 """
 from __future__ import annotations
 
+import json
 import math
+import os
 from pathlib import Path
 
 import yaml
 
 from .model.wheel import ModalBasis
 
-__all__ = ["WheelFileError", "load_wheel", "resolve_data_file"]
+__all__ = ["WheelFileError", "format_wheel", "load_wheel", "resolve_data_file", "write_wheel"]
 
 _PACKAGE_ROOT = Path(__file__).resolve().parent
 
@@ -128,3 +132,46 @@ def load_wheel(name: str) -> ModalBasis:
         phi_y=list(map(list, zip(*phi_y))),
         phi_z=list(map(list, zip(*phi_z))),
     )
+
+
+def _yaml_number(value: float, digits: int) -> str:
+    """A float as YAML 1.1 reads it back as a float (PyYAML needs a dot in the mantissa: 1.0e-04)."""
+    text = f"{float(value):.{digits}g}"
+    mantissa, _, exponent = text.partition("e")
+    if "." not in mantissa:
+        mantissa += ".0"
+    return mantissa + (f"e{exponent}" if exponent else "")
+
+
+def format_wheel(name: str, description: str, modes, lateral_offsets_m=None, header: str = "", digits: int = 6) -> str:
+    """A wheel file's text. ``modes``: mappings with name, natural_frequency_hz, damping, phi_y,
+    phi_z (one value, or one per lateral offset when ``lateral_offsets_m`` is given) and an
+    optional ``comment``; ``header``: lines written as comments at the top. Numbers keep
+    ``digits`` significant digits."""
+
+    def amplitudes(value):
+        if lateral_offsets_m is None:
+            return _yaml_number(value, digits)
+        return "[" + ", ".join(_yaml_number(v, digits) for v in value) + "]"
+
+    lines = [f"# {line}".rstrip() for line in header.splitlines()]
+    lines += [f"name: {json.dumps(name)}", f"description: {json.dumps(description)}"]
+    if lateral_offsets_m is not None:
+        lines.append("lateral_offsets_m: [" + ", ".join(_yaml_number(v, digits) for v in lateral_offsets_m) + "]")
+    lines.append("modes:")
+    for mode in modes:
+        fields = (
+            f"name: {json.dumps(str(mode['name']))}, natural_frequency_hz: {_yaml_number(mode['natural_frequency_hz'], digits)}, "
+            f"damping: {_yaml_number(mode['damping'], digits)}, phi_y: {amplitudes(mode['phi_y'])}, phi_z: {amplitudes(mode['phi_z'])}"
+        )
+        comment = f"  # {mode['comment']}" if mode.get("comment") else ""
+        lines.append(f"  - {{{fields}}}{comment}")
+    return "\n".join(lines) + "\n"
+
+
+def write_wheel(path, text: str) -> None:
+    """Write a wheel file atomically (a temporary file beside it, then renamed)."""
+    path = Path(path)
+    temporary = path.with_name(f".{path.name}.tmp")
+    temporary.write_text(text)
+    os.replace(temporary, path)
