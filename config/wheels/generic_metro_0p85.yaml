@@ -10,7 +10,7 @@
 #   phi_y = U_z (axle direction = the profile's z), phi_z = -U_r (vertical, up = away from the rail).
 # For n >= 1 each mode has a cos(n theta) and a sin(n theta) twin at the same frequency; the one listed
 #   is the cos(n theta) twin, whose antinode lies at the contact: the sin twin has a node there and does
-#   not couple. Torsional modes (no displacement at the contact) are left out.
+#   not couple. Torsional modes (|phi| < 1e-6 at the contact) are left out.
 # Names: the displacement component with the largest kinetic energy gives L (axial), R (radial) or C
 #   (circumferential); m in mLn counts nodal circles as sign changes along r of that component.
 # Damping eta: the paper's choice (1 % for n = 0, 1 on the axle, 0.01 % otherwise) unless given.
@@ -21,7 +21,6 @@ modes:
   - {name: "0L1", natural_frequency_hz: 171.157, damping: 0.01, phi_y: [0.10711, 0.106791, 0.106723, 0.106657, 0.10659, 0.106522, 0.106456], phi_z: [-0.0108283, -0.00775087, -0.0046629, -0.00156699, 0.00153406, 0.00463654, 0.00773737]}  # n = 1, axial, 0 nodal circle(s), 98 % of kinetic energy in u_z
   - {name: "0L0", natural_frequency_hz: 245.863, damping: 0.01, phi_y: [0.071404, 0.0713107, 0.071296, 0.0712852, 0.0712752, 0.0712657, 0.0712581], phi_z: [-0.00287989, -0.0019853, -0.00107677, -0.00015771, 0.000768633, 0.00169779, 0.00262588]}  # n = 0, axial, 0 nodal circle(s), 100 % of kinetic energy in u_z
   - {name: "0L2", natural_frequency_hz: 430.429, damping: 0.0001, phi_y: [0.113472, 0.112912, 0.112776, 0.11262, 0.112444, 0.112251, 0.11204], phi_z: [-0.0199739, -0.0143771, -0.00879522, -0.00322409, 0.0023369, 0.00788856, 0.013432]}  # n = 2, axial, 0 nodal circle(s), 92 % of kinetic energy in u_z
-  - {name: "C0", natural_frequency_hz: 626.024, damping: 0.01, phi_y: [-3.04731e-17, -4.15867e-17, -6.02687e-17, 1.95672e-17, 3.81908e-17, 6.08621e-18, -3.08047e-17], phi_z: [-1.09913e-17, -1.19252e-17, 3.35641e-17, 1.53907e-17, 9.98382e-18, -7.38376e-18, -5.65093e-18]}  # n = 0, circumferential, 0 nodal circle(s), 100 % of kinetic energy in u_t
   - {name: "0L3", natural_frequency_hz: 1164.59, damping: 0.0001, phi_y: [0.11593, 0.115149, 0.114909, 0.114626, 0.114305, 0.113947, 0.113549], phi_z: [-0.0278922, -0.0205741, -0.0133166, -0.00610705, 0.00106038, 0.00819341, 0.0153004]}  # n = 3, axial, 0 nodal circle(s), 87 % of kinetic energy in u_z
   - {name: "C1", natural_frequency_hz: 1381.83, damping: 0.01, phi_y: [-0.00912066, -0.00866978, -0.00851279, -0.0083589, -0.00823286, -0.00816341, -0.00817483], phi_z: [0.0622663, 0.0585101, 0.0548463, 0.0512745, 0.0478019, 0.0444207, 0.0411044]}  # n = 1, circumferential, 0 nodal circle(s), 66 % of kinetic energy in u_t
   - {name: "1L0", natural_frequency_hz: 1749.65, damping: 0.01, phi_y: [0.0526651, 0.0509759, 0.0504373, 0.050016, 0.0497046, 0.0495013, 0.0494007], phi_z: [-0.0420875, -0.0296383, -0.0171609, -0.00467637, 0.00781951, 0.0203326, 0.0328674]}  # n = 0, axial, 1 nodal circle(s), 50 % of kinetic energy in u_z

@@ -67,7 +67,7 @@ _R, _T, _Z = 0, 1, 2
 
 def _strain_part(u, r, order):
     """ε₀ (order 0) or ε₁ (order 1) of ``u`` as (ε_rr, ε_θθ, ε_zz, γ_rz, γ_rθ, γ_θz)."""
-    value, grad = u.value, u.grad
+    value, grad = np.asarray(u), u.grad
     if order == 0:
         return (
             grad[_R][0],
@@ -112,7 +112,7 @@ class AxisymmetricSection:
 
         @BilinearForm
         def mass(u, v, w):
-            return rho * (u.value[0] * v.value[0] + u.value[1] * v.value[1] + u.value[2] * v.value[2]) * w.x[0]
+            return rho * (u[0] * v[0] + u[1] * v[1] + u[2] * v[2]) * w.x[0]
 
         self._k00 = form(0, 0).assemble(self.basis)
         k01 = form(0, 1).assemble(self.basis)
