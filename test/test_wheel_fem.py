@@ -282,3 +282,75 @@ def test_any_point_list_is_a_profile_or_a_profile_error(points):
         return
     area = 0.5 * np.sum(profile.r_m * np.roll(profile.z_m, -1) - np.roll(profile.r_m, -1) * profile.z_m)
     assert area > 0 and profile.r_m.min() > 0 and len(profile.r_m) >= 3
+
+
+# --- The command and the wheel file it writes --------------------------------------------------
+
+def _write_csv(path, profile):
+    path.write_text("# a wheel-like test section\nr_m,z_m\n" + "".join(f"{r:.6f},{z:.6f}\n" for r, z in profile.points))
+    return str(path)
+
+
+def test_wheel_modes_command_writes_a_wheel_file_every_command_reads(tmp_path, capsys):
+    import json
+
+    from squeal_ros.cli import main
+    from squeal_ros.wheel_file import load_wheel
+
+    csv = _write_csv(tmp_path / "section.csv", WHEEL_LIKE)
+    (tmp_path / "damping.yaml").write_text("default: 0.002\n0L2: 0.0005\n")
+    output, plot = tmp_path / "small.yaml", tmp_path / "small.png"
+    argv = ["wheel-modes", csv, "--output", str(output), "--mesh-size", "0.008", "--max-frequency-hz", "4500",
+            "--contact-z", "0.025", "--lateral-offsets", "-0.005", "0", "0.005", "--damping-file", str(tmp_path / "damping.yaml"),
+            "--json", "--plot", str(plot)]
+    assert main(argv) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert [m["name"] for m in printed["modes"]] == ["0L1", "0L2", "0L0", "C0"]
+    assert printed["contact_r_m"] == pytest.approx(0.12) and printed["lateral_offsets_m"] == [-0.005, 0.0, 0.005]
+    wheel = load_wheel(str(output))
+    assert wheel.names == ("0L1", "0L2", "0L0")  # C0, torsion, has no contact displacement
+    assert list(wheel.damping) == [0.002, 0.0005, 0.002]
+    by_name = {m["name"]: m for m in printed["modes"]}
+    for i, name in enumerate(wheel.names):
+        assert wheel.natural_frequency_hz[i] == pytest.approx(by_name[name]["natural_frequency_hz"], rel=1e-5)
+        np.testing.assert_allclose(wheel.phi_z[:, i], by_name[name]["phi_z"], rtol=1e-5)
+    assert "Made by squeal-ros wheel-modes" in output.read_text().splitlines()[0]
+    assert plot.stat().st_size > 10_000
+    assert main(["stability", "--wheel", str(output), "--json"]) == 0
+    assert [m["name"] for m in json.loads(capsys.readouterr().out)["modes"]] == list(wheel.names)
+
+
+@pytest.mark.parametrize(
+    "content, options, message",
+    [
+        ("r,z\n0.1,0\n0.2,0\n0.2,0.1\n", [], "needs a header line 'r_m,z_m'"),
+        ("r_m,z_m\n0.1,0\n0.2,x\n0.2,0.1\n", [], "data row 2"),
+        ("r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n", ["--contact-z", "0.5"], "contact z = 0.5 m lies outside"),
+        ("r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n", ["--bore", "glued"], "invalid choice"),
+        ("r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n", ["--mesh-size", "-1"], "mesh size -1.0 m must be positive"),
+        ("r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n", ["--poisson-ratio", "0.5"], "Poisson's ratio 0.5 must be within"),
+        ("r_m,z_m\n-0.1,0\n0.2,0\n0.2,0.1\n", [], "every r_m must be > 0"),
+    ],
+)
+def test_wheel_modes_bad_input_is_one_line_exit_2(tmp_path, capsys, content, options, message):
+    from squeal_ros.cli import main
+
+    path = tmp_path / "bad.csv"
+    path.write_text(content)
+    assert main(["wheel-modes", str(path), "--contact-z", "0.05", *options]) == 2
+    error = capsys.readouterr().err
+    assert message in error and error.count("\n") == 1
+
+
+def test_format_wheel_round_trips_through_load_wheel(tmp_path):
+    from squeal_ros.wheel_file import format_wheel, load_wheel, write_wheel
+
+    modes = [{"name": "0L2", "natural_frequency_hz": 430.4291, "damping": 1e-4, "phi_y": [0.112, 0.1126], "phi_z": [-3.2e-7, 5e-3], "comment": "n = 2"},
+             {"name": "1e5", "natural_frequency_hz": 2e3, "damping": 0.0, "phi_y": [1.0, 2.0], "phi_z": [0.0, -0.0]}]
+    path = tmp_path / "w.yaml"
+    write_wheel(path, format_wheel("w", "test: a description", modes, [-0.01, 0.01], header="line one\nline two"))
+    wheel = load_wheel(str(path))
+    assert wheel.names == ("0L2", "1e5")
+    np.testing.assert_allclose(wheel.phi_z[:, 0], [-3.2e-7, 5e-3])
+    assert list(wheel.natural_frequency_hz) == [430.429, 2000.0] and list(wheel.damping) == [1e-4, 0.0]
+    assert not list(tmp_path.glob(".*.tmp"))

@@ -127,8 +127,13 @@ def compute_wheel_modes(
     if offsets.size == 0 or np.any(np.diff(offsets) <= 0) or not np.isfinite(offsets).all():
         raise ValueError("lateral offsets must be distinct finite values (m)")
     contact_z = profile.nominal_contact_z() if contact_z_m is None else float(contact_z_m)
-    reads = [(profile.tread_radius(contact_z + offset), contact_z + offset) for offset in offsets]
     contact = (profile.tread_radius(contact_z), contact_z)
+    reads = []
+    for offset in offsets:
+        try:
+            reads.append((profile.tread_radius(contact_z + offset), contact_z + offset))
+        except ProfileError as error:
+            raise ProfileError(f"lateral offset {offset:g} m from the contact at z = {contact_z:g} m: {error}") from None
     meshed, _ = insert_boundary_points(profile, reads + [contact])
     points, triangles = triangulate(meshed, mesh_size_m)
     read_vertices = [int(np.argmin(np.hypot(points[0] - r, points[1] - z))) for r, z in reads]

@@ -92,7 +92,7 @@ class Profile:
         low, high = np.minimum(z, z2), np.maximum(z, z2)
         hits = (low <= z_m) & (z_m <= high) & (high > low)
         if not hits.any():
-            raise ProfileError(f"contact z = {z_m!r} m lies outside the section's z range [{z.min()}, {z.max()}] m")
+            raise ProfileError(f"contact z = {z_m:g} m lies outside the section's z range [{z.min():g}, {z.max():g}] m")
         t = (z_m - z[hits]) / (z2[hits] - z[hits])
         return float(np.max(r[hits] + t * (r2[hits] - r[hits])))
 

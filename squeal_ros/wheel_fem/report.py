@@ -1,8 +1,6 @@
 """What ``squeal-ros wheel-modes`` writes: wheel-file entries, their header, the JSON summary."""
 from __future__ import annotations
 
-import math
-
 from .modes import WheelModes, paper_damping
 
 __all__ = ["assign_damping", "wheel_file_modes", "wheel_file_header", "modes_json", "NO_CONTACT_AMPLITUDE"]
@@ -86,7 +84,7 @@ def modes_json(result: WheelModes, damping: list[float]) -> dict:
         "contact_z_m": z,
         "lateral_offsets_m": [float(v) for v in result.lateral_offsets_m],
         "harmonics": list(result.harmonics),
-        "dof_count": result.dof_count,
+        "dof_count": int(result.dof_count),
         "modes": [
             {
                 "name": mode.name,
@@ -100,6 +98,5 @@ def modes_json(result: WheelModes, damping: list[float]) -> dict:
                 "kinetic_share_r_theta_z": [round(float(v), 4) for v in mode.kinetic_share],
             }
             for mode, eta in zip(result.modes, damping)
-            if math.isfinite(mode.natural_frequency_hz)
         ],
     }
