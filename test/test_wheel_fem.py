@@ -40,7 +40,7 @@ def axial_modes(section, n, max_hz):
 
 
 # --- Annular plate, clamped at the inner edge r = b, free at r = a: Kirchhoff theory ------------
-# Leissa, Vibration of Plates (NASA SP-160, 1969), Section 2.2 (annular plates): the deflection
+# Leissa, Vibration of Plates (NASA SP-160, 1969), Chapter 2 (annular plates): the deflection
 # W(r) cos nθ = [A J_n(kr) + B Y_n(kr) + C I_n(kr) + D K_n(kr)] cos nθ with k⁴ = ρhω²/D, and the
 # frequency equation is the determinant of W = W' = 0 at r = b and M_r = V_r = 0 at r = a:
 #   M_r ∝ W'' + ν (W'/r − n² W/r²),  V_r ∝ (∇²W)' − (1 − ν) n² (r W' − W)/r³.
@@ -103,8 +103,8 @@ def test_annular_plate_matches_kirchhoff(annular_plate, n):
 
 
 # --- Thin ring of square section (radius R, side t), free ------------------------------------
-# Love / Hoppe ring theory (e.g. Blevins, Formulas for Natural Frequency and Mode Shape,
-# Table 9-2): in-plane inextensional bending ω² = EI/(ρAR⁴) n²(n² − 1)²/(n² + 1) with
+# Love / Hoppe ring theory (e.g. Blevins, Formulas for Natural Frequency and Mode Shape, the
+# ring tables): in-plane inextensional bending ω² = EI/(ρAR⁴) n²(n² − 1)²/(n² + 1) with
 # u_θ = −u_r/n, so a mass-normalised radial amplitude 1/√(πρAR(1 + 1/n²)); out-of-plane
 # ω² = EI/(ρAR⁴) n²(n² − 1)²/(n² + EI/GJ) with amplitude 1/√(πρAR); J = 0.1406 t⁴.
 
@@ -136,6 +136,18 @@ def test_thin_ring_matches_ring_theory(thin_ring, n):
         1 / math.sqrt(math.pi * RHO * area * radius * (1 + 1 / n**2)), rel=5e-3)
     assert abs(section.component_at(shapes, 2, centroid)[0, out_index]) == pytest.approx(
         1 / math.sqrt(math.pi * RHO * area * radius), rel=5e-3)
+
+
+def test_free_ring_drops_rigid_motions_and_has_the_ring_n0_modes(thin_ring):
+    """A free ring's rigid-body motions (n = 0: axial translation, spin; n = 1: translation and
+    tilt) are at 0 Hz and are left out; what remains of n = 0 below 3 kHz is the ring's twist
+    ("rolling") mode and its breathing mode, f = √(E/ρ)/(2πR) × (1/√2 for a square section's
+    twist, 1), within 0.1 %."""
+    radius, _, section = thin_ring
+    frequencies, _ = section.modes(0, 3000.0)
+    ring = math.sqrt(E / RHO) / (2 * math.pi * radius)
+    np.testing.assert_allclose(frequencies, [ring / math.sqrt(2), ring], rtol=1e-3)
+    assert section.modes(1, 3000.0)[0].min() > 1000
 
 
 # --- The same body as a 3-D tetrahedral model ---------------------------------------------------
@@ -330,6 +342,7 @@ def test_wheel_modes_command_writes_a_wheel_file_every_command_reads(tmp_path, c
         ("r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n", ["--mesh-size", "-1"], "mesh size -1.0 m must be positive"),
         ("r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n", ["--poisson-ratio", "0.5"], "Poisson's ratio 0.5 must be within"),
         ("r_m,z_m\n-0.1,0\n0.2,0\n0.2,0.1\n", [], "every r_m must be > 0"),
+        ("r_m,z_m\n0.1,0.05\n0.2,0\n0.2,0.1\n", [], "needs the bore as an edge"),
     ],
 )
 def test_wheel_modes_bad_input_is_one_line_exit_2(tmp_path, capsys, content, options, message):

@@ -135,6 +135,9 @@ def compute_wheel_modes(
         except ProfileError as error:
             raise ProfileError(f"lateral offset {offset:g} m from the contact at z = {contact_z:g} m: {error}") from None
     meshed, _ = insert_boundary_points(profile, reads + [contact])
+    at_bore = meshed.r_m <= meshed.r_m.min() + 1e-9
+    if bore == "clamped" and not np.any(at_bore & np.roll(at_bore, -1)):
+        raise ProfileError("--bore clamped needs the bore as an edge at the section's smallest radius (two points at that r)")
     points, triangles = triangulate(meshed, mesh_size_m)
     read_vertices = [int(np.argmin(np.hypot(points[0] - r, points[1] - z))) for r, z in reads]
     clamped = np.isclose(points[0], meshed.r_m.min(), rtol=0, atol=1e-9) if bore == "clamped" else None
