@@ -23,7 +23,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from squeal_ros.cli import _read_profile_csv  # noqa: E402
+from squeal_ros.cli import read_profile_csv  # noqa: E402
 from squeal_ros.wheel_fem import compute_wheel_modes  # noqa: E402
 from squeal_ros.wheel_file import resolve_data_file  # noqa: E402
 
@@ -34,7 +34,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args()
-    profile = _read_profile_csv(str(resolve_data_file("generic_metro_0p85.csv", "wheels")))
+    profile = read_profile_csv(str(resolve_data_file("generic_metro_0p85.csv", "wheels")))
     times = []
     for _ in range(args.runs):
         start = time.perf_counter()

@@ -18,7 +18,7 @@ from . import parameters as params
 from .model.reference import REFERENCE, TABLE1_RANGES, OperatingPoint
 from .model.stability import METHODS, Stability, analyse, analyse_batch
 
-__all__ = ["main", "UsageError"]
+__all__ = ["main", "read_profile_csv", "UsageError"]
 
 EXIT_USAGE = 2
 
@@ -395,22 +395,21 @@ def _cmd_make_bag(args) -> int:
     return 0
 
 
-def _read_profile_csv(path: str):
+def read_profile_csv(path: str):
     """The ``r_m,z_m`` CSV of a cross-section ('#' lines are comments) as a validated Profile."""
     from .wheel_fem.profile import Profile
 
-    rows = [line.strip() for line in open(path, encoding="utf-8") if line.strip() and not line.lstrip().startswith("#")]
+    with open(path, encoding="utf-8") as lines:
+        rows = [line.strip() for line in lines if line.strip() and not line.lstrip().startswith("#")]
     if not rows or [c.strip() for c in rows[0].split(",")] != ["r_m", "z_m"]:
         raise UsageError(f"{path}: needs a header line 'r_m,z_m' then one point per line")
     points = []
-    for number, row in enumerate(rows[1:], start=2):
-        cells = row.split(",")
+    for number, row in enumerate(rows[1:], start=1):
         try:
-            points.append((float(cells[0]), float(cells[1])) if len(cells) == 2 else None)
+            r_m, z_m = (float(cell) for cell in row.split(","))
         except ValueError:
-            points.append(None)
-        if points[-1] is None:
-            raise UsageError(f"{path}: data row {number - 1} {row!r} must be two numbers r_m,z_m")
+            raise UsageError(f"{path}: data row {number} {row!r} must be two numbers r_m,z_m") from None
+        points.append((r_m, z_m))
     return Profile.from_points([p[0] for p in points], [p[1] for p in points], where=path)
 
 
@@ -424,11 +423,12 @@ def _cmd_wheel_modes(args) -> int:
     from .wheel_fem.report import assign_damping, modes_json, wheel_file_header, wheel_file_modes
     from .wheel_file import format_wheel, write_wheel
 
-    profile = _read_profile_csv(args.profile)
+    profile = read_profile_csv(args.profile)
     per_mode = None
     if args.damping_file:
         try:
-            per_mode = yaml.safe_load(open(args.damping_file, encoding="utf-8"))
+            with open(args.damping_file, encoding="utf-8") as text:
+                per_mode = yaml.safe_load(text)
         except yaml.YAMLError:
             per_mode = None
         if not isinstance(per_mode, dict):

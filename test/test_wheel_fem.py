@@ -228,10 +228,10 @@ def test_mirrored_section_same_frequencies_opposite_phi_y(wheel_like_modes):
 
 @pytest.fixture(scope="module")
 def shipped_profile():
-    from squeal_ros.cli import _read_profile_csv
+    from squeal_ros.cli import read_profile_csv
     from squeal_ros.wheel_file import resolve_data_file
 
-    return _read_profile_csv(str(resolve_data_file("generic_metro_0p85.csv", "wheels")))
+    return read_profile_csv(str(resolve_data_file("generic_metro_0p85.csv", "wheels")))
 
 
 def test_shipped_profile_contact_on_the_nominal_rolling_line(shipped_profile):

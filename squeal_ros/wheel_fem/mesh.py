@@ -10,11 +10,9 @@ from .profile import Profile
 __all__ = ["insert_boundary_points", "triangulate", "revolve_tetrahedra"]
 
 
-def insert_boundary_points(profile: Profile, points) -> tuple[Profile, list[int]]:
-    """The polygon with ``points`` (each on one of its edges, shape (P, 2)) inserted as vertices.
-
-    Returns the new profile and the vertex index of each point (existing vertices are reused).
-    """
+def insert_boundary_points(profile: Profile, points) -> Profile:
+    """The polygon with ``points`` (each on one of its edges, shape (P, 2)) inserted as vertices
+    (a point already a vertex is not repeated)."""
     vertices = [tuple(v) for v in profile.points]
     scale = max(np.ptp(profile.r_m), np.ptp(profile.z_m))
     for point in np.asarray(points, dtype=float).reshape(-1, 2):
@@ -30,8 +28,7 @@ def insert_boundary_points(profile: Profile, points) -> tuple[Profile, list[int]
             raise ValueError(f"point ({point[0]}, {point[1]}) m is not on the section's boundary")
         vertices.insert(best + 1, tuple(point))
     ring = np.asarray(vertices)
-    indices = [int(np.argmin(np.hypot(*(ring - p).T))) for p in np.asarray(points, dtype=float).reshape(-1, 2)]
-    return Profile(ring[:, 0].copy(), ring[:, 1].copy()), indices
+    return Profile(ring[:, 0].copy(), ring[:, 1].copy())
 
 
 @contextmanager

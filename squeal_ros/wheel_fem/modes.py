@@ -134,7 +134,7 @@ def compute_wheel_modes(
             reads.append((profile.tread_radius(contact_z + offset), contact_z + offset))
         except ProfileError as error:
             raise ProfileError(f"lateral offset {offset:g} m from the contact at z = {contact_z:g} m: {error}") from None
-    meshed, _ = insert_boundary_points(profile, reads + [contact])
+    meshed = insert_boundary_points(profile, reads + [contact])
     at_bore = meshed.r_m <= meshed.r_m.min() + 1e-9
     if bore == "clamped" and not np.any(at_bore & np.roll(at_bore, -1)):
         raise ProfileError("--bore clamped needs the bore as an edge at the section's smallest radius (two points at that r)")
