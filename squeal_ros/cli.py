@@ -1,7 +1,8 @@
 """``squeal-ros``: the command line (a thin edge over the model, the monitor and the replay).
 
-Exit codes: 0 success, 2 bad usage or configuration (one line on stderr, no
-traceback), 3 a recording was incomplete (replay, fleet), 130 interrupted (fleet, Ctrl-C).
+Exit codes (:mod:`squeal_ros.usage`): 0 success, 1 an output could not be written, 2 bad usage
+or configuration, 3 a recording was incomplete (replay, fleet), 130 Ctrl-C, 143 SIGTERM; every
+error is one line on stderr, without traceback.
 """
 from __future__ import annotations
 
@@ -17,14 +18,11 @@ import numpy as np
 from . import parameters as params
 from .model.reference import REFERENCE, TABLE1_RANGES, OperatingPoint
 from .model.stability import METHODS, Stability, analyse, analyse_batch
+from .offline.fleet import configure_fleet_parser
+from .offline.replay import add_replay_command
+from .usage import EXIT_OUTPUT, EXIT_USAGE, OutputError, UsageError, exit_code_of_stop, terminate_on_sigterm
 
-__all__ = ["main", "UsageError"]
-
-EXIT_USAGE = 2
-
-
-class UsageError(Exception):
-    """Bad usage or configuration: reported as one line, exit code 2."""
+__all__ = ["main"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -444,10 +442,6 @@ def _build_parser() -> argparse.ArgumentParser:
     make_bag.add_argument("--json", action="store_true", help="print one JSON object describing the bag")
     make_bag.set_defaults(handler=_cmd_make_bag)
 
-    # imported here: the replay and the fleet import UsageError from this module
-    from .offline.fleet import configure_fleet_parser
-    from .offline.replay import add_replay_command
-
     add_replay_command(commands)
     configure_fleet_parser(commands.add_parser("fleet", help="replay many recordings in parallel on Dask: fleet tables of runs and episodes"))
 
@@ -468,12 +462,19 @@ def _build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     parser = _build_parser()
+    terminate_on_sigterm()
     try:
         args = parser.parse_args(argv)
         plot = getattr(args, "plot", None)
         if plot and not os.path.isdir(os.path.dirname(os.path.abspath(plot))):
             raise UsageError(f"--plot {plot}: folder {os.path.dirname(os.path.abspath(plot))} does not exist")
         return args.handler(args)
+    except OutputError as error:
+        print(f"squeal-ros: error: {error.strerror}", file=sys.stderr)
+        return EXIT_OUTPUT
+    except KeyboardInterrupt as stop:  # Ctrl-C or SIGTERM; the commands have removed their partial outputs
+        print(f"squeal-ros: {stop or 'interrupted (Ctrl-C)'}; no partial output left", file=sys.stderr)
+        return exit_code_of_stop(stop)
     except (UsageError, ImportError, ValueError, OSError) as error:
         # bad usage, an optional extra that is not installed (plots, fleet), an invalid value or file
         print(f"squeal-ros: error: {error}", file=sys.stderr)

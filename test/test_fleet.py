@@ -10,7 +10,8 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 from squeal_ros import parameters as params  # noqa: E402
-from squeal_ros.cli import UsageError, _Parser  # noqa: E402
+from squeal_ros.cli import _Parser  # noqa: E402
+from squeal_ros.usage import EXIT_INTERRUPTED, UsageError  # noqa: E402
 from squeal_ros.offline import fleet  # noqa: E402
 from squeal_ros.offline.curve_run import CurveRun  # noqa: E402
 from squeal_ros.offline.make_bag import SensorSetup, write_run_bag  # noqa: E402
@@ -148,7 +149,7 @@ def test_ctrl_c_then_resume(fleet_data, config, cluster, capsys, monkeypatch):
 
     with monkeypatch.context() as patch:
         patch.setattr(fleet.ProgressBar, "__call__", ctrl_c_at_the_fourth_bag)
-        assert run_cli(*argv, "--workers", 2) == fleet.EXIT_INTERRUPTED
+        assert run_cli(*argv, "--workers", 2) == EXIT_INTERRUPTED
     assert "run the same command again to resume" in capsys.readouterr().err
     bags = fleet.find_bags([str(fleet_data / "bags")], str(out))
     finished = {bag.path for bag in bags if fleet.resumable_record(bag, fleet.parameters_fingerprint(config))}

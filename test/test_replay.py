@@ -23,6 +23,7 @@ from squeal_ros.monitor.outputs import OUTPUT_TYPES as OUTPUT_TOPICS
 from squeal_ros.offline.table_format import cell_text
 from squeal_ros.offline.replay import add_replay_command, match_topic
 from squeal_ros.parameters import load_params_file
+from squeal_ros.usage import EXIT_USAGE, UsageError
 
 T0 = 1_700_000_000_000_000_000  # ns
 STEP = 100_000_000  # ns: 10 Hz
@@ -40,9 +41,9 @@ def run(argv):
     try:
         args = parser.parse_args(["replay", *map(str, argv)])
         return args.handler(args)
-    except cli.UsageError as error:
+    except UsageError as error:
         print(f"squeal-ros: error: {error}", file=sys.stderr)
-        return cli.EXIT_USAGE
+        return EXIT_USAGE
 
 
 def params_file(path, **values):

@@ -205,7 +205,7 @@ def validate_field_path(type_name: str, path: str) -> str:
 _AR = {k: np.arange(k, dtype=np.int64) for k in (1, 2, 4, 8)}
 
 
-def _gather(buf: np.ndarray, pos: np.ndarray, dtype: str) -> np.ndarray:
+def gather(buf: np.ndarray, pos: np.ndarray, dtype: str) -> np.ndarray:
     """``dtype`` values at byte positions ``pos`` of the uint8 array ``buf``."""
     dt = np.dtype(dtype)
     n = len(pos)
@@ -247,21 +247,21 @@ class FieldDecoder:
             else:
                 off = (off + 3) & -4
                 ok &= off + 4 <= bsize
-                length = _gather(buf, np.where(ok, body + off, 0), "<u4").astype(np.int64)
+                length = gather(buf, np.where(ok, body + off, 0), "<u4").astype(np.int64)
                 off = off + 4 + length
         off = (off + self.align - 1) & -self.align
         ok &= off + self.align <= bsize
         ok &= body + off + self.align <= limit
         n_ok = n if ok.all() else int(np.argmin(ok))
         pos = np.where(ok, body + off, 0)
-        values = _gather(buf, pos, self.dtype).astype(np.float64)
+        values = gather(buf, pos, self.dtype).astype(np.float64)
         if self.dtype == "u1" and self.type_name == "std_msgs/msg/Bool":
             values = (values != 0).astype(np.float64)
         stamp = None
         if self.has_stamp:
             bpos = np.where(ok, body, 0)
-            stamp = (_gather(buf, bpos, "<i4").astype(np.int64) * 1_000_000_000
-                     + _gather(buf, bpos + 4, "<u4").astype(np.int64))
+            stamp = (gather(buf, bpos, "<i4").astype(np.int64) * 1_000_000_000
+                     + gather(buf, bpos + 4, "<u4").astype(np.int64))
         return stamp, values, n_ok
 
     def decode(self, payload: bytes) -> tuple[int | None, float]:

@@ -25,10 +25,9 @@ from typing import NamedTuple
 import numpy as np
 import yaml
 
-from . import _scan
-from ._scan import Damage, FileScan, load_segment, scan_file, walk_records
+from .container import Damage, FileScan, load_segment, scan_file, walk_records
 from .errors import BagCorruptError, BagEmptyError, BagError, BagNotFoundError, BagNotMcapError, BagTopicError
-from .messages import (SUPPORTED_INPUT_TYPES, FieldDecoder, _gather, field_decoder,
+from .messages import (SUPPORTED_INPUT_TYPES, FieldDecoder, gather, field_decoder,
                        normalize_type, schema_mismatch)
 
 NO_STAMP = np.iinfo(np.int64).min   # SampleBatch.stamp_ns for types without a header
@@ -140,8 +139,8 @@ def _catalog(scan: FileScan) -> None:
                 pos, damage = np.zeros(0, np.int64), d
             if len(pos):
                 arr = np.frombuffer(buf, np.uint8)
-                ch = _gather(arr, pos + 9, "<u2")
-                lt = _gather(arr, pos + 15, "<i8")
+                ch = gather(arr, pos + 9, "<u2")
+                lt = gather(arr, pos + 15, "<i8")
                 for cid, n in zip(*np.unique(ch, return_counts=True)):
                     counts[int(cid)] = counts.get(int(cid), 0) + int(n)
                 t0 = int(lt.min()) if t0 is None else min(t0, int(lt.min()))
@@ -253,8 +252,8 @@ def _indexed_positions(f, seg, arr: np.ndarray, wanted) -> dict[int, np.ndarray]
             continue
         if pos[0] < 0 or pos[-1] + 31 > len(arr):
             return None
-        length = _gather(arr, pos + 1, "<u8").astype(np.int64)
-        if not ((arr[pos] == 5).all() and (_gather(arr, pos + 9, "<u2") == cid).all()
+        length = gather(arr, pos + 1, "<u8").astype(np.int64)
+        if not ((arr[pos] == 5).all() and (gather(arr, pos + 9, "<u2") == cid).all()
                 and (length >= 22).all() and (pos + 9 + length <= len(arr)).all()):
             return None
         out[cid] = pos
@@ -281,21 +280,21 @@ def _decode_segment(f, scan: FileScan, seg, k: int, wanted: dict):
         pos, damage = walk_records(buf, scan, seg)
         if seg.truncated:
             damage = None  # reported from the scan once this segment is done
-        ch = _gather(arr, pos + 9, "<u2") if len(pos) else np.zeros(0, np.uint16)
+        ch = gather(arr, pos + 9, "<u2") if len(pos) else np.zeros(0, np.uint16)
         by_cid = {cid: pos[ch == cid] for cid in wanted}
     cut, cut_what, parts = None, None, []
     for cid, pos in by_cid.items():
         if not len(pos):
             continue
-        length = _gather(arr, pos + 1, "<u8").astype(np.int64)
-        lt = _gather(arr, pos + 15, "<i8")
+        length = gather(arr, pos + 1, "<u8").astype(np.int64)
+        lt = gather(arr, pos + 15, "<i8")
         for sel, problem in wanted[cid]:
             if problem:
                 bad, what = 0, problem
             else:
                 stamp, value, bad = sel.decoder.decode_many(arr, pos + 31, length - 22)
                 what = None if bad == len(pos) else (
-                    f"message at byte {pos[bad]} of the {_scan._what(seg)} ({sel.topic}) is not "
+                    f"message at byte {pos[bad]} of the {seg.where} ({sel.topic}) is not "
                     f"a valid {sel.decoder.type_name} CDR payload for {sel.decoder.field_path}")
                 parts.append((lt, k * _KEY_SHIFT + pos, np.full(len(pos), sel.index, np.int32),
                               np.full(len(pos), NO_STAMP, np.int64) if stamp is None else stamp, value))

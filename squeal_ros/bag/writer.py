@@ -5,9 +5,8 @@ Files follow the MCAP ``ros2`` profile like rosbag2_storage_mcap writes them: ro
 metadata, chunks with message indexes, a full summary (schemas, channels, statistics, chunk
 and metadata indexes, summary offsets) and a ``rosbag2`` metadata record.
 
-Output goes to a temporary file beside ``path`` and is renamed onto ``path`` only by a
-successful :meth:`ResultsWriter.close`; on error the temporary file is deleted, so ``path`` is
-never a partial bag.
+Output goes through :class:`~squeal_ros.bag.atomic.AtomicFile`: ``path`` appears only on a
+successful :meth:`ResultsWriter.close`, never as a partial bag.
 """
 
 from __future__ import annotations
@@ -25,8 +24,9 @@ import numpy as np
 import yaml
 
 from . import mcap_io as mc
+from .atomic import AtomicFile, apply_default_mode, signals_deferred
 from .errors import BagError
-from .messages import CDR_HEADER, SUPPORTED_OUTPUT_TYPES, _gather, encode, fixed_layout, normalize_type, schema_text
+from .messages import CDR_HEADER, SUPPORTED_OUTPUT_TYPES, encode, fixed_layout, gather, normalize_type, schema_text
 
 _INF = {"sec": 9223372036, "nsec": 854775807}
 # What `ros2 bag record` stores for a default (reliable, volatile) publisher in Jazzy.
@@ -39,16 +39,6 @@ _HEAD = _MESSAGE_HEAD.itemsize  # bytes of a Message record before its CDR paylo
 _NO_TIME = 2**63 - 1
 _BLOCK_BYTES = 1 << 19  # records of rows built at a time (bytes): fewer, larger numpy calls, bounded memory
 _RUN_ROWS = 32  # mean length (rows) of the runs of rows of one record layout from which runs are copied whole
-
-
-def apply_default_mode(path, directory: bool = False) -> None:
-    """Give ``path`` the mode a new file (or directory) gets under the umask.
-
-    mkstemp and mkdtemp, used for the temporary names, make them private (0600, 0700).
-    """
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, (0o777 if directory else 0o666) & ~umask)
 
 
 class _Topic:
@@ -90,6 +80,44 @@ def _fixed_payloads(layout: np.dtype, values: np.ndarray) -> np.ndarray:
     return payloads.view(np.uint8).reshape(len(values), layout.itemsize)
 
 
+def fixed_payloads(type_name: str, values) -> np.ndarray:
+    """(N, width) uint8 CDR payloads of Float64/Float32/Bool messages holding ``values`` (for
+    :meth:`ResultsWriter.write_rows`)."""
+    layout = fixed_layout(normalize_type(type_name))
+    if layout is None:
+        raise ValueError(f"{type_name} has no fixed CDR layout (only one-primitive types do)")
+    return _fixed_payloads(layout, np.asarray(values).reshape(-1))
+
+
+class PayloadChoices:
+    """The CDR payloads of a few distinct messages (e.g. String labels), picked row by row for
+    :meth:`ResultsWriter.write_rows`: ``payloads, lengths = choices.pick(index)``."""
+
+    def __init__(self, type_name: str, values):
+        encoded = [encode(type_name, value) for value in values]
+        self.lengths = np.array([len(payload) for payload in encoded], np.int64)
+        width = int(self.lengths.max())
+        self.payloads = np.array([np.frombuffer(payload.ljust(width, b"\0"), np.uint8) for payload in encoded])
+
+    def pick(self, index) -> tuple[np.ndarray, np.ndarray]:
+        """(R, width) payloads and (R,) their lengths (bytes) of the messages at ``index``."""
+        return self.payloads[index], self.lengths[index]
+
+
+class TailPayloads:
+    """CDR payloads of ``type_name`` messages equal to ``template`` but for their last
+    ``tail_bytes`` bytes (e.g. the float64[] data of a Float64MultiArray of a fixed layout)."""
+
+    def __init__(self, type_name: str, template, tail_bytes: int):
+        payload = encode(type_name, template)
+        self.prefix = np.frombuffer(payload[:len(payload) - tail_bytes], np.uint8)
+        self.tail_bytes = tail_bytes
+
+    def __call__(self, tails: np.ndarray) -> np.ndarray:
+        """(R, prefix + tail_bytes) payloads from (R, tail_bytes) uint8 tails."""
+        return np.concatenate([np.broadcast_to(self.prefix, (len(tails), self.prefix.size)), tails], axis=1)
+
+
 def _spans(buf: np.ndarray, size: int) -> np.ndarray:
     """Every ``size``-byte span of the uint8 array ``buf`` as one void item (item i starts at byte i)."""
     return np.ndarray((len(buf) - size + 1,), f"V{size}", buffer=buf, strides=(1,))
@@ -124,11 +152,7 @@ class ResultsWriter:
         self.path = os.fspath(path)
         self._compress = mc.compressor(compression)
         self._compression, self._chunk_size, self._chunk_crc = compression, chunk_size, chunk_crc
-        self._fsync = fsync
-        folder = os.path.dirname(os.path.abspath(self.path))
-        fd, self._tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(self.path)}.",
-                                         suffix=".tmp")
-        self._file = os.fdopen(fd, "wb")
+        self._out = AtomicFile(self.path, "results bag", binary=True, fsync=fsync)
         self._pos, self._crc, self._closed = 0, 0, False
         self._topics: dict[str, _Topic] = {}
         self._row_layouts: dict[tuple, _RowLayout] = {}
@@ -392,7 +416,7 @@ class ResultsWriter:
     def topics(self) -> dict[str, tuple[str, int]]:
         """topic -> (type, messages written so far)."""
         counts = dict(self._counts)
-        singles = _gather(np.frombuffer(self._buf, np.uint8), np.frombuffer(self._off, np.int64) + 9, "<u2")
+        singles = gather(np.frombuffer(self._buf, np.uint8), np.frombuffer(self._off, np.int64) + 9, "<u2")
         pending = np.bincount(np.concatenate([singles, *(channels for _, _, channels in self._parts)]))
         for cid in np.flatnonzero(pending).tolist():
             counts[cid] += int(pending[cid])
@@ -404,25 +428,16 @@ class ResultsWriter:
             return
         try:
             self._finish()
-            self._file.flush()
-            if self._fsync:
-                os.fsync(self._file.fileno())
-            self._file.close()
-            apply_default_mode(self._tmp)
-            os.replace(self._tmp, self.path)
         except BaseException:
             self.abort()
             raise
+        self._out.commit()
         self._closed = True
 
     def abort(self) -> None:
         """Drop everything written; ``path`` is left untouched."""
         self._closed = True
-        try:
-            self._file.close()
-        finally:
-            if os.path.exists(self._tmp):
-                os.remove(self._tmp)
+        self._out.abort()
 
     def __enter__(self) -> ResultsWriter:
         return self
@@ -435,7 +450,7 @@ class ResultsWriter:
 
     # ------------------------------------------------------------ internals
     def _emit(self, data: bytes) -> None:
-        self._file.write(data)
+        self._out.write(data)
         self._crc = zlib.crc32(data, self._crc)
         self._pos += len(data)
 
@@ -454,8 +469,8 @@ class ResultsWriter:
         times and channels read from them at once (cheaper than keeping them write by write)."""
         if self._off:
             offsets, records = np.frombuffer(self._off, np.int64), np.frombuffer(self._buf, np.uint8)
-            self._parts.append((offsets, _gather(records, offsets + 15, "<u8").copy(),
-                                _gather(records, offsets + 9, "<u2").copy()))
+            self._parts.append((offsets, gather(records, offsets + 15, "<u8").copy(),
+                                gather(records, offsets + 9, "<u2").copy()))
             self._start_singles()
 
     def _flush_chunk(self) -> None:
@@ -590,8 +605,9 @@ class Rosbag2Writer(ResultsWriter):
                                     self._start, self._end, total)
             with open(os.path.join(self._tmp_dir, "metadata.yaml"), "w") as f:
                 yaml.safe_dump({"rosbag2_bagfile_information": info}, f, sort_keys=False)
-            apply_default_mode(self._tmp_dir, directory=True)
-            os.rename(self._tmp_dir, self.bag_dir)
+            with signals_deferred():
+                apply_default_mode(self._tmp_dir, directory=True)
+                os.rename(self._tmp_dir, self.bag_dir)
         except BaseException:
             shutil.rmtree(self._tmp_dir, ignore_errors=True)
             raise

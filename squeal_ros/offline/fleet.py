@@ -66,7 +66,7 @@ import signal
 import sys
 import time
 import uuid
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -76,16 +76,16 @@ import yaml
 
 from ..bag import BagCorruptError, BagInfo, iter_sample_batches
 from ..bag.messages import normalize_type
-from ..cli import UsageError
 from ..monitor.outputs import text
+from ..bag.atomic import AtomicFile
 from ..progress import ProgressBar
-from .replay import (EXIT_INCOMPLETE, AtomicText, OUTPUT_SUFFIXES, RESULTS, SUMMARY, ReplayConfig, bag_name, sample_stamps_s, load_config, match_topic,
+from ..usage import EXIT_INCOMPLETE, UsageError, exit_code_of_stop
+from .replay import (OUTPUT_SUFFIXES, RESULTS, SUMMARY, ReplayConfig, bag_name, sample_stamps_s, load_config, match_topic,
                      plan_bags, replay_bag)
 
 __all__ = [
     "ALLOWED_FAILURES",
     "EPISODE_COLUMNS",
-    "EXIT_INTERRUPTED",
     "RUN_COLUMNS",
     "FleetBag",
     "configure_fleet_parser",
@@ -102,7 +102,6 @@ __all__ = [
 ]
 
 ALLOWED_FAILURES = 2  # retries of a bag whose worker died, on the local cluster
-EXIT_INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
 RECORD_SUFFIX = ".fleet.json"
 # column -> type (None allowed everywhere); SI units, times UTC ISO 8601, start_s in stamp seconds
 RUN_COLUMNS = {
@@ -301,25 +300,9 @@ def _failed_record(bag: FleetBag, values: dict, error: str) -> dict:
     return {"run": {**dict.fromkeys(RUN_COLUMNS), **_identity(bag, values), "complete": False, "error": error}, "episodes": []}
 
 
-def _write_atomically(path: Path, write: Callable[[str], None]) -> None:
-    """``write(temporary path)`` beside ``path``, then rename it onto ``path`` (removed on failure)."""
-    temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    try:
-        write(str(temporary))
-        os.replace(temporary, path)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
-
-
-def _write_text(path: Path, text: str) -> None:
-    document = AtomicText(path)
-    try:
-        document.file.write(text)
-        document.commit()
-    except BaseException:
-        document.abort()
-        raise
+def _write_text(path: Path, text: str, what: str) -> None:
+    with AtomicFile(path, what) as document:
+        document.write(text)
 
 
 def _remove_partial_outputs(bags: Sequence[FleetBag]) -> None:
@@ -344,7 +327,7 @@ def process_bag(bag: FleetBag, config: ReplayConfig, fingerprint: str) -> dict:
     else:
         record = _record(bag, config.values, plan.info, replay_bag(plan, config, folder))
     record["parameters"] = fingerprint
-    _write_text(bag.output(RECORD_SUFFIX), json.dumps(record, allow_nan=False) + "\n")
+    _write_text(bag.output(RECORD_SUFFIX), json.dumps(record, allow_nan=False) + "\n", "fleet record")
     return record
 
 
@@ -446,7 +429,8 @@ def _write_parquet(path: Path, rows: list[dict], columns: dict) -> None:
     types = {str: pa.string(), float: pa.float64(), int: pa.int64(), bool: pa.bool_()}
     schema = pa.schema([(column, types[kind]) for column, kind in columns.items()])
     table = pa.Table.from_pylist([{column: row[column] for column in columns} for row in rows], schema=schema)
-    _write_atomically(path, lambda temporary: pq.write_table(table, temporary))
+    with AtomicFile(path, f"{path.stem} table", binary=True) as document:
+        pq.write_table(table, document.file)
 
 
 def write_tables(records: Sequence[dict], output_dir: str) -> list[Path]:
@@ -460,7 +444,7 @@ def write_tables(records: Sequence[dict], output_dir: str) -> list[Path]:
         rows = [record["run"] for record in records] if name == "runs" else [row for record in records for row in record["episodes"]]
         base = Path(output_dir, name)
         for suffix, render in ((".csv", _csv_text), (".jsonl", _jsonl_text)):
-            _write_text(base.with_suffix(suffix), render(rows, columns))
+            _write_text(base.with_suffix(suffix), render(rows, columns), f"{name} table")
             written.append(base.with_suffix(suffix))
         if parquet:
             _write_parquet(base.with_suffix(".parquet"), rows, columns)
@@ -516,14 +500,14 @@ def _fleet_total(records: Sequence[dict], bags: int, resumed: int, elapsed_s: fl
 
 
 def run_fleet_cli(args) -> int:
-    """``squeal-ros fleet``: 0 when every bag is complete, 3 when one is not, 130 on Ctrl-C; UsageError otherwise."""
+    """``squeal-ros fleet``: 0 when every bag is complete, 3 when one is not, 130 on Ctrl-C, 143 on SIGTERM; UsageError otherwise."""
     if importlib.util.find_spec("distributed") is None:
         raise UsageError("fleet needs Dask: pip install 'squeal_ros[fleet]'")
     config = load_config(args.params_file)
     bags = find_bags(args.paths, args.output_dir)
     Path(args.output_dir).mkdir(parents=True, exist_ok=True)
     records: dict[FleetBag, dict] = {}
-    resumed, interrupted, started = 0, False, time.perf_counter()
+    resumed, stop, started = 0, None, time.perf_counter()
     bar = ProgressBar(f"fleet of {len(bags)} bags", enabled=not args.quiet)
     try:
         with contextlib.closing(iter_fleet(bags, config, args.scheduler, args.workers, args.force)) as finished:
@@ -533,10 +517,11 @@ def run_fleet_cli(args) -> int:
                 if args.json:
                     print(json.dumps({**record["run"], "resumed": was_resumed}, allow_nan=False), flush=True)
                 bar(len(records) / len(bags))
-    except KeyboardInterrupt:
-        interrupted = True
+    except KeyboardInterrupt as signalled:  # Ctrl-C or SIGTERM: the tables of the finished bags are still written
+        stop = signalled
     finally:
         bar.close()
+    interrupted = stop is not None
     if interrupted:
         _remove_partial_outputs([bag for bag in bags if bag not in records])
     fingerprint = parameters_fingerprint(config)
@@ -554,5 +539,5 @@ def run_fleet_cli(args) -> int:
               f"in {total['duration_s']:.1f} s recorded; tables {Path(args.output_dir, '{runs,episodes}')}.*", flush=True)
     if interrupted:
         print(f"squeal-ros: interrupted after {total['done']} of {len(bags)} bags; run the same command again to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return exit_code_of_stop(stop)
     return EXIT_INCOMPLETE if total["incomplete"] else 0

@@ -60,7 +60,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,21 +69,20 @@ import numpy as np
 from .. import parameters as params
 from ..bag import (NO_STAMP, BagCorruptError, BagEmptyError, BagError, BagInfo, ResultsWriter, SampleBatch, iter_sample_batches,
                    open_bag, validate_field_path)
-from ..bag.messages import CDR_HEADER, encode, fixed_layout, normalize_type
-from ..bag.writer import apply_default_mode
-from ..cli import UsageError
+from ..bag.messages import normalize_type
+from ..bag.writer import PayloadChoices, TailPayloads, fixed_payloads
+from ..bag.atomic import AtomicFile
 from ..model.wheel import ModalBasis
 from ..monitor import Assessment, AssessmentColumns, Monitor, Status
 from ..monitor.monitor import STATIONARY
 from ..monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diagnostic_status, growth_rates_layout, output_columns
 from ..progress import ProgressBar
+from ..usage import EXIT_INCOMPLETE, UsageError
 from ..wheel_file import WheelFileError
 from .table_format import Column, boolean, category, fixed, format_rows, integer, real
 from .validation import DEFAULT_TOLERANCE_S, EpisodeTracker, confusion_counts, match_episodes, rates
 
 __all__ = [
-    "AtomicText",
-    "EXIT_INCOMPLETE",
     "OUTPUT_SUFFIXES",
     "RESULTS",
     "SUMMARY",
@@ -104,13 +102,11 @@ __all__ = [
     "run_replay_cli",
 ]
 
-EXIT_INCOMPLETE = 3
 VALIDATION_TYPES = ("std_msgs/msg/Bool", "std_msgs/msg/Float64", "std_msgs/msg/Float32")
 NODE_NAME = "/squeal_monitor"  # fully qualified name of the node in the root namespace
 OUTPUT_SUFFIXES = RESULTS, TABLE, SUMMARY = (".results.mcap", ".assessments.csv", ".summary.json")
 _ALARM = (Status.WARN, Status.ERROR)
 _ROWS_PER_FORMAT = 1 << 14  # CSV rows formatted per call
-_FLOAT64_PAYLOAD = fixed_layout("std_msgs/msg/Float64")  # its CDR payload: header, value
 
 
 def diagnostic_array(assessment: Assessment, stamp_ns: int, hardware_id: str, node_name: str = NODE_NAME) -> dict:
@@ -278,30 +274,6 @@ def sample_stamps_s(batch: SampleBatch) -> np.ndarray:
     return np.where(batch.stamp_ns != NO_STAMP, header, 1e-9 * batch.log_time_ns.astype(np.float64))
 
 
-class AtomicText:
-    """A file written under a temporary name beside ``path`` and renamed onto it by :meth:`commit`.
-
-    ``file`` takes text (UTF-8), or bytes when ``binary``.
-    """
-
-    def __init__(self, path: Path, binary: bool = False):
-        self.path = path
-        descriptor, self._temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        self.file = os.fdopen(descriptor, "wb") if binary else os.fdopen(descriptor, "w", encoding="utf-8", newline="")
-
-    def commit(self) -> None:
-        self.file.flush()
-        os.fsync(self.file.fileno())
-        self.file.close()
-        apply_default_mode(self._temporary)
-        os.replace(self._temporary, self.path)
-
-    def abort(self) -> None:
-        self.file.close()
-        if os.path.exists(self._temporary):
-            os.remove(self._temporary)
-
-
 def table_columns(columns: AssessmentColumns, log_ns: np.ndarray) -> list:
     """The CSV columns of assessments in the order of the header: log_time_ns, then :meth:`Assessment.flat`."""
     c = columns
@@ -313,12 +285,6 @@ def table_columns(columns: AssessmentColumns, log_ns: np.ndarray) -> list:
     table += [real(c.growth_rate_db_s[:, mode]) for mode in range(len(c.mode_names))]
     table += [integer(counts[:, k]) for counts in (c.rejected, c.out_of_order) for k in range(len(c.input_names))]
     return table
-
-
-def _payload_prefix(type_name: str, template: dict, tail_bytes: int) -> np.ndarray:
-    """The CDR bytes of a message before its last ``tail_bytes`` (the part that varies)."""
-    payload = encode(type_name, template)
-    return np.frombuffer(payload[:len(payload) - tail_bytes], np.uint8)
 
 
 class _Replay:
@@ -340,22 +306,20 @@ class _Replay:
         self.last: AssessmentColumns | None = None
         self.pending: list[list[Column]] = []  # CSV columns not yet formatted
         self.pending_rows = 0
-        labels = [encode("std_msgs/msg/String", name) for name in ("", *config.wheel.names)]  # "" when stable
-        self.mode_lengths = np.array([len(label) for label in labels])
-        self.mode_payloads = np.array([np.frombuffer(label.ljust(self.mode_lengths.max(), b"\0"), np.uint8) for label in labels])
-        self.rates_prefix = _payload_prefix("std_msgs/msg/Float64MultiArray",
-                                            {"layout": growth_rates_layout(config.wheel.names), "data": [0.0] * config.wheel.size},
-                                            8 * config.wheel.size)
+        self.mode_labels = PayloadChoices("std_msgs/msg/String", ("", *config.wheel.names))  # "" when stable
+        self.rates = TailPayloads("std_msgs/msg/Float64MultiArray",
+                                  {"layout": growth_rates_layout(config.wheel.names), "data": [0.0] * config.wheel.size},
+                                  8 * config.wheel.size)
         self.alarms = EpisodeTracker()
         self.details: list[list] = []  # per episode: [peak risk, (max growth dB/s, mode, frequency Hz) at the largest growth]
         self.counts = dict.fromkeys(("tp", "fp", "fn", "tn"), 0)
         self.results, self.table = ResultsWriter(plan.output(folder, RESULTS)), None
         try:
-            self.table = AtomicText(plan.output(folder, TABLE), binary=True)
+            self.table = AtomicFile(plan.output(folder, TABLE), "assessment table", binary=True)
             for topic, type_name in OUTPUT_TYPES.items():
                 self.results.add_topic("/" + topic, type_name)
             self.results.add_topic(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray")
-            self.table.file.write((",".join(["log_time_ns", *self.monitor.current(0.0).flat()]) + "\n").encode())
+            self.table.write((",".join(["log_time_ns", *self.monitor.current(0.0).flat()]) + "\n").encode())
         except BaseException:
             self.abort()
             raise
@@ -409,7 +373,7 @@ class _Replay:
         if self.pending and (table is None or self.pending_rows >= _ROWS_PER_FORMAT):
             joined = [Column(first.kind, np.concatenate([part[k].values for part in self.pending]), first.name, **first.options)
                       for k, first in enumerate(self.pending[0])]
-            self.table.file.write(format_rows(joined))
+            self.table.write(format_rows(joined))
             self.pending, self.pending_rows = [], 0
 
     def _publish(self, columns: AssessmentColumns, log_ns: np.ndarray, ticks) -> None:
@@ -419,15 +383,11 @@ class _Replay:
         for topic, (published, contents) in output_columns(columns).items():
             lengths = None
             if topic == "squeal/predicted_mode":
-                lengths = self.mode_lengths[contents + 1]
-                payloads = self.mode_payloads[contents + 1]
+                payloads, lengths = self.mode_labels.pick(contents + 1)
             elif topic == "squeal/growth_rates":
-                data = np.ascontiguousarray(contents, dtype="<f8").view(np.uint8)
-                payloads = np.concatenate([np.broadcast_to(self.rates_prefix, (len(data), self.rates_prefix.size)), data], axis=1)
+                payloads = self.rates(np.ascontiguousarray(contents, dtype="<f8").view(np.uint8))
             else:
-                payloads = np.empty(len(contents), _FLOAT64_PAYLOAD)
-                payloads["cdr"], payloads["value"] = CDR_HEADER, contents
-                payloads = payloads.view(np.uint8).reshape(len(contents), _FLOAT64_PAYLOAD.itemsize)
+                payloads = fixed_payloads("std_msgs/msg/Float64", contents)
             messages.append(("/" + topic, published, payloads, lengths))
         diagnostics = [(stop, DIAGNOSTICS_TOPIC, tick_ns, diagnostic_array(assessment, tick_ns, self.hardware_id))
                        for stop, tick_ns, assessment in ticks]  # as _diagnostics writes them, in one call with the rows
@@ -456,10 +416,10 @@ class _Replay:
             self._diagnostics(self.next_tick_ns, self.monitor.current(1e-9 * self.next_tick_ns))
             self.next_tick_ns += self.period_ns
         summary = self.summary(error)
-        document = AtomicText(self.plan.output(self.folder, SUMMARY))
+        document = AtomicFile(self.plan.output(self.folder, SUMMARY), "summary")
         try:
             self._tabulate()
-            document.file.write(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+            document.write(json.dumps(summary, indent=2, allow_nan=False) + "\n")
             self.results.close()
             self.table.commit()
         except BaseException:

@@ -1,4 +1,4 @@
-"""Structure scan and chunk loading for the MCAP reader (internal).
+"""MCAP container parsing shared by every reader of squeal_ros.bag: structure scan and chunk loading.
 
 :func:`scan_file` walks the top-level records of one .mcap file with seeks only (chunk
 payloads are skipped) and returns its segments -- chunks, plus runs of records lying outside
@@ -34,6 +34,11 @@ class Segment:
     truncated: bool = False     # chunk cut by the end of the file
     index: dict[int, tuple[int, int]] = field(default_factory=dict)  # channel -> (offset, len)
     index_complete: bool = False  # the run of MessageIndex records after the chunk ended intact
+
+    @property
+    def where(self) -> str:
+        """The segment in messages: ``chunk at offset N`` or ``records at offset N``."""
+        return f"chunk at offset {self.offset}" if self.chunk else f"records at offset {self.offset}"
 
     @property
     def indexed(self) -> bool:
@@ -223,7 +228,7 @@ def load_segment(f, seg: Segment) -> bytes:
     data = f.read(seg.data_len)
     if not seg.chunk:
         return data
-    where = f"chunk at offset {seg.offset}"
+    where = seg.where
     try:
         records = mc.decompress(seg.compression, data, seg.uncompressed_size, partial=seg.truncated)
     except ValueError as exc:
@@ -250,7 +255,7 @@ def walk_records(buf, scan: FileScan | None, seg: Segment):
     view = memoryview(buf)
     while pos < end:
         if end - pos < 9:
-            damage = Damage(seg.offset, f"record cut short at byte {pos} of the {_what(seg)}")
+            damage = Damage(seg.offset, f"record cut short at byte {pos} of the {seg.where}")
             break
         op, length = unpack(buf, pos)
         nxt = pos + 9 + length
@@ -275,8 +280,5 @@ def walk_records(buf, scan: FileScan | None, seg: Segment):
 
 
 def _malformed(op: int, pos: int, seg: Segment) -> Damage:
-    return Damage(seg.offset, f"malformed {mc.op_name(op)} record at byte {pos} of the {_what(seg)}")
+    return Damage(seg.offset, f"malformed {mc.op_name(op)} record at byte {pos} of the {seg.where}")
 
-
-def _what(seg: Segment) -> str:
-    return f"chunk at offset {seg.offset}" if seg.chunk else f"records at offset {seg.offset}"
