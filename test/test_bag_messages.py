@@ -255,7 +255,7 @@ def test_decode_many_is_vectorised_and_reports_the_first_malformed_payload():
     assert stamp[:6].tolist() == [i * 1_000_000_000 + 7 for i in range(6)]
 
 
-@pytest.mark.parametrize("payload", [b"", b"\x00\x01", b"\x00\x00\x00\x00" + bytes(8),  # big-endian CDR
+@pytest.mark.parametrize("payload", [b"", b"\x00\x01", b"\x00\x00\x00\x00" + bytes(7),  # big-endian, short
                                      b"\x00\x01\x00\x00" + bytes(7)])
 def test_decode_rejects_malformed_payloads(payload):
     with pytest.raises(ValueError):
@@ -267,3 +267,37 @@ def test_bool_decodes_as_zero_or_one():
     assert dec.decode(M.CDR_HEADER + b"\x01")[1] == 1.0
     assert dec.decode(M.CDR_HEADER + b"\x00")[1] == 0.0
     assert dec.decode(M.CDR_HEADER + b"\x07")[1] == 1.0
+
+
+def vector3_stamped(kind: int, big: bool, max_align: int, frame: bytes = b"abcd") -> bytes:
+    """A Vector3Stamped payload (stamp 7 s + 9 ns, x, y, z = 1.5, -2.25, 3.0) built by hand for one encapsulation."""
+    order = ">" if big else "<"
+    body = struct.pack(order + "iII", 7, 9, len(frame) + 1) + frame + b"\0"
+    body += bytes(-len(body) % max_align)  # a float64 aligns to min(8, max_align)
+    return kind.to_bytes(2, "big") + b"\0\0" + body + struct.pack(order + "3d", 1.5, -2.25, 3.0)
+
+
+@pytest.mark.parametrize("kind, big, max_align", [(0x0000, True, 8), (0x0001, False, 8), (0x0006, True, 4), (0x0007, False, 4)])
+def test_big_endian_cdr_and_plain_xcdr2_decode(kind, big, max_align):
+    payload = vector3_stamped(kind, big, max_align)
+    assert len(payload) == 4 + (24 if max_align == 8 else 20) + 24  # XCDR2 aligns the doubles to 4: 4 bytes less
+    for path, value in (("vector.x", 1.5), ("vector.y", -2.25), ("vector.z", 3.0)):
+        assert M.field_decoder("geometry_msgs/msg/Vector3Stamped", path).decode(payload) == (7_000_000_009, value)
+    assert M.field_decoder("std_msgs/msg/Float64", "data").decode(kind.to_bytes(2, "big") + bytes(2)
+                                                                  + struct.pack(">d" if big else "<d", 0.125)) == (None, 0.125)
+
+
+def test_a_mix_of_encapsulations_decodes_in_one_call():
+    payloads = [vector3_stamped(kind, big, align) for kind, big, align in ((1, False, 8), (0, True, 8), (7, False, 4))]
+    buf = np.frombuffer(b"".join(payloads) + bytes(8), np.uint8)
+    sizes = np.array([len(p) for p in payloads])
+    stamp, value, n_ok = M.field_decoder("geometry_msgs/msg/Vector3Stamped", "vector.z").decode_many(buf, np.cumsum(sizes) - sizes, sizes)
+    assert n_ok == 3 and value.tolist() == [3.0] * 3 and stamp.tolist() == [7_000_000_009] * 3
+
+
+@pytest.mark.parametrize("kind, name", [(0x0003, "PL_CDR_LE"), (0x0009, "D_CDR2_LE"), (0x000B, "PL_CDR2_LE"), (0x0101, "unknown")])
+def test_other_encapsulations_are_named_in_one_line(kind, name):
+    with pytest.raises(ValueError) as error:
+        M.field_decoder("std_msgs/msg/Float64", "data").decode(kind.to_bytes(2, "big") + bytes(10))
+    assert f"uses CDR encapsulation 0x{kind:04x} ({name}), which is not decoded" in str(error.value)
+    assert "0x0000 CDR_BE" in str(error.value) and "\n" not in str(error.value)

@@ -48,15 +48,17 @@ class Segment:
 
 @dataclass
 class FileScan:
-    path: str
+    path: str                   # the file as named in messages
     size: int
+    data_path: str = ""         # the file read ("" = path; a decompressed copy for file compression)
+    message_compression: str = ""  # rosbag2 compression_mode MESSAGE: each payload compressed
     segments: list[Segment] = field(default_factory=list)
     schemas: dict[int, tuple[str, str, bytes]] = field(default_factory=dict)   # id -> name, enc, data
     channels: dict[int, tuple[str, int, str]] = field(default_factory=dict)    # id -> topic, schema, enc
     counts: dict[int, int] | None = None        # from a sound Statistics record
     time_range: tuple[int, int] | None = None
     damage: tuple[int, str] | None = None       # (offset, what) of the first damage
-    note: tuple[int, str] | None = None         # damage that costs no data (reported last)
+    note: tuple[int, str] | None = None         # damage reported last: no data lost on its account
 
 
 class Damage(Exception):
@@ -65,8 +67,9 @@ class Damage(Exception):
         self.offset, self.what = offset, what
 
 
-def scan_file(path: str) -> FileScan:
-    with open(path, "rb") as f:
+def scan_file(path: str, data_path: str = "") -> FileScan:
+    """The structure of the MCAP file ``data_path`` (default ``path``), named ``path`` in messages."""
+    with open(data_path or path, "rb") as f:
         f.seek(0, 2)
         size = f.tell()
         f.seek(0)
@@ -78,7 +81,7 @@ def scan_file(path: str) -> FileScan:
                 raise BagCorruptError(f"{path}: truncated after {size} bytes, inside the MCAP magic",
                                       path, size)
             raise BagNotMcapError(f"{path} is not an MCAP file (it starts with {magic!r})")
-        scan = FileScan(path, size)
+        scan = FileScan(path, size, data_path or path)
         try:
             _walk_top_level(f, scan)
         except Damage as d:
@@ -134,6 +137,10 @@ def _walk_top_level(f, scan: FileScan) -> None:
                 scan.segments[-1].index[cid] = (pos, 9 + length)
         elif op == mc.OP_DATA_END:
             in_summary = True
+            if length >= 4:
+                _check_data_crc(f, scan, pos, mc.U32.unpack(f.read(4))[0])
+        elif op == mc.OP_ATTACHMENT and not in_summary:
+            _check_attachment(f, scan, pos, length)
         elif in_summary and op in (mc.OP_SCHEMA, mc.OP_CHANNEL, mc.OP_STATISTICS, mc.OP_CHUNK_INDEX) \
                 and length < 1 << 24:
             _summary_record(op, f.read(length), summary, pos)
@@ -141,6 +148,42 @@ def _walk_top_level(f, scan: FileScan) -> None:
             _footer(f, scan, pos, end, summary)
             return
         prev_op, pos = op, end
+
+
+def _record_damage(scan: FileScan, offset: int, what: str) -> None:
+    """A CRC mismatch: damage without a known place in the records, reported after everything
+    readable was read unless more precise damage is found (the first is kept)."""
+    scan.note = scan.note or (offset, what)
+
+
+def _check_data_crc(f, scan: FileScan, pos: int, stored: int) -> None:
+    """The DataEnd record's CRC of every byte before it (0: none stored)."""
+    if not stored:
+        return
+    f.seek(0)
+    crc, left = 0, pos
+    while left:
+        block = f.read(min(left, 1 << 16))
+        crc, left = zlib.crc32(block, crc), left - len(block)
+    if crc != stored:
+        _record_damage(scan, pos, f"the data section fails its CRC check (DataEnd at offset {pos}: stored "
+                       f"0x{stored:08x}, computed 0x{crc:08x})")
+
+
+def _check_attachment(f, scan: FileScan, pos: int, length: int) -> None:
+    """An Attachment record's CRC of its fields before it (0: none stored)."""
+    content = f.read(length)
+    try:
+        c = mc.Cursor(content, 16)  # log and create time
+        c.str(), c.str()  # name, media type
+        c.take(c.u64())  # data
+        fields, stored = c.pos, c.u32()
+    except (ValueError, UnicodeDecodeError):
+        _record_damage(scan, pos, f"malformed Attachment record at offset {pos}")
+        return
+    if stored and zlib.crc32(content[:fields]) != stored:
+        _record_damage(scan, pos, f"the attachment at offset {pos} fails its CRC check (stored 0x{stored:08x}, "
+                       f"computed 0x{zlib.crc32(content[:fields]):08x})")
 
 
 def _chunk_segment(f, pos: int, end: int, size: int) -> Segment | None:
@@ -214,7 +257,8 @@ def _footer(f, scan: FileScan, pos: int, end: int, summary: dict) -> None:
             seg.index_complete = False
             scan.note = scan.note or (seg.offset, f"the message indexes after the chunk at offset "
                                       f"{seg.offset} disagree with the summary (the chunk itself was read)")
-    if summary["stats"] is not None and summary["channels"]:
+    schemas_listed = all(sid == 0 or sid in summary["schemas"] for _t, sid, _e in summary["channels"].values())
+    if summary["stats"] is not None and summary["channels"] and schemas_listed:
         count, t0, t1, counts = summary["stats"]
         scan.schemas, scan.channels = summary["schemas"], summary["channels"]
         scan.counts = {cid: counts.get(cid, 0) for cid in scan.channels}
@@ -282,3 +326,29 @@ def walk_records(buf, scan: FileScan | None, seg: Segment):
 def _malformed(op: int, pos: int, seg: Segment) -> Damage:
     return Damage(seg.offset, f"malformed {mc.op_name(op)} record at byte {pos} of the {seg.where}")
 
+
+
+def decompress_messages(buf, compression: str, seg: Segment) -> tuple[bytes, Damage | None]:
+    """The records of ``buf`` with every Message payload decompressed (rosbag2's compression_mode
+    MESSAGE).  Returns ``(records, damage or None)``; the records before the damage are sound,
+    a malformed record is left for :func:`walk_records` to report."""
+    unpack, out, pos, end = mc.RECORD_HEAD.unpack_from, bytearray(), 0, len(buf)
+    view = memoryview(buf)
+    while end - pos >= 9:
+        op, length = unpack(buf, pos)
+        nxt = pos + 9 + length
+        if nxt > end or op != mc.OP_MESSAGE or length < 22:
+            out += view[pos:min(nxt, end)]
+            pos = nxt
+            continue
+        try:
+            data = mc.decompress_whole(compression, view[pos + 31:nxt])
+        except Exception as exc:  # zstd/lz4 errors, ValueError
+            return bytes(out), Damage(seg.offset, f"message at byte {pos} of the {seg.where} does not decompress "
+                                      f"as {compression} (rosbag2 message compression: {exc})")
+        out += mc.RECORD_HEAD.pack(op, 22 + len(data))
+        out += view[pos + 9:pos + 31]
+        out += data
+        pos = nxt
+    out += view[pos:end]
+    return bytes(out), None

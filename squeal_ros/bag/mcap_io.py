@@ -147,3 +147,43 @@ def decompress(name: str, data, size: int, partial: bool = False) -> bytes:
                 return b""
         return lz4.frame.decompress(bytes(data))
     raise ValueError(f"unsupported chunk compression {name!r}")
+
+
+def decompress_whole(name: str, data) -> bytes:
+    """One standalone zstd/lz4 frame of unknown size (rosbag2 message compression); ValueError if cut short."""
+    if name == "zstd":
+        import zstandard
+        decompressor = zstandard.ZstdDecompressor().decompressobj()
+        out = decompressor.decompress(bytes(data))
+        if not decompressor.eof:
+            raise ValueError("the zstd frame ends early")
+        return out
+    if name == "lz4":
+        import lz4.frame
+        return lz4.frame.decompress(bytes(data))
+    raise ValueError(f"unsupported compression {name!r}")
+
+
+def decompress_file(name: str, source, target) -> str | None:
+    """Copy the zstd-compressed file object ``source`` decompressed into ``target`` (rosbag2 file
+    compression), block by block; why it stopped early (damage), else None."""
+    if name != "zstd":
+        return f"unsupported file compression {name!r} (rosbag2 writes 'zstd')"
+    import zstandard
+    decompressor, in_frame, read = zstandard.ZstdDecompressor().decompressobj(), False, 0
+    try:
+        while block := source.read(1 << 20):
+            read += len(block)
+            while block:
+                target.write(decompressor.decompress(block))
+                in_frame, block = not decompressor.eof, b""
+                if decompressor.eof:  # the next frame, if any, starts in what is left
+                    block = decompressor.unused_data
+                    decompressor = zstandard.ZstdDecompressor().decompressobj()
+    except zstandard.ZstdError as error:
+        return f"zstd data does not decompress after {read} compressed bytes ({error})"
+    if read == 0:
+        return "the compressed file is empty (0 bytes)"
+    if in_frame:
+        return f"the zstd data ends inside a frame after {read} bytes (truncated)"
+    return None

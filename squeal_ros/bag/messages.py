@@ -3,7 +3,8 @@
 CDR here is what ROS 2 Jazzy puts in bags: plain (XCDR1) little-endian CDR behind the
 encapsulation header ``00 01 00 00``; primitives aligned to their size relative to the end
 of that header; strings as uint32 length (incl. NUL), bytes, NUL; sequences as uint32 count
-then elements.  Pure Python + numpy, no ROS needed.
+then elements.  The decoders also read big-endian CDR and plain XCDR2 (8-byte primitives
+aligned to 4), see :data:`ENCAPSULATIONS`.  Pure Python + numpy, no ROS needed.
 """
 
 from __future__ import annotations
@@ -216,60 +217,104 @@ def gather(buf: np.ndarray, pos: np.ndarray, dtype: str) -> np.ndarray:
     return buf[pos[:, None] + _AR[dt.itemsize]].view(dt).reshape(-1)
 
 
+# representation identifier (first two bytes of a payload) -> (name, big-endian, largest alignment);
+# the plain encodings of ROS 2's final structs.  ROS 2 Jazzy writes CDR_LE.
+ENCAPSULATIONS = {0x0000: ("CDR_BE", True, 8), 0x0001: ("CDR_LE", False, 8),
+                  0x0006: ("CDR2_BE", True, 4), 0x0007: ("CDR2_LE", False, 4)}
+_OTHER_ENCAPSULATIONS = {0x0002: "PL_CDR_BE", 0x0003: "PL_CDR_LE", 0x0008: "D_CDR2_BE",
+                         0x0009: "D_CDR2_LE", 0x000A: "PL_CDR2_BE", 0x000B: "PL_CDR2_LE"}
+
+
+def encapsulation_problem(payload_head: bytes) -> str | None:
+    """Why a payload starting with ``payload_head`` (its first 2+ bytes) is not decoded, or None."""
+    if len(payload_head) < 4:
+        return f"shorter than the 4-byte CDR encapsulation header ({len(payload_head)} bytes)"
+    kind = int.from_bytes(payload_head[:2], "big")
+    if kind in ENCAPSULATIONS:
+        return None
+    name = _OTHER_ENCAPSULATIONS.get(kind, "unknown")
+    return (f"uses CDR encapsulation 0x{kind:04x} ({name}), which is not decoded "
+            f"(decoded: {', '.join(f'0x{k:04x} {v[0]}' for k, v in ENCAPSULATIONS.items())})")
+
+
 @dataclass(frozen=True)
 class FieldDecoder:
-    """Decodes ``(header.stamp in ns or None, float(field))`` from CDR payloads of one type."""
+    """Decodes ``(header.stamp in ns or None, float(field))`` from CDR payloads of one type, in
+    any encapsulation of :data:`ENCAPSULATIONS` (XCDR1 and plain XCDR2, either byte order)."""
     type_name: str
     field_path: str
     steps: tuple            # ("fix", align, nbytes) | ("str",) -- fields before the target
     align: int              # target alignment == size
-    dtype: str              # target numpy dtype
+    dtype: str              # target numpy dtype, little-endian
     has_stamp: bool
 
     def decode_many(self, buf: np.ndarray, start: np.ndarray, size: np.ndarray):
         """Vectorised decode of payloads ``buf[start[i]:start[i]+size[i]]`` (uint8 buffer).
 
         Returns ``(stamp_ns int64 array or None, values float64, n_ok)``: the first ``n_ok``
-        payloads decoded; payload ``n_ok`` (if any) is malformed.  ``buf`` must hold at least
-        8 bytes and every payload must lie inside it.
+        payloads decoded; payload ``n_ok`` (if any) is malformed or of an encapsulation not
+        decoded (:func:`encapsulation_problem` says which).  ``buf`` must hold at least 8 bytes
+        and every payload must lie inside it.
         """
-        n = len(start)
+        hdr = np.where(size >= 4, start, 0)
+        kind = buf[hdr + 1]
+        little = (buf[hdr] == 0) & (kind == 1)
+        if little.all():  # what Jazzy writes: one pass
+            stamp, values, ok = self._decode(buf, start, size, False, 8)
+        else:
+            kind = np.where(buf[hdr] == 0, kind.astype(np.int64), -1)
+            ok = np.zeros(len(start), bool)
+            values = np.zeros(len(start))
+            stamp = np.zeros(len(start), np.int64) if self.has_stamp else None
+            for code, (_name, big, max_align) in ENCAPSULATIONS.items():
+                pick = np.flatnonzero(kind == code)
+                if len(pick):
+                    part_stamp, values[pick], ok[pick] = self._decode(buf, start[pick], size[pick], big, max_align)
+                    if stamp is not None:
+                        stamp[pick] = part_stamp
+        ok &= size >= 4
+        n_ok = len(start) if ok.all() else int(np.argmin(ok))
+        return stamp, values, n_ok
+
+    def _decode(self, buf: np.ndarray, start: np.ndarray, size: np.ndarray, big: bool, max_align: int):
+        """(stamps or None, values, ok) of payloads of one encapsulation (byte order, largest alignment)."""
+        order = ">" if big else "<"
         limit = len(buf)
         body = start + 4
         bsize = size - 4
         ok = bsize >= 0
-        hdr = np.where(ok, start, 0)
-        ok &= (buf[hdr] == 0) & (buf[hdr + 1] == 1)
         off: int | np.ndarray = 0
         for step in self.steps:
             if step[0] == "fix":
-                off = ((off + step[1] - 1) & -step[1]) + step[2]
+                align = min(step[1], max_align)
+                off = ((off + align - 1) & -align) + step[2]
             else:
                 off = (off + 3) & -4
                 ok &= off + 4 <= bsize
-                length = gather(buf, np.where(ok, body + off, 0), "<u4").astype(np.int64)
+                length = gather(buf, np.where(ok, body + off, 0), order + "u4").astype(np.int64)
                 off = off + 4 + length
-        off = (off + self.align - 1) & -self.align
+        align = min(self.align, max_align)
+        off = (off + align - 1) & -align
         ok &= off + self.align <= bsize
         ok &= body + off + self.align <= limit
-        n_ok = n if ok.all() else int(np.argmin(ok))
         pos = np.where(ok, body + off, 0)
-        values = gather(buf, pos, self.dtype).astype(np.float64)
+        values = gather(buf, pos, self.dtype.replace("<", order)).astype(np.float64)
         if self.dtype == "u1" and self.type_name == "std_msgs/msg/Bool":
             values = (values != 0).astype(np.float64)
         stamp = None
         if self.has_stamp:
             bpos = np.where(ok, body, 0)
-            stamp = (gather(buf, bpos, "<i4").astype(np.int64) * 1_000_000_000
-                     + gather(buf, bpos + 4, "<u4").astype(np.int64))
-        return stamp, values, n_ok
+            stamp = (gather(buf, bpos, order + "i4").astype(np.int64) * 1_000_000_000
+                     + gather(buf, bpos + 4, order + "u4").astype(np.int64))
+        return stamp, values, ok
 
     def decode(self, payload: bytes) -> tuple[int | None, float]:
-        """Decode one CDR payload; ValueError if it is malformed."""
+        """Decode one CDR payload; ValueError if it is malformed or of an encapsulation not decoded."""
         buf = np.frombuffer(bytes(payload) + bytes(16), np.uint8)  # padding keeps gathers in range
         stamp, values, n_ok = self.decode_many(buf, np.zeros(1, np.int64), np.array([len(payload)]))
         if n_ok < 1:
-            raise ValueError(f"malformed {self.type_name} CDR payload ({len(payload)} bytes)")
+            why = encapsulation_problem(bytes(payload[:4])) or f"malformed ({len(payload)} bytes)"
+            raise ValueError(f"{self.type_name} CDR payload {why}")
         return (None if stamp is None else int(stamp[0])), float(values[0])
 
 

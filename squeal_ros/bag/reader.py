@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import glob
 import os
+import tempfile
+import weakref
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from itertools import chain, repeat
@@ -25,9 +27,10 @@ from typing import NamedTuple
 import numpy as np
 import yaml
 
-from .container import Damage, FileScan, load_segment, scan_file, walk_records
+from . import mcap_io as mc
+from .container import Damage, FileScan, decompress_messages, load_segment, scan_file, walk_records
 from .errors import BagCorruptError, BagEmptyError, BagError, BagNotFoundError, BagNotMcapError, BagTopicError
-from .messages import (SUPPORTED_INPUT_TYPES, FieldDecoder, gather, field_decoder,
+from .messages import (SUPPORTED_INPUT_TYPES, FieldDecoder, encapsulation_problem, field_decoder, gather,
                        normalize_type, schema_mismatch)
 
 NO_STAMP = np.iinfo(np.int64).min   # SampleBatch.stamp_ns for types without a header
@@ -95,42 +98,116 @@ class SampleBatch:
 
 
 # ---------------------------------------------------------------- opening
-def _resolve_files(path: str) -> list[str]:
+@dataclass(frozen=True)
+class _Layout:
+    """The files of a bag and how rosbag2 compressed them (metadata.yaml compression_mode/format)."""
+    files: tuple[str, ...]
+    directory: bool
+    file_compression: str = ""      # compression_mode FILE: each file compressed whole
+    message_compression: str = ""   # compression_mode MESSAGE: each payload compressed
+
+
+def _regular_file(path: str) -> str:
+    """``path`` if it is a regular file; a named pipe, socket or device is bad usage (it would block)."""
+    if not os.path.isfile(path):
+        raise BagError(f"{path} is not a regular file (a named pipe, socket or device?); give a .mcap file "
+                       "or a rosbag2 directory")
+    return path
+
+
+def _metadata(meta: str) -> dict:
+    """The rosbag2_bagfile_information of ``metadata.yaml``; BagError of one line when it is not."""
+    try:
+        with open(meta) as f:
+            info = yaml.safe_load(f)["rosbag2_bagfile_information"]
+        info["relative_file_paths"]  # noqa: B018 (required)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        raise BagError(f"{meta}: line {mark.line + 1}, column {mark.column + 1}: not valid YAML "
+                       f"({exc.problem or exc.context})") from None
+    except yaml.YAMLError as exc:
+        raise BagError(f"{meta}: not valid YAML ({' '.join(str(exc).split())})") from None
+    except (KeyError, TypeError) as exc:
+        raise BagError(f"{meta} is not rosbag2 metadata (no {exc} in rosbag2_bagfile_information)") from None
+    return info
+
+
+def _resolve_files(path: str) -> _Layout:
     if not os.path.exists(path):
         raise BagNotFoundError(f"bag not found: {path}")
     if not os.path.isdir(path):
-        return [path]
+        return _Layout((_regular_file(path),), False)
     meta = os.path.join(path, "metadata.yaml")
     if os.path.exists(meta):
-        try:
-            with open(meta) as f:
-                info = yaml.safe_load(f)["rosbag2_bagfile_information"]
-            storage, rels = info.get("storage_identifier", "mcap"), info["relative_file_paths"]
-        except (yaml.YAMLError, KeyError, TypeError) as exc:
-            raise BagError(f"{meta} is not rosbag2 metadata ({exc.__class__.__name__}: {exc})")
+        info = _metadata(meta)
+        storage = info.get("storage_identifier", "mcap")
         if storage != "mcap":
             raise BagError(f"{path} is a {storage} bag; only MCAP bags are supported "
                            "(convert with `ros2 bag convert`)")
+        mode = str(info.get("compression_mode") or "").upper()
+        compression = str(info.get("compression_format") or "") if mode in ("FILE", "MESSAGE") else ""
         files = []
-        for rel in rels:
+        for rel in info["relative_file_paths"] or ():
             cand = [os.path.join(path, rel), os.path.join(path, os.path.basename(rel))]
-            found = next((c for c in cand if os.path.isfile(c)), None)
+            found = next((c for c in cand if os.path.exists(c)), None)
             if found is None:
                 raise BagNotFoundError(f"{path}: metadata.yaml lists {rel}, which is missing")
-            files.append(found)
+            files.append(_regular_file(found))
         if files:
-            return files
+            return _Layout(tuple(files), True, compression if mode == "FILE" else "",
+                           compression if mode == "MESSAGE" else "")
     files = sorted(glob.glob(os.path.join(path, "*.mcap")))
     if not files:
         raise BagNotFoundError(f"{path} is a directory without .mcap files")
-    return files
+    return _Layout(tuple(map(_regular_file, files)), True)
+
+
+def _scan_one(path: str, layout: _Layout) -> FileScan:
+    """The scan of one file of a bag.  In a rosbag2 directory a file that is empty, no MCAP or
+    cut in its magic is a damaged file (the others are read); given alone, it is raised."""
+    try:
+        if layout.file_compression:
+            scan = _scan_decompressed(path, layout.file_compression)
+        else:
+            scan = scan_file(path)
+    except (BagEmptyError, BagNotMcapError, BagCorruptError) as error:
+        if not layout.directory:
+            raise
+        scan = FileScan(path, os.path.getsize(path), path, damage=(0, f"{error}: the file is damaged"))
+    scan.message_compression = layout.message_compression
+    return scan
+
+
+def _scan_decompressed(path: str, compression: str) -> FileScan:
+    """Scan of a file rosbag2 compressed whole (``x.mcap.zstd``), through a decompressed temporary copy
+    (removed when the scan is dropped)."""
+    copy = tempfile.NamedTemporaryFile(prefix="squeal_ros.", suffix=".mcap", delete=False)
+    try:
+        with open(path, "rb") as source, copy:
+            problem = mc.decompress_file(compression, source, copy)
+        if os.path.getsize(copy.name) == 0:
+            raise BagCorruptError(f"{path}: {problem or 'decompresses to 0 bytes'}", path, 0)
+        scan = scan_file(path, copy.name)
+    except BaseException:
+        os.remove(copy.name)
+        raise
+    weakref.finalize(scan, os.remove, copy.name)
+    if problem:  # the damage of the compressed file comes first; what decompressed is read
+        scan.damage = (0, f"{compression} file compression: {problem}")
+    return scan
+
+
+def _open_scans(path: str) -> tuple[FileScan, ...]:
+    """The scans of every file of the bag at ``path`` (module rules of damage and usage)."""
+    layout = _resolve_files(path)
+    return tuple(_scan_one(file, layout) for file in layout.files)
 
 
 def _catalog(scan: FileScan) -> None:
     """Count messages per channel by reading every segment (file without a sound summary)."""
     counts: dict[int, int] = {}
     t0, t1 = None, None
-    with open(scan.path, "rb") as f:
+    with open(scan.data_path, "rb") as f:
         for seg in scan.segments:
             try:
                 buf = load_segment(f, seg)
@@ -156,12 +233,7 @@ def _catalog(scan: FileScan) -> None:
 def open_bag(path: str | os.PathLike) -> BagInfo:
     """Topics, types, counts and time range of a bag (rosbag2 directory or .mcap file)."""
     path = os.fspath(path)
-    try:
-        scans = tuple(scan_file(p) for p in _resolve_files(path))
-    except BagNotMcapError as error:
-        if not os.path.isdir(path):
-            raise
-        raise BagCorruptError(f"{error}: the rosbag2 bag {path} is damaged", path, 0) from None
+    scans = _open_scans(path)
     topics: dict[str, TopicInfo] = {}
     times, problem = [], None
     for scan in scans:
@@ -269,15 +341,19 @@ def _decode_segment(f, scan: FileScan, seg, k: int, wanted: dict):
         buf = load_segment(f, seg)
     except Damage as d:
         return _EMPTY, d, None
-    arr = np.frombuffer(buf, np.uint8)
     damage = soft = None
-    use_index = seg.indexed and scan.damage is None  # a damaged file is walked record by record
+    if scan.message_compression:
+        buf, damage = decompress_messages(buf, scan.message_compression, seg)
+    arr = np.frombuffer(buf, np.uint8)
+    # a damaged file is walked record by record, and so are decompressed messages (the index is the file's)
+    use_index = seg.indexed and scan.damage is None and not scan.message_compression
     by_cid = _indexed_positions(f, seg, arr, wanted) if use_index else None
     if by_cid is None and use_index:
         soft = Damage(seg.offset, f"the message index of the chunk at offset {seg.offset} does not "
                       "match the chunk (the chunk itself was read)")
     if by_cid is None:
-        pos, damage = walk_records(buf, scan, seg)
+        pos, walk_damage = walk_records(buf, scan, seg)
+        damage = damage or walk_damage
         if seg.truncated:
             damage = None  # reported from the scan once this segment is done
         ch = gather(arr, pos + 9, "<u2") if len(pos) else np.zeros(0, np.uint16)
@@ -293,9 +369,7 @@ def _decode_segment(f, scan: FileScan, seg, k: int, wanted: dict):
                 bad, what = 0, problem
             else:
                 stamp, value, bad = sel.decoder.decode_many(arr, pos + 31, length - 22)
-                what = None if bad == len(pos) else (
-                    f"message at byte {pos[bad]} of the {seg.where} ({sel.topic}) is not "
-                    f"a valid {sel.decoder.type_name} CDR payload for {sel.decoder.field_path}")
+                what = None if bad == len(pos) else _payload_problem(arr, int(pos[bad]), int(length[bad]), seg, sel)
                 parts.append((lt, k * _KEY_SHIFT + pos, np.full(len(pos), sel.index, np.int32),
                               np.full(len(pos), NO_STAMP, np.int64) if stamp is None else stamp, value))
             if bad < len(pos) and (cut is None or pos[bad] < cut):
@@ -307,6 +381,14 @@ def _decode_segment(f, scan: FileScan, seg, k: int, wanted: dict):
     if not parts:
         return _EMPTY, damage, soft
     return tuple(np.concatenate(c) for c in zip(*parts)), damage, soft
+
+
+def _payload_problem(arr: np.ndarray, pos: int, length: int, seg, sel: _Sel) -> str:
+    """Why the message record at ``pos`` of a segment's records gives no value."""
+    payload_head = arr[pos + 31:pos + 31 + min(4, length - 22)].tobytes()
+    why = encapsulation_problem(payload_head) or (f"is not a valid {sel.decoder.type_name} CDR payload "
+                                                  f"for {sel.decoder.field_path}")
+    return f"message at byte {pos} of the {seg.where} ({sel.topic}) {why}"
 
 
 def iter_sample_batches(bag: str | os.PathLike | BagInfo,
@@ -330,10 +412,12 @@ def _batches(info: BagInfo, sels: list[_Sel]) -> Iterator[SampleBatch]:
     starts = np.array([seg.start_time if seg and _may_hold(sc, seg, w) else 2**63 - 1
                        for sc, seg, w in plan] + [2**63 - 1], dtype=np.uint64)
     horizon = np.minimum.accumulate(starts[::-1])[::-1]  # earliest start of any later segment
-    pending, soft = _EMPTY, None
+    pending, soft, first_damage, broken = _EMPTY, None, None, set()
     f, fpath = None, None
     try:
         for k, (scan, seg, wanted) in enumerate(plan):
+            if id(scan) in broken:  # the rest of a damaged file; the bag's other files are still read
+                continue
             if seg is None:  # end of a file: report damage found by the scan
                 damage = Damage(*scan.damage) if scan.damage else None
                 new = _EMPTY
@@ -342,18 +426,17 @@ def _batches(info: BagInfo, sels: list[_Sel]) -> Iterator[SampleBatch]:
             elif not _may_hold(scan, seg, wanted):
                 continue
             else:
-                if fpath != scan.path:
+                if fpath != scan.data_path:
                     if f:
                         f.close()
-                    f, fpath = open(scan.path, "rb"), scan.path
+                    f, fpath = open(scan.data_path, "rb"), scan.data_path
                 new, damage, harmless = _decode_segment(f, scan, seg, k, wanted)
                 if harmless and not soft:
                     soft = (scan.path, harmless)
             pending = _merge(pending, new)
             if damage is not None:
-                if len(pending[0]):
-                    yield SampleBatch(names, pending[2], pending[0], pending[3], pending[4])
-                raise BagCorruptError(f"{scan.path}: {damage.what}", scan.path, damage.offset)
+                broken.add(id(scan))
+                first_damage = first_damage or (scan.path, damage)
             limit = int(horizon[k + 1])
             ready = len(pending[0]) if limit >= 2**63 - 1 else int(
                 np.searchsorted(pending[0], limit, side="right"))
@@ -361,6 +444,12 @@ def _batches(info: BagInfo, sels: list[_Sel]) -> Iterator[SampleBatch]:
                 out = tuple(a[:ready] for a in pending)
                 pending = tuple(a[ready:] for a in pending)
                 yield SampleBatch(names, out[2], out[0], out[3], out[4])
+        if len(pending[0]):
+            yield SampleBatch(names, pending[2], pending[0], pending[3], pending[4])
+        if first_damage:
+            path, damage = first_damage
+            others = "; the bag's other files were read" if len(info._scans) > 1 else ""
+            raise BagCorruptError(f"{path}: {damage.what}{others}", path, damage.offset)
         if soft:
             raise BagCorruptError(f"{soft[0]}: {soft[1].what}", soft[0], soft[1].offset)
     finally:
