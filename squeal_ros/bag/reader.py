@@ -173,7 +173,8 @@ def _scan_one(path: str, layout: _Layout) -> FileScan:
     except (BagEmptyError, BagNotMcapError, BagCorruptError) as error:
         if not layout.directory:
             raise
-        scan = FileScan(path, os.path.getsize(path), path, damage=(0, f"{error}: the file is damaged"))
+        why = str(error).removeprefix(f"{path}: ").removeprefix(f"{path} ")
+        scan = FileScan(path, os.path.getsize(path), path, damage=(0, f"the file is damaged: {why}"))
     scan.message_compression = layout.message_compression
     return scan
 
@@ -186,7 +187,7 @@ def _scan_decompressed(path: str, compression: str) -> FileScan:
         with open(path, "rb") as source, copy:
             problem = mc.decompress_file(compression, source, copy)
         if os.path.getsize(copy.name) == 0:
-            raise BagCorruptError(f"{path}: {problem or 'decompresses to 0 bytes'}", path, 0)
+            raise BagCorruptError(f"{path}: {compression} file compression: {problem or 'decompresses to 0 bytes'}", path, 0)
         scan = scan_file(path, copy.name)
     except BaseException:
         os.remove(copy.name)
@@ -483,3 +484,59 @@ def iter_samples(bag: str | os.PathLike | BagInfo,
     damaged bag.
     """
     return chain.from_iterable(map(SampleBatch.samples, iter_sample_batches(bag, selections)))
+
+
+# ---------------------------------------------------------------- raw messages
+class Message(NamedTuple):
+    """One Message record as stored: its channel's topic, and the record's fields."""
+    topic: str
+    sequence: int
+    log_time_ns: int
+    publish_time_ns: int
+    data: bytes
+
+
+def iter_messages(path: str | os.PathLike) -> Iterator[Message]:
+    """Yield every Message record of an MCAP file or rosbag2 directory as :class:`Message`, in file
+    order (the bag's files in turn), whatever its channels' encodings and schemas.
+
+    The container is parsed as for the samples (chunks in any compression, records outside chunks,
+    chunk CRCs, the data-section CRC of DataEnd and attachment CRCs); payloads of a rosbag2 bag
+    with ``compression_mode: MESSAGE`` are yielded decompressed.  Damage ends the file it is in
+    with :class:`BagCorruptError` raised after every message readable in the bag was yielded
+    (the other files of a rosbag2 directory are still read); a bag without messages yields none.
+    """
+    scans = _open_scans(os.fspath(path))
+    first_damage = None
+    for scan in scans:
+        found = (yield from _file_messages(scan)) or (Damage(*scan.damage) if scan.damage else None) or (Damage(*scan.note) if scan.note else None)
+        if found is not None and first_damage is None:
+            first_damage = (scan.path, found)
+    if first_damage is not None:
+        where, found = first_damage
+        others = "; the bag's other files were read" if len(scans) > 1 else ""
+        raise BagCorruptError(f"{where}: {found.what}{others}", where, found.offset)
+
+
+def _file_messages(scan: FileScan):
+    """Generator of one file's messages; returns the damage that ended it (None: read to its end)."""
+    with open(scan.data_path, "rb") as f:
+        for seg in scan.segments:
+            try:
+                buf = load_segment(f, seg)
+            except Damage as damage:
+                return damage
+            damage = None
+            if scan.message_compression:
+                buf, damage = decompress_messages(buf, scan.message_compression, seg)
+            positions, walk_damage = walk_records(buf, scan, seg)
+            for pos in positions.tolist():
+                _op, length, cid, sequence, log_time, publish_time = mc.MESSAGE_HEAD.unpack_from(buf, pos)
+                channel = scan.channels.get(cid)
+                if channel is None:
+                    return Damage(seg.offset, f"message at byte {pos} of the {seg.where} refers to channel {cid}, "
+                                  "which the file does not define before it")
+                yield Message(channel[0], sequence, log_time, publish_time, bytes(buf[pos + 31:pos + 9 + length]))
+            if damage or (walk_damage and not seg.truncated):
+                return damage or walk_damage
+    return None

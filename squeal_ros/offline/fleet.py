@@ -1,53 +1,9 @@
 """``squeal-ros fleet``: replay a fleet of recordings in parallel on a Dask cluster, with fleet tables.
 
-    squeal-ros fleet PATH [PATH ...] [--params-file F] [--output-dir DIR]
-                     [--workers N | --scheduler ADDRESS] [--json] [--quiet] [--force]
-
-Needs Dask: ``pip install 'squeal_ros[fleet]'`` (``'squeal_ros[fleet,parquet]'`` for Parquet tables).
-
-**Bags.** A PATH is a bag (a rosbag2 directory, i.e. one holding ``metadata.yaml``, or an MCAP
-file) or a folder searched recursively for bags: bag directories are not descended into, and
-hidden entries and our own ``*.results.mcap`` are skipped. Each bag is one task running the
-replay's per-bag function (:func:`squeal_ros.offline.replay.replay_bag`: same outputs, same code)
-and then one streaming pass over the bag's position topic. Its outputs go to DIR, or for a bag
-found in a folder to DIR/<its folder relative to PATH>, as ``<name>.results.mcap``,
-``<name>.assessments.csv``, ``<name>.summary.json`` and the fleet record ``<name>.fleet.json``
-(its table rows), each written atomically.
-
-**Tables** in DIR, rewritten atomically from the records of every bag at the end of a run (also
-an interrupted one): ``runs`` (:data:`RUN_COLUMNS`, one row per bag) and ``episodes``
-(:data:`EPISODE_COLUMNS`, one row per predicted squeal episode), each as ``.csv``, ``.jsonl`` and,
-where pyarrow is installed, ``.parquet``. ``vehicle`` is ``vehicle_id``, else the rosbag2
-metadata's ``custom_data.vehicle_id``, else the bag's name; ``wheel`` is ``wheel_id``. Times are UTC
-ISO 8601 (a run's from the log times of its first and last message); an episode's position is
-that of the position topic (``position.topic``: sensor_msgs/NavSatFix latitude/longitude in
-degrees, or nav_msgs/Odometry pose x/y in m) interpolated linearly in time to the episode's start
-(held before the first and after the last fix), empty where the bag has no such topic.
-
-**Faults.** A damaged bag, or one the replay refuses (not MCAP, empty, an input topic missing),
-gets a row with ``complete`` false and the error; a bag whose worker process died (killed, out of
-memory) is retried on another worker up to ``distributed.scheduler.allowed-failures`` times
-(:data:`ALLOWED_FAILURES` on the local cluster), then reported with the error "worker died N
-times". Exit code 3 when any bag is incomplete, else 0.
-**Resume**: a bag whose outputs are complete, newer than the bag and from the same parameters is
-not replayed again (``--force`` replays it). Ctrl-C cancels the remaining bags, writes the tables
-of the finished ones and exits with 130; rerunning the command resumes.
-
-**Clusters.** By default the bags run on a local cluster on the loopback interface (no dashboard)
-with ``--workers`` processes (default: one per core) of one thread each. ``--scheduler
-tcp://HOST:8786`` uses an existing Dask cluster instead; every worker then needs squeal_ros (and
-Dask) installed, the bags at the same paths and DIR on a shared file system, e.g.::
-
-    DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=2 \\
-    DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION=1.0 dask scheduler     # on the head node
-    dask worker tcp://HEAD:8786 --nworkers 8 --nthreads 1                 # on each compute node
-    squeal-ros fleet /data/bags --output-dir /data/results --scheduler tcp://HEAD:8786
-
-(the scheduler's settings bound the retries of a bag whose worker died and keep one bag per
-worker thread, so that a dying worker takes no queued bag with it). On a batch system or on
-Kubernetes, start the cluster with dask-jobqueue (e.g. ``SLURMCluster(cores=1, processes=1)``,
-``cluster.scale(jobs=32)``) or dask-kubernetes (``KubeCluster``) from Python and pass its
-``cluster.scheduler_address``.
+Each bag is one task running the replay's per-bag function (:func:`squeal_ros.offline.replay.replay_bag`)
+and one pass over its position topic; the per-bag records are gathered into ``runs`` and ``episodes``
+tables. A worker that dies costs only its bag (retried), Ctrl-C or SIGTERM keeps the finished bags, and a
+rerun resumes. The README's "Fleet processing" section states the rules (bags, tables, faults, clusters).
 """
 from __future__ import annotations
 

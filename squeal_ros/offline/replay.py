@@ -1,59 +1,9 @@
-"""``squeal-ros replay``: recorded bags through the live squeal monitor, results as files.
+"""``squeal-ros replay``: recorded bags through the node's squeal monitor, results as files.
 
-    squeal-ros replay BAG [BAG ...] [--params-file F] [--output-dir DIR] [--json] [--quiet]
-
-A BAG is a rosbag2 MCAP directory (metadata.yaml + .mcap files) or a bare .mcap file
-(profile ros2, cdr messages, ros2msg schemas). Nothing is loaded whole: the bag is streamed
-and every output is streamed out.
-
-Inputs are those of the node's parameter file: ``inputs.<name>.topic/type/field/scale``
-for the inputs the monitor uses (the required ones and the optional ones with a topic), of
-the types the node supports (:data:`squeal_ros.monitor.outputs.INPUT_TYPES`). **Topic matching**: a name starting with
-"/" must be in the bag as given; a relative name ``x`` (as in the parameter file) matches the
-bag topic ``/x``, else the one topic ending in ``/x`` (e.g. ``/train/x``); several of those
-are a usage error listing them. The same rule applies to ``validation.topic``.
-
-Each sample is ``scale × field`` stamped with ``header.stamp`` (sec + 1e-9 nanosec) for
-stamped types, else with its log time, as the node under ``ros2 bag play --clock`` would see
-it; samples reach :meth:`Monitor.process_arrays` in log-time order, so the assessments are those of
-the node (``Monitor`` is the node's class; nothing of the model or the monitor is redone here).
-
-Outputs in DIR (default: the current directory; never inside an input rosbag2 directory, never
-a path of an input), ``<name>`` being the bag directory's name or the .mcap file's stem:
-
-* ``<name>.results.mcap``: the node's output topics (``/squeal/risk``, ``/squeal/predicted_mode``,
-  ``/squeal/predicted_frequency``, ``/squeal/max_growth_rate``, ``/squeal/critical_angle``,
-  ``/squeal/growth_rates``; content rules of :func:`squeal_ros.monitor.outputs.outputs`), each logged at the log
-  time of the input message that brought the assessment, and ``/diagnostics``
-  (:func:`diagnostic_array`) every ``diagnostics.period_s`` of log time from the first input
-  message on, reflecting every input message logged until then (the node's timer).
-* ``<name>.assessments.csv``: one row per assessment with a header: ``log_time_ns``, then the
-  fields of :meth:`Assessment.flat` (every field but the message, which /diagnostics carries):
-  ``stamp_s`` as ``%.9f`` (s), other reals as ``%.12g`` (SI units), integers, booleans as
-  true/false, the status and mode by name, empty for None (:mod:`.table_format`).
-* ``<name>.summary.json``: bag (as given), complete, error (null or why the bag is incomplete),
-  duration_s (log time of the first to the last input sample), samples / rejected /
-  out_of_order per input (messages read; the monitor's counts), assessments,
-  time_at_risk_fraction, episodes, validation: topic, tp, fp, fn, tn, precision, recall, f1,
-  observed_episodes, hits, misses, false_alarms, median_onset_lead_s, tolerance_s (rules in
-  :mod:`squeal_ros.offline.validation`; the observed topic is read in a first pass over the
-  bag), or null when ``validation.topic`` is empty or not in the bag.
-
-Every file is written under a temporary name and renamed when complete, the summary last.
-An **episode** is a maximal run of consecutive assessments whose status is WARN or ERROR with a
-risk (an alarm driven by the risk; ERROR outside the model has no risk and is none); it starts
-at its first assessment's stamp and ends at the stamp of the next assessment (or at the last
-one when the bag ends in an episode). Each lists start_s, end_s, peak_risk and, at its largest
-max_growth_rate_db_s, predicted_mode, predicted_frequency_hz and max_growth_rate_db_s.
-**time_at_risk_fraction** is the time in episodes over the time from the first to the last
-assessment (null when that is zero).
-
-Exit codes: 0 every bag complete; 2 bad usage or configuration (one line, nothing written:
-every bag is checked before the first is replayed; a missing topic lists the bag's topics
-and types, an unsupported type names the supported ones, an empty bag says so); 3 a bag was
-damaged (truncated, garbage, wrong schema, unknown encoding; a rosbag2 directory whose .mcap
-is no MCAP at all): everything before the damage is replayed and its outputs are written with
-``"complete": false`` and the reason (a bare file that is no MCAP is bad usage).
+Each bag is streamed through :class:`~squeal_ros.monitor.Monitor` exactly as the node would see it
+under ``ros2 bag play --clock``, so the assessments are the node's; they are streamed out as a results
+bag, a CSV table and a JSON summary, each written atomically. The README's "Offline replay" section
+states the rules (inputs and topic matching, outputs, episodes, validation, damage and exit codes).
 """
 from __future__ import annotations
 
@@ -99,6 +49,7 @@ __all__ = [
     "bag_name",
     "replay_bag",
     "sample_stamps_s",
+    "skip_own_outputs",
     "run_replay_cli",
 ]
 
@@ -162,13 +113,17 @@ def _check_field(parameter: str, type_name: str, field: str) -> None:
 
 
 def match_topic(wanted: str, topics: Iterable[str]) -> str | None:
-    """The bag topic a parameter's topic names (module rule), None when there is none; LookupError when several fit."""
-    topics = list(topics)
+    """The bag topic a parameter's topic names (module rule), None when there is none; LookupError when several fit.
+
+    A bag topic recorded without its leading slash (``angle_of_attack``, as some rosbag2 bags hold them)
+    counts as ``/angle_of_attack``.
+    """
+    absolute = {topic if topic.startswith("/") else "/" + topic: topic for topic in topics}
     if wanted.startswith("/"):
-        return wanted if wanted in topics else None
-    if "/" + wanted in topics:
-        return "/" + wanted
-    candidates = [topic for topic in topics if topic.endswith("/" + wanted)]
+        return absolute.get(wanted)
+    if "/" + wanted in absolute:
+        return absolute["/" + wanted]
+    candidates = [topic for name, topic in absolute.items() if name.endswith("/" + wanted)]
     if len(candidates) > 1:
         raise LookupError(f"topic {wanted!r} matches several topics: {', '.join(candidates)}; give the full name")
     return candidates[0] if candidates else None
@@ -542,10 +497,26 @@ def add_replay_command(subparsers) -> None:
     configure_replay_parser(subparsers.add_parser("replay", help="replay recorded bags through the monitor, results as files"))
 
 
+def skip_own_outputs(paths: Sequence[str]) -> list[str]:
+    """``paths`` without our own results bags (``*.results.mcap``), with one line on stderr naming those skipped."""
+    ours = [path for path in map(str, paths) if path.endswith(RESULTS)]
+    if ours:
+        print(f"squeal-ros: skipping {len(ours)} results {'bag' if len(ours) == 1 else 'bags'} of an earlier replay "
+              f"(*{RESULTS}): {', '.join(ours)}", file=sys.stderr)
+    bags = [path for path in map(str, paths) if not path.endswith(RESULTS)]
+    if not bags:
+        raise UsageError(f"no bag to replay: every BAG given is a results bag of an earlier replay (*{RESULTS})")
+    return bags
+
+
 def run_replay_cli(args) -> int:
-    """``squeal-ros replay``: 0 when every bag was complete, 3 when one was damaged; UsageError otherwise."""
+    """``squeal-ros replay``: 0 when every bag was complete, 3 when one was damaged; UsageError otherwise.
+
+    Our own ``*.results.mcap`` among the BAGs (``replay *.mcap`` run again) are skipped, saying so once.
+    """
+    bags = skip_own_outputs(args.bags)
     config = load_config(args.params_file)
-    folder, plans = plan_bags(args.bags, config, args.output_dir)
+    folder, plans = plan_bags(bags, config, args.output_dir)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
