@@ -473,7 +473,7 @@ def main(argv=None) -> int:
         print(f"squeal-ros: error: {error.strerror}", file=sys.stderr)
         return EXIT_OUTPUT
     except KeyboardInterrupt as stop:  # Ctrl-C or SIGTERM; the commands have removed their partial outputs
-        print(f"squeal-ros: {stop or 'interrupted (Ctrl-C)'}; no partial output left", file=sys.stderr)
+        print(f"squeal-ros: {str(stop) or 'interrupted (Ctrl-C)'}; no partial output left", file=sys.stderr)
         return exit_code_of_stop(stop)
     except (UsageError, ImportError, ValueError, OSError) as error:
         # bad usage, an optional extra that is not installed (plots, fleet), an invalid value or file

@@ -1,13 +1,23 @@
 """squeal-ros replay on damaged bags (exit 3, partial outputs) and bad usage (exit 2, one line, nothing written)."""
+import errno
 import json
+import os
 import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
 
+from squeal_ros import cli
 from squeal_ros.bag import ResultsWriter, Rosbag2Writer
+from squeal_ros.bag.atomic import AtomicFile
 from squeal_ros.bag.messages import encode, schema_text
 from test_replay import F64, FAST, FLOAT_INPUTS, N, STEP, T0, V, alpha_at, csv_rows, curve_bag, params_file, run
 
@@ -194,7 +204,7 @@ def test_outputs_never_overwrite_an_input(tmp_path, capsys, monkeypatch):
     assert "inside the input bag" in usage_error(["."], capsys)
     monkeypatch.chdir(tmp_path)
     first = curve_bag(tmp_path / "x.mcap", ticks=5)
-    second = curve_bag(tmp_path / "x.results.mcap", ticks=5)
+    second = curve_bag(tmp_path / "y.mcap", ticks=5).rename(tmp_path / "x.assessments.csv")  # named as an output of x.mcap
     before = second.read_bytes()
     assert "would overwrite an input" in usage_error([first, second], capsys)
     assert second.read_bytes() == before
@@ -203,3 +213,176 @@ def test_outputs_never_overwrite_an_input(tmp_path, capsys, monkeypatch):
     assert "would both write" in usage_error([bag, twin, "--output-dir", tmp_path / "out"], capsys)
     (tmp_path / "file").write_text("")
     assert "not a directory" in usage_error([bag, "--output-dir", tmp_path / "file"], capsys)
+
+
+# -- bags of other writers, damage that spares the rest ---------------------------------------
+
+
+def test_topics_recorded_without_a_leading_slash_are_matched(reference, tmp_path, capsys):
+    bag, config, full = reference
+    with open(tmp_path / "relative.mcap", "wb") as f:  # as rosbag2's own test bags (topic1, AAA)
+        writer = McapWriter(f, chunk_size=2048)
+        writer.start("ros2", "test")
+        schema = writer.register_schema(F64, "ros2msg", schema_text(F64).encode())
+        channels = {topic: writer.register_channel(topic.lstrip("/"), "cdr", schema) for topic in ("/angle_of_attack", "/speed", "/load")}
+        for topic, t, value in float_messages(200):
+            writer.add_message(channels[topic], t, encode(F64, value), t)
+        writer.finish()
+    assert run([tmp_path / "relative.mcap", "--params-file", config, "--output-dir", tmp_path, "--quiet"]) == 0
+    assert csv_rows(tmp_path / "relative.assessments.csv") == full
+
+
+def rosbag2_of(path, files):
+    (path / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": {
+        "version": 9, "storage_identifier": "mcap", "relative_file_paths": files}}))
+    return path
+
+
+@pytest.mark.parametrize("content, reason", [(b"", "is empty (0 bytes)"), (b"\x89MCA", "truncated after 4 bytes, inside the MCAP magic")])
+def test_an_empty_or_4_byte_file_in_a_rosbag2_bag_is_damage_and_stops_no_other_bag(reference, tmp_path, capsys, content, reason):
+    bag, config, full = reference
+    damaged = tmp_path / "run"
+    damaged.mkdir()
+    (damaged / "run_0.mcap").write_bytes(bag.read_bytes())
+    (damaged / "run_1.mcap").write_bytes(content)
+    rosbag2_of(damaged, ["run_0.mcap", "run_1.mcap"])
+    out = tmp_path / "out"
+    assert run([damaged, bag, "--params-file", config, "--output-dir", out, "--quiet"]) == 3
+    assert capsys.readouterr().err.count("is incomplete") == 1
+    summary = json.loads((out / "run.summary.json").read_text())
+    assert summary["complete"] is False
+    assert summary["error"] == f"{damaged / 'run_1.mcap'}: the file is damaged: {reason}; the bag's other files were read"
+    assert csv_rows(out / "run.assessments.csv") == full  # the sound file whole
+    assert csv_rows(out / "good.assessments.csv") == full and json.loads((out / "good.summary.json").read_text())["complete"]
+
+
+def test_damage_in_the_first_file_of_a_split_bag_spares_the_later_files(reference, tmp_path, capsys):
+    _bag, config, _full = reference
+    split = tmp_path / "split"
+    split.mkdir()
+    for part in range(3):  # 100 ticks each
+        with ResultsWriter(split / f"split_{part}.mcap", chunk_size=2048) as writer:
+            for topic in ("/angle_of_attack", "/speed", "/load"):
+                writer.add_topic(topic, F64)
+            for topic, t, value in float_messages(100, first=100 * part):
+                writer.write(topic, t, value)
+    raw = (split / "split_0.mcap").read_bytes()
+    (split / "split_0.mcap").write_bytes(raw[:len(raw) // 2])
+    rosbag2_of(split, [f"split_{part}.mcap" for part in range(3)])
+    summary, rows = replay_damaged(split, config, tmp_path / "out", capsys)
+    assert summary["error"].startswith(f"{split / 'split_0.mcap'}: ") and "truncated" in summary["error"]
+    assert summary["error"].endswith("; the bag's other files were read")
+    assert 200 < summary["samples"]["alpha"] < 300 and summary["samples"]["speed"] == summary["samples"]["load"]
+    later = [row for row in rows[1:] if int(row[0]) >= T0 + 100 * STEP]
+    assert len(later) == 200 * 3 and later[-1][0] == str(T0 + 299 * STEP + 2)  # files 1 and 2 whole, to the last tick
+
+
+def test_our_own_results_bags_are_skipped_saying_so_once(reference, tmp_path, capsys):
+    bag, config, full = reference
+    folder = tmp_path / "runs"
+    folder.mkdir()
+    (folder / "a.mcap").write_bytes(bag.read_bytes())
+    argv = [*sorted(folder.glob("*.mcap")), "--params-file", config, "--output-dir", folder, "--quiet"]
+    assert run(argv) == 0 and capsys.readouterr().err == ""
+    again = [*sorted(folder.glob("*.mcap")), *argv[-5:]]  # replay *.mcap again: a.mcap, a.results.mcap
+    assert run(again) == 0
+    assert capsys.readouterr().err == f"squeal-ros: skipping 1 results bag of an earlier replay (*.results.mcap): {folder / 'a.results.mcap'}\n"
+    assert csv_rows(folder / "a.assessments.csv") == full
+    assert "every BAG given is a results bag" in usage_error([folder / "a.results.mcap"], capsys)
+
+
+# -- usage errors that used to hang or print a traceback ----------------------------------------
+
+
+def squeal_ros_process(*argv, **options):
+    """``python -m squeal_ros ...`` from this checkout, in a process of its own."""
+    root = Path(__file__).resolve().parents[1]
+    return subprocess.Popen([sys.executable, "-m", "squeal_ros", *map(str, argv)], cwd=root, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **options)
+
+
+def test_a_named_pipe_as_a_bag_is_a_usage_error_at_once(tmp_path):
+    os.mkfifo(tmp_path / "pipe.mcap")
+    process = squeal_ros_process("replay", tmp_path / "pipe.mcap", "--output-dir", tmp_path / "out")
+    _out, err = process.communicate(timeout=60)  # it used to block forever opening the pipe
+    assert process.returncode == 2
+    assert err == (f"squeal-ros: error: {tmp_path / 'pipe.mcap'} is not a regular file (a named pipe, socket or device?); "
+                   "give a .mcap file or a rosbag2 directory\n")
+
+
+def test_malformed_metadata_yaml_is_one_line_naming_file_line_and_column(reference, tmp_path, capsys):
+    bag, config, _ = reference
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "run_0.mcap").write_bytes(bag.read_bytes())
+    (run_dir / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  version: 9\n  relative_file_paths: [run_0.mcap\n")
+    message = usage_error([run_dir, "--params-file", config, "--output-dir", tmp_path / "out"], capsys, tmp_path / "out")
+    assert message.startswith(f"squeal-ros: error: {run_dir / 'metadata.yaml'}: line 4, column 1: not valid YAML (")
+
+
+# -- stopped by a signal or a full disk: nothing partial left ------------------------------------
+
+
+@pytest.fixture(scope="module")
+def long_bag(tmp_path_factory):
+    """Three Float64 inputs at 100 Hz for 300 s: a replay of a few seconds."""
+    folder = tmp_path_factory.mktemp("long")
+    ticks = 30_000
+    t = T0 + 10_000_000 * np.arange(ticks, dtype=np.int64)
+    with ResultsWriter(folder / "long.mcap", compression="") as writer:
+        for topic in ("/angle_of_attack", "/speed", "/load"):
+            writer.add_topic(topic, F64)
+        writer.write_batches({"/angle_of_attack": (t, np.where(np.arange(ticks) % 2000 < 1000, 0.005, 0.025)),
+                              "/speed": (t + 1, np.full(ticks, V)), "/load": (t + 2, np.full(ticks, N))})
+    return folder / "long.mcap", params_file(folder / "p.yaml", **FLOAT_INPUTS, **FAST)
+
+
+@pytest.mark.parametrize("stop, code, line", [(signal.SIGINT, 130, "interrupted (Ctrl-C)"), (signal.SIGTERM, 143, "terminated (SIGTERM)")])
+def test_a_signal_stops_the_replay_with_its_exit_code_and_leaves_nothing_partial(long_bag, tmp_path, stop, code, line):
+    bag, config = long_bag
+    out = tmp_path / "out"
+    out.mkdir()
+    process = squeal_ros_process("replay", bag, "--params-file", config, "--output-dir", out, "--quiet")
+    deadline = time.monotonic() + 60
+    while not list(out.glob(".*.tmp")) and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)  # the replay is under way once its temporary outputs exist
+    assert process.poll() is None, process.communicate()
+    process.send_signal(stop)
+    _out, err = process.communicate(timeout=60)
+    assert process.returncode == code
+    assert err == f"squeal-ros: {line}; no partial output left\n"
+    assert list(out.iterdir()) == []  # no *.tmp, and nothing half-written under a final name
+
+
+class FullDisk:
+    """A file whose disk fills after ``room`` bytes (every write then raises ENOSPC)."""
+
+    def __init__(self, file, room):
+        self.file, self.room = file, room
+
+    def write(self, data):
+        if len(data) > self.room:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        self.room -= len(data)
+        return self.file.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self.file, name)
+
+
+@pytest.mark.parametrize("suffix, what", [("results.mcap", "results bag"), ("assessments.csv", "assessment table"),
+                                          ("summary.json", "summary")])
+def test_a_full_disk_names_the_output_and_what_was_being_written(reference, tmp_path, capsys, monkeypatch, suffix, what):
+    bag, config, _ = reference
+    opened = AtomicFile.__init__
+
+    def filling(self, path, kind, **options):
+        opened(self, path, kind, **options)
+        if kind == what:
+            self.file = FullDisk(self.file, 300)
+    monkeypatch.setattr(AtomicFile, "__init__", filling)
+    out = tmp_path / "out"
+    assert cli.main(["replay", str(bag), "--params-file", str(config), "--output-dir", str(out), "--quiet"]) == 1
+    captured = capsys.readouterr()
+    assert captured.err == f"squeal-ros: error: cannot write {out / ('good.' + suffix)} ({what}): No space left on device\n"
+    assert list(out.iterdir()) == []  # neither temporary files nor outputs

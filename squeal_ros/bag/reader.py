@@ -34,6 +34,7 @@ from .messages import (SUPPORTED_INPUT_TYPES, FieldDecoder, encapsulation_proble
                        normalize_type, schema_mismatch)
 
 NO_STAMP = np.iinfo(np.int64).min   # SampleBatch.stamp_ns for types without a header
+_OTHER_FILES_READ = "; the bag's other files were read"  # ends the damage of a file of a split bag
 _KEY_SHIFT = 1 << 40                # order key = segment number * _KEY_SHIFT + record position
 
 
@@ -241,7 +242,7 @@ def open_bag(path: str | os.PathLike) -> BagInfo:
         if scan.counts is None:
             _catalog(scan)
         if scan.damage is not None and problem is None:
-            problem = f"{scan.path}: {scan.damage[1]}"
+            problem = f"{scan.path}: {scan.damage[1]}{_OTHER_FILES_READ if len(scans) > 1 else ''}"
         if scan.time_range:
             times.append(scan.time_range)
         for cid, (topic, sid, enc) in scan.channels.items():
@@ -449,7 +450,7 @@ def _batches(info: BagInfo, sels: list[_Sel]) -> Iterator[SampleBatch]:
             yield SampleBatch(names, pending[2], pending[0], pending[3], pending[4])
         if first_damage:
             path, damage = first_damage
-            others = "; the bag's other files were read" if len(info._scans) > 1 else ""
+            others = _OTHER_FILES_READ if len(info._scans) > 1 else ""
             raise BagCorruptError(f"{path}: {damage.what}{others}", path, damage.offset)
         if soft:
             raise BagCorruptError(f"{soft[0]}: {soft[1].what}", soft[0], soft[1].offset)
@@ -514,7 +515,7 @@ def iter_messages(path: str | os.PathLike) -> Iterator[Message]:
             first_damage = (scan.path, found)
     if first_damage is not None:
         where, found = first_damage
-        others = "; the bag's other files were read" if len(scans) > 1 else ""
+        others = _OTHER_FILES_READ if len(scans) > 1 else ""
         raise BagCorruptError(f"{where}: {found.what}{others}", where, found.offset)
 
 

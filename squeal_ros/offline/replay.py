@@ -500,12 +500,12 @@ def add_replay_command(subparsers) -> None:
 def skip_own_outputs(paths: Sequence[str]) -> list[str]:
     """``paths`` without our own results bags (``*.results.mcap``), with one line on stderr naming those skipped."""
     ours = [path for path in map(str, paths) if path.endswith(RESULTS)]
-    if ours:
-        print(f"squeal-ros: skipping {len(ours)} results {'bag' if len(ours) == 1 else 'bags'} of an earlier replay "
-              f"(*{RESULTS}): {', '.join(ours)}", file=sys.stderr)
     bags = [path for path in map(str, paths) if not path.endswith(RESULTS)]
     if not bags:
         raise UsageError(f"no bag to replay: every BAG given is a results bag of an earlier replay (*{RESULTS})")
+    if ours:
+        print(f"squeal-ros: skipping {len(ours)} results {'bag' if len(ours) == 1 else 'bags'} of an earlier replay "
+              f"(*{RESULTS}): {', '.join(ours)}", file=sys.stderr)
     return bags
 
 
