@@ -120,16 +120,15 @@ def _metadata(meta: str) -> dict:
     """The rosbag2_bagfile_information of ``metadata.yaml``; BagError of one line when it is not."""
     try:
         with open(meta) as f:
-            info = yaml.safe_load(f)["rosbag2_bagfile_information"]
-        info["relative_file_paths"]  # noqa: B018 (required)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        raise BagError(f"{meta}: line {mark.line + 1}, column {mark.column + 1}: not valid YAML "
-                       f"({exc.problem or exc.context})") from None
+            document = yaml.safe_load(f)
     except yaml.YAMLError as exc:
-        raise BagError(f"{meta}: not valid YAML ({' '.join(str(exc).split())})") from None
-    except (KeyError, TypeError) as exc:
-        raise BagError(f"{meta} is not rosbag2 metadata (no {exc} in rosbag2_bagfile_information)") from None
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        what = getattr(exc, "problem", None) or " ".join(str(exc).split())
+        raise BagError(f"{meta}: {where}not valid YAML ({what})") from None
+    info = document.get("rosbag2_bagfile_information") if isinstance(document, dict) else None
+    if not isinstance(info, dict) or "relative_file_paths" not in info:
+        raise BagError(f"{meta} is not rosbag2 metadata (no rosbag2_bagfile_information.relative_file_paths)")
     return info
 
 
