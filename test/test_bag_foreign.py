@@ -186,3 +186,15 @@ def test_iter_messages_of_a_bag_without_messages_yields_none(tmp_path):
         writer.finish()
     assert list(iter_messages(tmp_path / "e.mcap")) == []
     assert encode(F64, 1.0) == payloads()[0][:4] + struct.pack("<d", 1.0)  # our CDR is mcap_ros2's
+
+
+def test_iter_messages_reads_the_other_files_of_a_split_bag_past_a_damaged_one(tmp_path):
+    bag = rosbag2_dir(tmp_path / "run", ["run_0.mcap", "run_1.mcap"])
+    (bag / "run_0.mcap").write_bytes(b"\x89MCA")
+    mcap_file(bag / "run_1.mcap")
+    read = []
+    with pytest.raises(BagCorruptError) as error:
+        read.extend(iter_messages(bag))
+    assert [m.data for m in read] == payloads()
+    assert str(error.value) == (f"{bag / 'run_0.mcap'}: the file is damaged: truncated after 4 bytes, inside the MCAP magic; "
+                                "the bag's other files were read")
