@@ -1,9 +1,11 @@
 """squeal-ros replay on damaged bags (exit 3, partial outputs) and bad usage (exit 2, one line, nothing written)."""
 import errno
+import io
 import json
 import os
 import random
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -14,6 +16,7 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
+from mcap_ros2._cdr import CdrWriter, EncapsulationKind
 
 from squeal_ros import cli
 from squeal_ros.bag import ResultsWriter, Rosbag2Writer
@@ -218,18 +221,29 @@ def test_outputs_never_overwrite_an_input(tmp_path, capsys, monkeypatch):
 # -- bags of other writers, damage that spares the rest ---------------------------------------
 
 
-def test_topics_recorded_without_a_leading_slash_are_matched(reference, tmp_path, capsys):
+def float64_payload(value, encapsulation):
+    """A Float64 CDR payload: CDR_LE and CDR_BE by mcap_ros2's CDR writer, plain XCDR2 (0x0007) by hand."""
+    if encapsulation == "XCDR2_LE":
+        return b"\x00\x07\x00\x00" + struct.pack("<d", value)
+    buffer = io.BytesIO()
+    CdrWriter(buffer, kind=EncapsulationKind[encapsulation]).write_float64(value)
+    return buffer.getvalue()
+
+
+@pytest.mark.parametrize("slash, encapsulation", [("", "CDR_LE"), ("/", "CDR_BE"), ("/", "XCDR2_LE")])
+def test_bags_of_other_writers_replay_as_ours(reference, tmp_path, capsys, slash, encapsulation):
+    """Topics recorded without a leading slash (as rosbag2's own test bags, topic1, AAA), big-endian CDR, XCDR2."""
     bag, config, full = reference
-    with open(tmp_path / "relative.mcap", "wb") as f:  # as rosbag2's own test bags (topic1, AAA)
+    with open(tmp_path / "other.mcap", "wb") as f:
         writer = McapWriter(f, chunk_size=2048)
         writer.start("ros2", "test")
         schema = writer.register_schema(F64, "ros2msg", schema_text(F64).encode())
-        channels = {topic: writer.register_channel(topic.lstrip("/"), "cdr", schema) for topic in ("/angle_of_attack", "/speed", "/load")}
+        channels = {topic: writer.register_channel(slash + topic.lstrip("/"), "cdr", schema) for topic in ("/angle_of_attack", "/speed", "/load")}
         for topic, t, value in float_messages(200):
-            writer.add_message(channels[topic], t, encode(F64, value), t)
+            writer.add_message(channels[topic], t, float64_payload(value, encapsulation), t)
         writer.finish()
-    assert run([tmp_path / "relative.mcap", "--params-file", config, "--output-dir", tmp_path, "--quiet"]) == 0
-    assert csv_rows(tmp_path / "relative.assessments.csv") == full
+    assert run([tmp_path / "other.mcap", "--params-file", config, "--output-dir", tmp_path, "--quiet"]) == 0
+    assert csv_rows(tmp_path / "other.assessments.csv") == full
 
 
 def rosbag2_of(path, files):
