@@ -98,7 +98,8 @@ def _is_bag_directory(path: Path) -> bool:
 
 
 def _search(root: Path) -> Iterator[Path]:
-    """Bags under the folder ``root``, sorted (module rules)."""
+    """Bags under the folder ``root``, sorted: rosbag2 directories (not descended into) and ``*.mcap`` files,
+    without hidden entries and our own ``*.results.mcap``."""
     for folder, directories, files in os.walk(root):
         directories.sort()
         bags = [name for name in directories if not name.startswith(".") and _is_bag_directory(Path(folder, name))]
@@ -108,7 +109,8 @@ def _search(root: Path) -> Iterator[Path]:
 
 
 def find_bags(paths: Sequence[str], output_dir: str) -> list[FleetBag]:
-    """The bags the PATHs name, each with its output folder (module rules); UsageError when a PATH has none or two bags would share outputs."""
+    """The bags the PATHs name, each with its output folder (DIR, or DIR/<its folder relative to PATH> for a bag
+    found in a folder); UsageError when a PATH has none or two bags would share outputs."""
     bags, seen, owners = [], set(), {}
     for given in paths:
         root = Path(os.path.abspath(given))
@@ -180,7 +182,8 @@ def _vehicle(bag: FleetBag, values: dict) -> str:
 
 
 def positions_at(info: BagInfo, values: dict, stamps_s: Sequence[float]) -> dict[str, list[float]]:
-    """Position columns at ``stamps_s`` (stamp seconds) from the bag's position topic (module rules); {} without one.
+    """Position columns at ``stamps_s`` (stamp seconds) from the bag's position topic, interpolated linearly in time
+    and held before the first and after the last fix; {} without one.
 
     One streaming pass over that topic only; a damaged bag gives the positions read before the damage.
     """

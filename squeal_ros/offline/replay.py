@@ -113,10 +113,10 @@ def _check_field(parameter: str, type_name: str, field: str) -> None:
 
 
 def match_topic(wanted: str, topics: Iterable[str]) -> str | None:
-    """The bag topic a parameter's topic names (module rule), None when there is none; LookupError when several fit.
+    """The bag topic a parameter's topic names, None when there is none; LookupError when several fit.
 
-    A bag topic recorded without its leading slash (``angle_of_attack``, as some rosbag2 bags hold them)
-    counts as ``/angle_of_attack``.
+    ``/x`` must be in the bag as given; ``x`` matches ``/x``, else the one topic ending in ``/x``. A bag topic
+    recorded without its leading slash (``x``, as some rosbag2 bags hold them) counts as ``/x``.
     """
     absolute = {topic if topic.startswith("/") else "/" + topic: topic for topic in topics}
     if wanted.startswith("/"):
