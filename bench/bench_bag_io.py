@@ -5,7 +5,7 @@ Generates, in a temporary directory, a bag of three std_msgs/Float64 topics at 1
 1000 s (300 000 messages, interleaved in log-time order like a recording, rosbag2 defaults:
 uncompressed 768 KiB chunks) plus a zstd copy, then prints messages/s (median of --runs) for:
   read:  mcap_ros2 read_ros2_messages (log-time order), mcap raw iter_messages (file order),
-         squeal iter_samples, squeal iter_sample_batches
+         squeal iter_messages (raw, file order), squeal iter_samples, squeal iter_sample_batches
   write: Float64 per message, Float64 write_batch, a mix incl. DiagnosticArray at 1 Hz
   replay: read + 6 Float64 result topics per input sample (per message / batched)
   memory: tracemalloc peak and fresh-process max RSS of iter_samples, 100 s vs 1000 s bag
@@ -26,7 +26,7 @@ import tracemalloc
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from squeal_ros.bag import ResultsWriter, iter_sample_batches, iter_samples, open_bag  # noqa: E402
+from squeal_ros.bag import ResultsWriter, iter_messages, iter_sample_batches, iter_samples, open_bag  # noqa: E402
 
 TOPICS = ("/wheel/speed", "/rail/lateral_force", "/curve/radius")
 SEL = {t.split("/")[-1]: (t, "std_msgs/msg/Float64", "data") for t in TOPICS}
@@ -84,6 +84,14 @@ def read_raw(path):
         for _s, _c, m in make_reader(f).iter_messages(log_time_order=False):
             _ = m.data
             n += 1
+    return n
+
+
+def read_squeal_raw(path):
+    n = 0
+    for m in iter_messages(path):
+        _ = m.data
+        n += 1
     return n
 
 
@@ -208,6 +216,7 @@ def main() -> None:
             print(f"read, {label}:")
             report("mcap_ros2 read_ros2_messages (log-time order)", *timed(lambda: read_ros2(path), args.runs))
             report("mcap iter_messages raw (file order)", *timed(lambda: read_raw(path), args.runs))
+            report("squeal iter_messages raw (file order)", *timed(lambda: read_squeal_raw(path), args.runs))
             report("squeal iter_samples (log-time order)", *timed(lambda: read_squeal(path), args.runs))
             report("squeal iter_sample_batches", *timed(lambda: read_squeal_batches(path), args.runs))
         t, idx, v = timeline(args.seconds)
