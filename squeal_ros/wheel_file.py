@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 import yaml
 
+from .bag.atomic import AtomicFile
 from .model.wheel import ModalBasis
 
 __all__ = ["WheelFileError", "format_wheel", "load_wheel", "resolve_data_file", "write_wheel"]
@@ -170,8 +170,6 @@ def format_wheel(name: str, description: str, modes, lateral_offsets_m=None, hea
 
 
 def write_wheel(path, text: str) -> None:
-    """Write a wheel file atomically (a temporary file beside it, then renamed)."""
-    path = Path(path)
-    temporary = path.with_name(f".{path.name}.tmp")
-    temporary.write_text(text)
-    os.replace(temporary, path)
+    """Write a wheel file whole or not at all (OutputError naming it when it cannot be written)."""
+    with AtomicFile(path, "wheel file") as output:
+        output.write(text)

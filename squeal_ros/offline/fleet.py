@@ -1,53 +1,9 @@
 """``squeal-ros fleet``: replay a fleet of recordings in parallel on a Dask cluster, with fleet tables.
 
-    squeal-ros fleet PATH [PATH ...] [--params-file F] [--output-dir DIR]
-                     [--workers N | --scheduler ADDRESS] [--json] [--quiet] [--force]
-
-Needs Dask: ``pip install 'squeal_ros[fleet]'`` (``'squeal_ros[fleet,parquet]'`` for Parquet tables).
-
-**Bags.** A PATH is a bag (a rosbag2 directory, i.e. one holding ``metadata.yaml``, or an MCAP
-file) or a folder searched recursively for bags: bag directories are not descended into, and
-hidden entries and our own ``*.results.mcap`` are skipped. Each bag is one task running the
-replay's per-bag function (:func:`squeal_ros.offline.replay.replay_bag`: same outputs, same code)
-and then one streaming pass over the bag's position topic. Its outputs go to DIR, or for a bag
-found in a folder to DIR/<its folder relative to PATH>, as ``<name>.results.mcap``,
-``<name>.assessments.csv``, ``<name>.summary.json`` and the fleet record ``<name>.fleet.json``
-(its table rows), each written atomically.
-
-**Tables** in DIR, rewritten atomically from the records of every bag at the end of a run (also
-an interrupted one): ``runs`` (:data:`RUN_COLUMNS`, one row per bag) and ``episodes``
-(:data:`EPISODE_COLUMNS`, one row per predicted squeal episode), each as ``.csv``, ``.jsonl`` and,
-where pyarrow is installed, ``.parquet``. ``vehicle`` is ``vehicle_id``, else the rosbag2
-metadata's ``custom_data.vehicle_id``, else the bag's name; ``wheel`` is ``wheel_id``. Times are UTC
-ISO 8601 (a run's from the log times of its first and last message); an episode's position is
-that of the position topic (``position.topic``: sensor_msgs/NavSatFix latitude/longitude in
-degrees, or nav_msgs/Odometry pose x/y in m) interpolated linearly in time to the episode's start
-(held before the first and after the last fix), empty where the bag has no such topic.
-
-**Faults.** A damaged bag, or one the replay refuses (not MCAP, empty, an input topic missing),
-gets a row with ``complete`` false and the error; a bag whose worker process died (killed, out of
-memory) is retried on another worker up to ``distributed.scheduler.allowed-failures`` times
-(:data:`ALLOWED_FAILURES` on the local cluster), then reported with the error "worker died N
-times". Exit code 3 when any bag is incomplete, else 0.
-**Resume**: a bag whose outputs are complete, newer than the bag and from the same parameters is
-not replayed again (``--force`` replays it). Ctrl-C cancels the remaining bags, writes the tables
-of the finished ones and exits with 130; rerunning the command resumes.
-
-**Clusters.** By default the bags run on a local cluster on the loopback interface (no dashboard)
-with ``--workers`` processes (default: one per core) of one thread each. ``--scheduler
-tcp://HOST:8786`` uses an existing Dask cluster instead; every worker then needs squeal_ros (and
-Dask) installed, the bags at the same paths and DIR on a shared file system, e.g.::
-
-    DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=2 \\
-    DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION=1.0 dask scheduler     # on the head node
-    dask worker tcp://HEAD:8786 --nworkers 8 --nthreads 1                 # on each compute node
-    squeal-ros fleet /data/bags --output-dir /data/results --scheduler tcp://HEAD:8786
-
-(the scheduler's settings bound the retries of a bag whose worker died and keep one bag per
-worker thread, so that a dying worker takes no queued bag with it). On a batch system or on
-Kubernetes, start the cluster with dask-jobqueue (e.g. ``SLURMCluster(cores=1, processes=1)``,
-``cluster.scale(jobs=32)``) or dask-kubernetes (``KubeCluster``) from Python and pass its
-``cluster.scheduler_address``.
+Each bag is one task running the replay's per-bag function (:func:`squeal_ros.offline.replay.replay_bag`)
+and one pass over its position topic; the per-bag records are gathered into ``runs`` and ``episodes``
+tables. A worker that dies costs only its bag (retried), Ctrl-C or SIGTERM keeps the finished bags, and a
+rerun resumes. The README's "Fleet processing" section states the rules (bags, tables, faults, clusters).
 """
 from __future__ import annotations
 
@@ -66,7 +22,7 @@ import signal
 import sys
 import time
 import uuid
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -76,16 +32,16 @@ import yaml
 
 from ..bag import BagCorruptError, BagInfo, iter_sample_batches
 from ..bag.messages import normalize_type
-from ..cli import UsageError
 from ..monitor.outputs import text
+from ..bag.atomic import AtomicFile
 from ..progress import ProgressBar
-from .replay import (EXIT_INCOMPLETE, AtomicText, OUTPUT_SUFFIXES, RESULTS, SUMMARY, ReplayConfig, bag_name, sample_stamps_s, load_config, match_topic,
+from ..usage import EXIT_INCOMPLETE, UsageError, exit_code_of_stop
+from .replay import (OUTPUT_SUFFIXES, RESULTS, SUMMARY, ReplayConfig, bag_name, sample_stamps_s, load_config, match_topic,
                      plan_bags, replay_bag)
 
 __all__ = [
     "ALLOWED_FAILURES",
     "EPISODE_COLUMNS",
-    "EXIT_INTERRUPTED",
     "RUN_COLUMNS",
     "FleetBag",
     "configure_fleet_parser",
@@ -102,7 +58,6 @@ __all__ = [
 ]
 
 ALLOWED_FAILURES = 2  # retries of a bag whose worker died, on the local cluster
-EXIT_INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
 RECORD_SUFFIX = ".fleet.json"
 # column -> type (None allowed everywhere); SI units, times UTC ISO 8601, start_s in stamp seconds
 RUN_COLUMNS = {
@@ -143,7 +98,8 @@ def _is_bag_directory(path: Path) -> bool:
 
 
 def _search(root: Path) -> Iterator[Path]:
-    """Bags under the folder ``root``, sorted (module rules)."""
+    """Bags under the folder ``root``, sorted: rosbag2 directories (not descended into) and ``*.mcap`` files,
+    without hidden entries and our own ``*.results.mcap``."""
     for folder, directories, files in os.walk(root):
         directories.sort()
         bags = [name for name in directories if not name.startswith(".") and _is_bag_directory(Path(folder, name))]
@@ -153,7 +109,8 @@ def _search(root: Path) -> Iterator[Path]:
 
 
 def find_bags(paths: Sequence[str], output_dir: str) -> list[FleetBag]:
-    """The bags the PATHs name, each with its output folder (module rules); UsageError when a PATH has none or two bags would share outputs."""
+    """The bags the PATHs name, each with its output folder (DIR, or DIR/<its folder relative to PATH> for a bag
+    found in a folder); UsageError when a PATH has none or two bags would share outputs."""
     bags, seen, owners = [], set(), {}
     for given in paths:
         root = Path(os.path.abspath(given))
@@ -225,7 +182,8 @@ def _vehicle(bag: FleetBag, values: dict) -> str:
 
 
 def positions_at(info: BagInfo, values: dict, stamps_s: Sequence[float]) -> dict[str, list[float]]:
-    """Position columns at ``stamps_s`` (stamp seconds) from the bag's position topic (module rules); {} without one.
+    """Position columns at ``stamps_s`` (stamp seconds) from the bag's position topic, interpolated linearly in time
+    and held before the first and after the last fix; {} without one.
 
     One streaming pass over that topic only; a damaged bag gives the positions read before the damage.
     """
@@ -301,25 +259,9 @@ def _failed_record(bag: FleetBag, values: dict, error: str) -> dict:
     return {"run": {**dict.fromkeys(RUN_COLUMNS), **_identity(bag, values), "complete": False, "error": error}, "episodes": []}
 
 
-def _write_atomically(path: Path, write: Callable[[str], None]) -> None:
-    """``write(temporary path)`` beside ``path``, then rename it onto ``path`` (removed on failure)."""
-    temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    try:
-        write(str(temporary))
-        os.replace(temporary, path)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
-
-
-def _write_text(path: Path, text: str) -> None:
-    document = AtomicText(path)
-    try:
-        document.file.write(text)
-        document.commit()
-    except BaseException:
-        document.abort()
-        raise
+def _write_text(path: Path, text: str, what: str) -> None:
+    with AtomicFile(path, what) as document:
+        document.write(text)
 
 
 def _remove_partial_outputs(bags: Sequence[FleetBag]) -> None:
@@ -344,7 +286,7 @@ def process_bag(bag: FleetBag, config: ReplayConfig, fingerprint: str) -> dict:
     else:
         record = _record(bag, config.values, plan.info, replay_bag(plan, config, folder))
     record["parameters"] = fingerprint
-    _write_text(bag.output(RECORD_SUFFIX), json.dumps(record, allow_nan=False) + "\n")
+    _write_text(bag.output(RECORD_SUFFIX), json.dumps(record, allow_nan=False) + "\n", "fleet record")
     return record
 
 
@@ -446,7 +388,8 @@ def _write_parquet(path: Path, rows: list[dict], columns: dict) -> None:
     types = {str: pa.string(), float: pa.float64(), int: pa.int64(), bool: pa.bool_()}
     schema = pa.schema([(column, types[kind]) for column, kind in columns.items()])
     table = pa.Table.from_pylist([{column: row[column] for column in columns} for row in rows], schema=schema)
-    _write_atomically(path, lambda temporary: pq.write_table(table, temporary))
+    with AtomicFile(path, f"{path.stem} table", binary=True) as document:
+        pq.write_table(table, document.file)
 
 
 def write_tables(records: Sequence[dict], output_dir: str) -> list[Path]:
@@ -460,7 +403,7 @@ def write_tables(records: Sequence[dict], output_dir: str) -> list[Path]:
         rows = [record["run"] for record in records] if name == "runs" else [row for record in records for row in record["episodes"]]
         base = Path(output_dir, name)
         for suffix, render in ((".csv", _csv_text), (".jsonl", _jsonl_text)):
-            _write_text(base.with_suffix(suffix), render(rows, columns))
+            _write_text(base.with_suffix(suffix), render(rows, columns), f"{name} table")
             written.append(base.with_suffix(suffix))
         if parquet:
             _write_parquet(base.with_suffix(".parquet"), rows, columns)
@@ -516,14 +459,14 @@ def _fleet_total(records: Sequence[dict], bags: int, resumed: int, elapsed_s: fl
 
 
 def run_fleet_cli(args) -> int:
-    """``squeal-ros fleet``: 0 when every bag is complete, 3 when one is not, 130 on Ctrl-C; UsageError otherwise."""
+    """``squeal-ros fleet``: 0 when every bag is complete, 3 when one is not, 130 on Ctrl-C, 143 on SIGTERM; UsageError otherwise."""
     if importlib.util.find_spec("distributed") is None:
         raise UsageError("fleet needs Dask: pip install 'squeal_ros[fleet]'")
     config = load_config(args.params_file)
     bags = find_bags(args.paths, args.output_dir)
     Path(args.output_dir).mkdir(parents=True, exist_ok=True)
     records: dict[FleetBag, dict] = {}
-    resumed, interrupted, started = 0, False, time.perf_counter()
+    resumed, stop, started = 0, None, time.perf_counter()
     bar = ProgressBar(f"fleet of {len(bags)} bags", enabled=not args.quiet)
     try:
         with contextlib.closing(iter_fleet(bags, config, args.scheduler, args.workers, args.force)) as finished:
@@ -533,10 +476,11 @@ def run_fleet_cli(args) -> int:
                 if args.json:
                     print(json.dumps({**record["run"], "resumed": was_resumed}, allow_nan=False), flush=True)
                 bar(len(records) / len(bags))
-    except KeyboardInterrupt:
-        interrupted = True
+    except KeyboardInterrupt as signalled:  # Ctrl-C or SIGTERM: the tables of the finished bags are still written
+        stop = signalled
     finally:
         bar.close()
+    interrupted = stop is not None
     if interrupted:
         _remove_partial_outputs([bag for bag in bags if bag not in records])
     fingerprint = parameters_fingerprint(config)
@@ -554,5 +498,5 @@ def run_fleet_cli(args) -> int:
               f"in {total['duration_s']:.1f} s recorded; tables {Path(args.output_dir, '{runs,episodes}')}.*", flush=True)
     if interrupted:
         print(f"squeal-ros: interrupted after {total['done']} of {len(bags)} bags; run the same command again to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return exit_code_of_stop(stop)
     return EXIT_INCOMPLETE if total["incomplete"] else 0
