@@ -18,14 +18,15 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
-        (f"share/{PACKAGE}/config/wheels", glob("config/wheels/*.yaml")),
+        (f"share/{PACKAGE}/config/wheels", glob("config/wheels/*.yaml") + glob("config/wheels/*.csv")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["numpy>=1.26", "scipy>=1.11", "PyYAML>=6.0", "zstandard>=0.21", "lz4>=4.0", "setuptools"],
     extras_require={
         "plot": ["matplotlib>=3.6"],
         "fleet": ["dask[distributed]>=2024.1"],
-        "parquet": ["pyarrow>=14,<26"],
+        "parquet": ["pyarrow>=14,<26"],  # 26 refuses numpy 1.26 (ROS 2 Jazzy's)
+        "fem": ["scikit-fem>=10", "gmsh>=4.11"],
         "test": [
             "pytest>=7",
             "hypothesis>=6.80",
@@ -35,6 +36,8 @@ setup(
             "colcon-common-extensions>=0.3",
             "dask[distributed]>=2024.1",
             "pyarrow>=14,<26",
+            "scikit-fem>=10",
+            "gmsh>=4.11",
         ],
     },
     zip_safe=True,
