@@ -229,18 +229,21 @@ def sample_stamps_s(batch: SampleBatch) -> np.ndarray:
     return np.where(batch.stamp_ns != NO_STAMP, header, 1e-9 * batch.log_time_ns.astype(np.float64))
 
 
-def _stamps_ns(batch: SampleBatch, stamps_s: np.ndarray, columns: AssessmentColumns, held: tuple[float, int]) -> np.ndarray:
-    """The assessments' stamps in integer ns: the monitor's clock is the stamp of a sample (of the
-    batch, or ``held``, the last clock as (s, ns)), and it is written from that sample's own ns
-    (header.stamp or log time; of samples a float cannot tell apart, the latest stamp); a clock
-    that is no sample's stamp, rounded to the ns."""
-    sample_s = np.concatenate([stamps_s, [held[0]]])
-    sample_ns = np.concatenate([np.where(batch.stamp_ns != NO_STAMP, batch.stamp_ns, batch.log_time_ns), [held[1]]])
-    order = np.lexsort((sample_ns, sample_s))
-    known = sample_s[order]
-    place = np.searchsorted(known, columns.stamp_s, side="right") - 1
-    found = (place >= 0) & (known[np.maximum(place, 0)] == columns.stamp_s)
-    return np.where(found, sample_ns[order[np.maximum(place, 0)]], np.rint(np.nan_to_num(columns.stamp_s) * 1e9).astype(np.int64))
+def _stamps_ns(batch: SampleBatch, stamps_s: np.ndarray, columns: AssessmentColumns, held: tuple[float, int]):
+    """The assessments' stamps in integer ns, and the clock to hold for the next batch (s, ns).
+
+    The monitor's clock is the latest stamp so far (``held`` before the batch) or, after a
+    reset, the stamp of the sample that brought the assessment; either is written from that
+    sample's own ns (header.stamp or log time). A clock that is neither is rounded to the ns.
+    """
+    ns = np.concatenate([[held[1]], np.where(batch.stamp_ns != NO_STAMP, batch.stamp_ns, batch.log_time_ns)])
+    seconds = np.concatenate([[held[0]], stamps_s])
+    latest = np.maximum.accumulate(np.where(ns == np.maximum.accumulate(ns), np.arange(ns.size), 0))
+    row = columns.trigger + 1
+    clock, own = latest[row], row
+    stamp_ns = np.where(seconds[clock] == columns.stamp_s, ns[clock],
+                        np.where(seconds[own] == columns.stamp_s, ns[own], np.rint(np.nan_to_num(columns.stamp_s) * 1e9).astype(np.int64)))
+    return stamp_ns, (float(seconds[latest[-1]]), int(ns[latest[-1]]))
 
 
 def table_columns(columns: AssessmentColumns, log_ns: np.ndarray, stamp_ns: np.ndarray) -> list:
@@ -271,7 +274,7 @@ class _Replay:
         self.next_tick_ns: int | None = None
         self.samples = dict.fromkeys(self.names, 0)
         self.first_log_ns: int | None = None
-        self.clock = (np.nan, 0)  # the last assessment's stamp: s, and the ns it was written from
+        self.clock = (np.nan, np.iinfo(np.int64).min)  # the latest sample stamp so far: s, ns
         self.last_log_ns: int | None = None
         self.assessments = 0
         self.last: AssessmentColumns | None = None
@@ -318,9 +321,8 @@ class _Replay:
         columns, states = self.monitor.process_arrays(stamps, batch.input_index, values, [(cut, 1e-9 * tick) for cut, tick in ticks])
         assessed = log_ns[columns.trigger]
         self._publish(columns, assessed, [(int(np.searchsorted(columns.trigger, cut)), tick, state) for (cut, tick), state in zip(ticks, states)])
+        stamp_ns, self.clock = _stamps_ns(batch, stamps, columns, self.clock)
         if len(columns):
-            stamp_ns = _stamps_ns(batch, stamps, columns, self.clock)
-            self.clock = (float(columns.stamp_s[-1]), int(stamp_ns[-1]))
             self._record(columns, assessed, stamp_ns)
 
     def _diagnostics(self, now_ns: int, assessment: Assessment) -> None:
