@@ -161,6 +161,25 @@
       field: "data"
       # A Float64 level at or above this is observed squeal (Bool: true) (within [-1e+12, 1e+12]) [read-only]
       threshold: 0.5
+      audio:
+        # Microphone audio topic for acoustic validation (empty: none; absent from a bag: no acoustic validation) [read-only]
+        topic: "audio"
+        # Message type of the audio (mono PCM frames) (one of 'std_msgs/msg/Int16MultiArray', 'std_msgs/msg/Float32MultiArray', 'audio_common_msgs/msg/AudioData', 'audio_common_msgs/msg/AudioStamped', 'audio_common_msgs/msg/AudioDataStamped') [read-only]
+        type: "std_msgs/msg/Int16MultiArray"
+        # Sample rate of the audio in Hz (the message types without a rate field) (within [1000, 384000]) [read-only]
+        sample_rate_hz: 16000.0
+        # Microphone calibration: Pa per sample unit at full scale 1.0 (0: levels in dBFS, else dB re 20 uPa) (within [0, 1e+06]) [read-only]
+        pa_per_unit: 0.0
+        # Analysis window of the short-time spectra in s (Hann, half overlap) (within [0.01, 2]) [read-only]
+        frame_s: 0.1
+        # Lowest squeal frequency searched in Hz (within [200, 100000]) [read-only]
+        band_low_hz: 400.0
+        # Highest squeal frequency searched in Hz (also limited by the Nyquist frequency) (within [200, 100000]) [read-only]
+        band_high_hz: 10000.0
+        # ECMA-418-1 prominence ratio in dB a tone must reach at and above 1 kHz (+10 lg(1 kHz/f) below) (within [0, 60]) [read-only]
+        prominence_db: 9.0
+        # Shortest run of prominent-tone frames in s that counts as squeal (within [0, 60]) [read-only]
+        min_duration_s: 0.3
     position:
       # Position topic for fleet episode tables (NavSatFix or Odometry; empty or absent from a bag: none) [read-only]
       topic: "gps"

@@ -20,6 +20,7 @@ from .model.contact import ContactGeometry, ContactLaw, hertz_contact
 from .model.reference import REFERENCE, TABLE1_RANGES
 
 __all__ = [
+    "AUDIO_TYPES",
     "INPUTS",
     "PARAMETERS",
     "ParameterError",
@@ -72,6 +73,8 @@ INPUTS = {
     "mu_s": ("", "std_msgs/msg/Float64", "data", 1.0, (0.05, 1.0), False),
     "gamma": ("", "std_msgs/msg/Float64", "data", 1.0, (-5.0, 0.0), False),
 }
+AUDIO_TYPES = ("std_msgs/msg/Int16MultiArray", "std_msgs/msg/Float32MultiArray", "audio_common_msgs/msg/AudioData",
+               "audio_common_msgs/msg/AudioStamped", "audio_common_msgs/msg/AudioDataStamped")
 _INPUT_UNITS = {"alpha": "rad", "speed": "m/s", "load": "N", "lateral_offset": "m", "mu_s": "-", "gamma": "s/m"}
 
 
@@ -128,6 +131,15 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("validation.type", "std_msgs/msg/Bool", "Message type of the observed-squeal reference (Bool, or Float64 level)", read_only=True),
     ParameterSpec("validation.field", "data", "Field path of the observed-squeal value", read_only=True),
     ParameterSpec("validation.threshold", 0.5, "A Float64 level at or above this is observed squeal (Bool: true)", -1e12, 1e12, read_only=True),
+    ParameterSpec("validation.audio.topic", "audio", "Microphone audio topic for acoustic validation (empty: none; absent from a bag: no acoustic validation)", read_only=True),
+    ParameterSpec("validation.audio.type", "std_msgs/msg/Int16MultiArray", "Message type of the audio (mono PCM frames)", choices=AUDIO_TYPES, read_only=True),
+    ParameterSpec("validation.audio.sample_rate_hz", 16000.0, "Sample rate of the audio in Hz (the message types without a rate field)", 1000.0, 384000.0, read_only=True),
+    ParameterSpec("validation.audio.pa_per_unit", 0.0, "Microphone calibration: Pa per sample unit at full scale 1.0 (0: levels in dBFS, else dB re 20 uPa)", 0.0, 1e6, read_only=True),
+    ParameterSpec("validation.audio.frame_s", 0.1, "Analysis window of the short-time spectra in s (Hann, half overlap)", 0.01, 2.0, read_only=True),
+    ParameterSpec("validation.audio.band_low_hz", 400.0, "Lowest squeal frequency searched in Hz", 200.0, 100000.0, read_only=True),
+    ParameterSpec("validation.audio.band_high_hz", 10000.0, "Highest squeal frequency searched in Hz (also limited by the Nyquist frequency)", 200.0, 100000.0, read_only=True),
+    ParameterSpec("validation.audio.prominence_db", 9.0, "ECMA-418-1 prominence ratio in dB a tone must reach at and above 1 kHz (+10 lg(1 kHz/f) below)", 0.0, 60.0, read_only=True),
+    ParameterSpec("validation.audio.min_duration_s", 0.3, "Shortest run of prominent-tone frames in s that counts as squeal", 0.0, 60.0, read_only=True),
     ParameterSpec("position.topic", "gps", "Position topic for fleet episode tables (NavSatFix or Odometry; empty or absent from a bag: none)", read_only=True),
     ParameterSpec("position.type", "sensor_msgs/msg/NavSatFix", "Message type of the position topic", read_only=True),
 )
@@ -293,6 +305,8 @@ def check_consistency(values: dict[str, Any]) -> None:
     for level in ("warn", "error"):
         if values[f"status.{level}_off"] > values[f"status.{level}_on"]:
             raise ParameterError(f"status.{level}_off must not exceed status.{level}_on")
+    if values["validation.audio.band_low_hz"] >= values["validation.audio.band_high_hz"]:
+        raise ParameterError("validation.audio.band_low_hz must be below validation.audio.band_high_hz")
     if values["status.warn_on"] > values["status.error_on"]:
         raise ParameterError("status.warn_on must not exceed status.error_on")
     for name, (topic, *_rest, required) in INPUTS.items():
