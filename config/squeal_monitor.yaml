@@ -164,7 +164,7 @@
       audio:
         # Microphone audio topic for acoustic validation (empty: none; absent from a bag: no acoustic validation) [read-only]
         topic: "audio"
-        # Message type of the audio (mono PCM frames) (one of 'std_msgs/msg/Int16MultiArray', 'std_msgs/msg/Float32MultiArray', 'audio_common_msgs/msg/AudioData', 'audio_common_msgs/msg/AudioStamped', 'audio_common_msgs/msg/AudioDataStamped') [read-only]
+        # Message type of the audio: std_msgs/msg/Int16MultiArray or Float32MultiArray (mono PCM), audio_common_msgs/msg/AudioData, AudioDataStamped or AudioStamped [read-only]
         type: "std_msgs/msg/Int16MultiArray"
         # Sample rate of the audio in Hz (the message types without a rate field) (within [1000, 384000]) [read-only]
         sample_rate_hz: 16000.0

@@ -387,8 +387,17 @@ def _cmd_make_bag(args) -> int:
         )
     except ValueError as error:
         raise UsageError(str(error)) from None
+    microphone = None
+    if args.audio:
+        from .offline.make_bag import Microphone
+
+        if not 0.5 <= args.mic_distance <= 1000.0:
+            raise UsageError(f"--mic-distance = {args.mic_distance:g} must be within [0.5, 1000] m")
+        if not setup.values["validation.audio.topic"]:
+            raise UsageError("make-bag --audio writes validation.audio.topic: set it (it is empty)")
+        microphone = Microphone(distance_m=args.mic_distance, sample_rate_hz=setup.values["validation.audio.sample_rate_hz"])
     description = write_run_bag(args.output, run, setup.values, setup.wheel, setup.contact, seed=args.seed,
-                                check_period_s=args.check_period, max_growth_s=args.max_growth)
+                                check_period_s=args.check_period, max_growth_s=args.max_growth, microphone=microphone)
     print(json.dumps({"bag": args.output, **description}) if args.json else
           f"wrote {args.output}: {description['duration_s']:.1f} s, peak angle of attack {1e3 * description['max_alpha_rad']:.1f} mrad, "
           f"observed squeal {description['observed_squeal_s']:.1f} s")
@@ -442,6 +451,8 @@ def _build_parser() -> argparse.ArgumentParser:
     make_bag.add_argument("--wheel", metavar="FILE", help="wheel modal basis YAML")
     make_bag.add_argument("--params-file", metavar="FILE", help="ROS parameter YAML: topics, types, fields, friction")
     make_bag.add_argument("--json", action="store_true", help="print one JSON object describing the bag")
+    make_bag.add_argument("--audio", action="store_true", help="also record a wayside microphone (validation.audio.topic, type and sample rate)")
+    make_bag.add_argument("--mic-distance", type=_finite_float, default=7.5, metavar="M", help="microphone distance from the wheel in m (default 7.5)")
     make_bag.set_defaults(handler=_cmd_make_bag)
 
     # imported here: the replay and the fleet import UsageError from this module

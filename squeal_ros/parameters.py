@@ -20,7 +20,6 @@ from .model.contact import ContactGeometry, ContactLaw, hertz_contact
 from .model.reference import REFERENCE, TABLE1_RANGES
 
 __all__ = [
-    "AUDIO_TYPES",
     "INPUTS",
     "PARAMETERS",
     "ParameterError",
@@ -73,8 +72,6 @@ INPUTS = {
     "mu_s": ("", "std_msgs/msg/Float64", "data", 1.0, (0.05, 1.0), False),
     "gamma": ("", "std_msgs/msg/Float64", "data", 1.0, (-5.0, 0.0), False),
 }
-AUDIO_TYPES = ("std_msgs/msg/Int16MultiArray", "std_msgs/msg/Float32MultiArray", "audio_common_msgs/msg/AudioData",
-               "audio_common_msgs/msg/AudioStamped", "audio_common_msgs/msg/AudioDataStamped")
 _INPUT_UNITS = {"alpha": "rad", "speed": "m/s", "load": "N", "lateral_offset": "m", "mu_s": "-", "gamma": "s/m"}
 
 
@@ -132,7 +129,7 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("validation.field", "data", "Field path of the observed-squeal value", read_only=True),
     ParameterSpec("validation.threshold", 0.5, "A Float64 level at or above this is observed squeal (Bool: true)", -1e12, 1e12, read_only=True),
     ParameterSpec("validation.audio.topic", "audio", "Microphone audio topic for acoustic validation (empty: none; absent from a bag: no acoustic validation)", read_only=True),
-    ParameterSpec("validation.audio.type", "std_msgs/msg/Int16MultiArray", "Message type of the audio (mono PCM frames)", choices=AUDIO_TYPES, read_only=True),
+    ParameterSpec("validation.audio.type", "std_msgs/msg/Int16MultiArray", "Message type of the audio: std_msgs/msg/Int16MultiArray or Float32MultiArray (mono PCM), audio_common_msgs/msg/AudioData, AudioDataStamped or AudioStamped", read_only=True),
     ParameterSpec("validation.audio.sample_rate_hz", 16000.0, "Sample rate of the audio in Hz (the message types without a rate field)", 1000.0, 384000.0, read_only=True),
     ParameterSpec("validation.audio.pa_per_unit", 0.0, "Microphone calibration: Pa per sample unit at full scale 1.0 (0: levels in dBFS, else dB re 20 uPa)", 0.0, 1e6, read_only=True),
     ParameterSpec("validation.audio.frame_s", 0.1, "Analysis window of the short-time spectra in s (Hann, half overlap)", 0.01, 2.0, read_only=True),

@@ -52,7 +52,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import spectrogram
+from scipy.signal import get_window, spectrogram
 
 __all__ = ["AcousticEpisode", "DetectorSettings", "FrameResults", "SquealDetector", "critical_bandwidth_hz",
            "prominence_criterion_db"]
@@ -190,6 +190,7 @@ class SquealDetector:
         self.settings = s = settings
         self.window, self.hop = s.window_samples, s.hop_samples
         self.bin_hz = s.sample_rate_hz / self.window
+        self._hann = get_window("hann", self.window)  # periodic Hann, made once (spectrogram would remake it per call)
         nyquist = s.sample_rate_hz / 2
         frequency = np.arange(self.window // 2 + 1) * self.bin_hz
         f1, f2 = _band_around(np.maximum(frequency, self.bin_hz))
@@ -233,30 +234,48 @@ class SquealDetector:
         new stretch (a gap: the run ends, :attr:`gaps` counts it); one starting more than its length
         before is out of order and dropped (:attr:`out_of_order`); anything in between is taken as
         contiguous (log-time jitter)."""
-        samples = np.asarray(samples, dtype=float).ravel()
+        return self.push_many([samples], [end_time_s])
+
+    def push_many(self, chunks, end_times_s) -> FrameResults:
+        """:meth:`push` of several chunks in order, analysed together (one spectrogram per stretch: faster)."""
         rate = self.settings.sample_rate_hz
-        expected = self.next_sample_s
-        if end_time_s is not None and len(samples):
-            start = end_time_s - (len(samples) - 1) / rate
-            if expected is None:
-                self._stretch_s = start
-            else:
+        pending, parts = [], []
+        for samples, end_time_s in zip(chunks, end_times_s):
+            samples = np.asarray(samples, dtype=float).ravel()
+            expected = self.next_sample_s
+            if expected is not None:
+                expected += sum(map(len, pending)) / rate
+            if end_time_s is not None and len(samples):
+                start = end_time_s - (len(samples) - 1) / rate
                 length = len(samples) / rate
-                if start - expected > max(0.5 * length, 1.0 / rate):
+                if expected is None:
+                    self._stretch_s = start
+                elif start - expected > max(0.5 * length, 1.0 / rate):
+                    parts.append(self._take(pending))
+                    pending = []
                     self._restart(start)
                     self.gaps += 1
                 elif start < expected - length:
                     self.out_of_order += 1
-                    return self._analyse(np.zeros((0, self.window // 2 + 1)), np.zeros(0))
-        elif expected is None:
-            self._stretch_s = 0.0
-        self._buffer = np.concatenate((self._buffer, samples))
+                    continue
+            elif expected is None:
+                self._stretch_s = 0.0
+            pending.append(samples)
+        parts.append(self._take(pending))
+        if len(parts) == 1:
+            return parts[0]
+        return FrameResults(*(np.concatenate([getattr(part, name) for part in parts]) for name in FrameResults.__dataclass_fields__))
+
+    def _take(self, chunks) -> FrameResults:
+        """Append contiguous chunks to the buffer; the frames completed."""
+        rate = self.settings.sample_rate_hz
+        self._buffer = np.concatenate((self._buffer, *chunks))
         count = 0 if len(self._buffer) < self.window else 1 + (len(self._buffer) - self.window) // self.hop
         if not count:
             return self._analyse(np.zeros((0, self.window // 2 + 1)), np.zeros(0))
         used = (count - 1) * self.hop + self.window
-        _f, centres, density = spectrogram(self._buffer[:used], rate, window="hann", nperseg=self.window,
-                                           noverlap=self.window - self.hop, detrend=False, scaling="density", mode="psd")
+        _f, _t, density = spectrogram(self._buffer[:used], rate, window=self._hann, nperseg=self.window,
+                                      noverlap=self.window - self.hop, detrend=False, scaling="density", mode="psd")
         times = self._stretch_s + (self._consumed + np.arange(count) * self.hop + 0.5 * (self.window - 1)) / rate
         self._buffer = self._buffer[count * self.hop:]
         self._consumed += count * self.hop

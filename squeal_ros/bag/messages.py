@@ -27,6 +27,7 @@ SUPPORTED_INPUT_TYPES = (
 )
 SUPPORTED_OUTPUT_TYPES = SUPPORTED_INPUT_TYPES + (
     "std_msgs/msg/String", "std_msgs/msg/Float64MultiArray", "diagnostic_msgs/msg/DiagnosticArray",
+    "std_msgs/msg/Float32MultiArray", "std_msgs/msg/Int16MultiArray",  # microphone audio (make-bag --audio)
 )
 # name -> (size, struct code, numpy dtype)
 PRIMITIVES = {

@@ -39,6 +39,16 @@ MultiArrayLayout  layout
 float64[]         data
 """
 
+MSG_FILES["std_msgs/msg/Float32MultiArray"] = """\
+MultiArrayLayout  layout
+float32[]         data
+"""
+
+MSG_FILES["std_msgs/msg/Int16MultiArray"] = """\
+MultiArrayLayout  layout
+int16[]           data
+"""
+
 MSG_FILES["std_msgs/msg/MultiArrayLayout"] = """\
 MultiArrayDimension[] dim
 uint32 data_offset

@@ -62,7 +62,7 @@ import os
 import sys
 import tempfile
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -70,8 +70,10 @@ import numpy as np
 from .. import parameters as params
 from ..bag import (NO_STAMP, BagCorruptError, BagEmptyError, BagError, BagInfo, ResultsWriter, SampleBatch, iter_sample_batches,
                    open_bag, validate_field_path)
+from ..bag.audio import AUDIO_MESSAGE_TYPES
 from ..bag.messages import CDR_HEADER, encode, fixed_layout, normalize_type
 from ..bag.writer import apply_default_mode
+from ..acoustic import DetectorSettings, SquealDetector
 from ..cli import UsageError
 from ..model.wheel import ModalBasis
 from ..monitor import Assessment, AssessmentColumns, Monitor, Status
@@ -79,8 +81,9 @@ from ..monitor.monitor import STATIONARY
 from ..monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diagnostic_status, growth_rates_layout, output_columns
 from ..progress import ProgressBar
 from ..wheel_file import WheelFileError
+from .audio_input import HeardSqueal, listen_bag, listen_wav, read_wav, wav_start_s
 from .table_format import Column, boolean, category, fixed, format_rows, integer, real
-from .validation import DEFAULT_TOLERANCE_S, EpisodeTracker, confusion_counts, match_episodes, rates
+from .validation import DEFAULT_TOLERANCE_S, EpisodeTracker, confusion_counts, match_acoustic, match_episodes, rates
 
 __all__ = [
     "AtomicText",
@@ -146,6 +149,12 @@ def load_config(params_file: str | None) -> ReplayConfig:
     if values["validation.topic"]:
         _check_type("validation.type", values["validation.type"], VALIDATION_TYPES)
         _check_field("validation.field", values["validation.type"], values["validation.field"])
+    if values["validation.audio.topic"]:
+        _check_type("validation.audio.type", values["validation.audio.type"], AUDIO_MESSAGE_TYPES)
+        try:
+            SquealDetector(DetectorSettings.from_parameters(values))
+        except ValueError as error:
+            raise UsageError(f"validation.audio: {error}") from None
     return ReplayConfig(values, monitor.wheel, monitor.inputs)
 
 
@@ -188,6 +197,8 @@ class BagPlan:
     selections: dict[str, tuple[str, str, str]] | None  # input -> (bag topic, type, field)
     validation: tuple[str, str, str] | None
     problem: str | None  # damage known before reading (the bag is then incomplete)
+    audio: str | None = None  # the bag's audio topic (validation.audio.topic), None without one
+    wav: tuple[str, float] | None = None  # a WAV file beside the bag and the time of its first sample (s)
 
     def output(self, output_dir: Path, suffix: str) -> Path:
         return output_dir / f"{self.name}{suffix}"
@@ -230,11 +241,27 @@ def _plan(path: str, config: ReplayConfig) -> BagPlan:
     try:
         selections = {input_: _selection(info, f"input {input_!r}", f"inputs.{input_}", values) for input_ in config.inputs}
         validation = _selection(info, "validation", "validation", values, required=False) if values["validation.topic"] else None
+        audio = _audio_topic(info, values)
     except UsageError as error:
         if info.problem is None:
             raise
         return BagPlan(path, name, None, None, None, f"{error}; the bag is damaged: {info.problem}")
-    return BagPlan(path, name, info, selections, validation, info.problem)
+    return BagPlan(path, name, info, selections, validation, info.problem, audio)
+
+
+def _audio_topic(info: BagInfo, values: dict) -> str | None:
+    """The bag topic of ``validation.audio.topic`` (None when unset or absent; UsageError when of another type)."""
+    if not values["validation.audio.topic"]:
+        return None
+    try:
+        topic = match_topic(values["validation.audio.topic"], info.topics)
+    except LookupError as error:
+        raise UsageError(f"{info.path}: audio: {error}") from None
+    wanted = normalize_type(values["validation.audio.type"])
+    if topic is not None and info.topics[topic].type != wanted:
+        raise UsageError(f"{info.path}: audio: topic {topic} has type {info.topics[topic].type} in the bag, "
+                         f"not {wanted} (validation.audio.type)")
+    return topic
 
 
 def _bag_directory(path: Path) -> Path | None:
@@ -324,9 +351,10 @@ def _payload_prefix(type_name: str, template: dict, tail_bytes: int) -> np.ndarr
 class _Replay:
     """The state of one bag's replay: monitor, output files, episodes and validation counts."""
 
-    def __init__(self, plan: BagPlan, config: ReplayConfig, folder: Path, observed: EpisodeTracker | None):
+    def __init__(self, plan: BagPlan, config: ReplayConfig, folder: Path, observed: EpisodeTracker | None,
+                 heard: HeardSqueal | None = None):
         values = config.values
-        self.plan, self.folder, self.observed = plan, folder, observed
+        self.plan, self.folder, self.observed, self.heard, self.wheel = plan, folder, observed, heard, config.wheel
         self.monitor = Monitor(values, config.wheel)
         self.hardware_id = values["wheel_id"]
         self.names = tuple(plan.selections or config.inputs)
@@ -474,6 +502,17 @@ class _Replay:
         covered = (self.alarms.last_s - self.alarms.first_s) if self.assessments else 0.0
         at_risk = sum(end - start for start, end in episodes)
         zeros = dict.fromkeys(self.names, 0)
+        rows = [
+            {
+                "start_s": start,
+                "end_s": end,
+                "peak_risk": peak_risk,
+                "predicted_mode": mode,
+                "predicted_frequency_hz": frequency_hz,
+                "max_growth_rate_db_s": growth_db_s,
+            }
+            for (start, end), (peak_risk, (growth_db_s, mode, frequency_hz)) in zip(episodes, self.details)
+        ]
         return {
             "bag": self.plan.path,
             "complete": error is None,
@@ -484,32 +523,33 @@ class _Replay:
             "out_of_order": self._last_counts(self.last.out_of_order) if self.last else zeros,
             "assessments": self.assessments,
             "time_at_risk_fraction": at_risk / covered if covered > 0 else None,
-            "episodes": [
-                {
-                    "start_s": start,
-                    "end_s": end,
-                    "peak_risk": peak_risk,
-                    "predicted_mode": mode,
-                    "predicted_frequency_hz": frequency_hz,
-                    "max_growth_rate_db_s": growth_db_s,
-                }
-                for (start, end), (peak_risk, (growth_db_s, mode, frequency_hz)) in zip(episodes, self.details)
-            ],
-            "validation": None if self.observed is None else self._validation(episodes),
+            "episodes": rows,
+            "validation": None if self.observed is None else self._validation(episodes, rows),
         }
 
     def _last_counts(self, counts: np.ndarray) -> dict[str, int]:
         return dict(zip(self.last.input_names, map(int, counts[-1])))
 
-    def _validation(self, predicted) -> dict:
+    def _validation(self, predicted, rows: list[dict]) -> dict:
         observed = self.observed
         record = None if observed.first_s is None else (observed.first_s, observed.last_s)
         return {
-            "topic": self.plan.validation[0],
+            "topic": self.plan.validation[0] if self.plan.validation else self.heard.source,
+            "reference": "topic" if self.plan.validation else "audio",
             **self.counts,
             **rates(self.counts),
             **match_episodes(predicted, observed.episodes(), record, DEFAULT_TOLERANCE_S),
             "tolerance_s": DEFAULT_TOLERANCE_S,
+            "acoustic": None if self.heard is None else self._acoustic(rows),
+        }
+
+    def _acoustic(self, rows: list[dict]) -> dict:
+        """``validation.acoustic``: mode and frequency against the heard squeal, and the audio's account."""
+        heard = self.heard
+        return {
+            **match_acoustic(rows, [e.to_dict() for e in heard.episodes], heard.record(), self.wheel.names,
+                             self.wheel.natural_frequency_hz, DEFAULT_TOLERANCE_S),
+            "audio": heard.summary(),
         }
 
 
@@ -539,6 +579,15 @@ def _read_observed(plan: BagPlan, config: ReplayConfig, counter: _Counter) -> tu
     return observed, None
 
 
+def _listen(plan: BagPlan, config: ReplayConfig) -> HeardSqueal | None:
+    """The squeal heard in the bag's audio topic or the WAV file beside it (the WAV wins), None without audio."""
+    if plan.wav is not None:
+        return listen_wav(*plan.wav, config.values)
+    if plan.audio is not None and plan.info is not None:
+        return listen_bag(plan.info, plan.audio, config.values)
+    return None
+
+
 def replay_bag(plan: BagPlan, config: ReplayConfig, folder: Path, progress=None) -> dict:
     """Replay one planned bag into ``folder``; its summary (``complete`` false when the bag was damaged).
 
@@ -550,7 +599,11 @@ def replay_bag(plan: BagPlan, config: ReplayConfig, folder: Path, progress=None)
     observed, error = None, plan.problem
     if plan.validation and info:
         observed, error = _read_observed(plan, config, counter)
-    replay = _Replay(plan, config, folder, observed)
+    heard = _listen(plan, config)
+    if heard is not None:
+        error = error or heard.error
+        observed = observed or heard.track()
+    replay = _Replay(plan, config, folder, observed, heard)
     if info is not None:
         try:
             for batch in iter_sample_batches(info, plan.selections):
@@ -574,6 +627,11 @@ def configure_replay_parser(parser) -> None:
     parser.add_argument("--output-dir", metavar="DIR", default=".", help="folder for <bag>.results.mcap/.assessments.csv/.summary.json (default: .)")
     parser.add_argument("--json", action="store_true", help="print each bag's summary as one JSON line on stdout")
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no per-bag line")
+    parser.add_argument("--audio", metavar="FILE.wav", help="microphone recording beside the (one) bag: squeal heard in it validates the prediction")
+    start = parser.add_mutually_exclusive_group()
+    start.add_argument("--audio-start", metavar="ISO8601", help="UTC time of the WAV's first sample (e.g. 2026-06-01T08:00:00Z)")
+    start.add_argument("--audio-offset", type=float, metavar="S", help="the WAV's first sample this many s after the bag's first message (default 0)")
+    parser.add_argument("--plot", metavar="FILE.png", help="spectrogram of the audio with the detections, the predicted frequency and the risk (one bag; needs matplotlib)")
     parser.set_defaults(handler=run_replay_cli)
 
 
@@ -582,10 +640,31 @@ def add_replay_command(subparsers) -> None:
     configure_replay_parser(subparsers.add_parser("replay", help="replay recorded bags through the monitor, results as files"))
 
 
+def _with_wav(plans: list[BagPlan], config: ReplayConfig, args) -> list[BagPlan]:
+    """The plans with ``--audio`` attached (one bag only), the WAV checked before anything is replayed."""
+    if args.audio is None:
+        if args.audio_start is not None or args.audio_offset is not None:
+            raise UsageError("--audio-start and --audio-offset need --audio FILE.wav")
+        return plans
+    if len(plans) != 1:
+        raise UsageError(f"--audio goes with one bag; {len(plans)} were given")
+    (plan,) = plans
+    try:
+        rate, _samples = read_wav(args.audio)
+        SquealDetector(DetectorSettings.from_parameters(config.values, sample_rate_hz=rate))
+        start_s = wav_start_s(args.audio_start, args.audio_offset, plan.info.start_ns if plan.info else None)
+    except ValueError as error:
+        raise UsageError(f"--audio {args.audio}: {error}") from None
+    return [replace(plan, wav=(args.audio, start_s))]
+
+
 def run_replay_cli(args) -> int:
     """``squeal-ros replay``: 0 when every bag was complete, 3 when one was damaged; UsageError otherwise."""
     config = load_config(args.params_file)
     folder, plans = plan_bags(args.bags, config, args.output_dir)
+    plans = _with_wav(plans, config, args)
+    if args.plot and len(plans) != 1:
+        raise UsageError(f"--plot draws one bag; {len(plans)} were given")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
@@ -608,6 +687,10 @@ def run_replay_cli(args) -> int:
                 f"{'no' if risk is None else f'{risk:.1%}'} time at risk -> {plan.output(folder, '.*')}",
                 flush=True,
             )
+        if args.plot:
+            from .replay_plot import plot_replay_bag
+
+            plot_replay_bag(plan, config, folder, args.plot)
         if not summary["complete"]:
             incomplete += 1
             print(f"squeal-ros: warning: {plan.path} is incomplete: {summary['error']}", file=sys.stderr)

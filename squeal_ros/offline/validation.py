@@ -31,7 +31,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["DEFAULT_TOLERANCE_S", "EpisodeTracker", "confusion_counts", "match_episodes", "rates"]
+__all__ = ["DEFAULT_TOLERANCE_S", "EpisodeTracker", "confusion_counts", "match_acoustic", "match_episodes", "nearest_mode", "rates"]
 
 DEFAULT_TOLERANCE_S = 1.0  # s: gap still counted as a match between predicted and observed episodes
 
@@ -150,4 +150,65 @@ def match_episodes(predicted: Sequence[Episode], observed: Sequence[Episode], re
         "misses": int(np.count_nonzero(~hit)),
         "false_alarms": int(np.count_nonzero(~matched & inside)),
         "median_onset_lead_s": float(np.median(leads)) if len(leads) else None,
+    }
+
+
+def nearest_mode(frequency_hz: float, mode_names: Sequence[str], natural_frequencies_hz) -> tuple[str, float]:
+    """The wheel mode whose natural frequency is nearest ``frequency_hz`` and the distance
+    100 (f − f_mode) / f_mode in % (signed: positive when the tone is above the mode)."""
+    natural = np.asarray(natural_frequencies_hz, dtype=float)
+    k = int(np.argmin(np.abs(natural - frequency_hz)))
+    return mode_names[k], 100.0 * (frequency_hz - natural[k]) / natural[k]
+
+
+def match_acoustic(predicted: Sequence[dict], observed: Sequence[dict], record: tuple[float, float] | None,
+                   mode_names: Sequence[str], natural_frequencies_hz, tolerance_s: float = DEFAULT_TOLERANCE_S) -> dict:
+    """Validation of mode and frequency against squeal heard in audio (``validation.acoustic``).
+
+    ``predicted``: the replay's episodes (``start_s``, ``end_s``, ``predicted_mode``,
+    ``predicted_frequency_hz``); ``observed``: heard episodes (``start_s``, ``end_s``,
+    ``frequency_hz``, ``level_db``), both sorted by start; ``record``: the span of the audio.
+    Hits, misses and false alarms follow :func:`match_episodes`. Per hit (``matches``), the
+    earliest matching predicted episode's mode and frequency against the heard tone and the
+    wheel mode nearest it (:func:`nearest_mode`); ``frequency_error_percent`` =
+    100 (f_predicted − f_observed) / f_observed. ``f1`` is over episodes: precision = matched
+    predicted episodes / (those + false alarms), recall = hits / observed episodes.
+    ``mode_agreement``: the share of hits whose predicted and observed modes are the same.
+    """
+    spans = [(e["start_s"], e["end_s"]) for e in predicted]
+    counts = match_episodes(spans, [(e["start_s"], e["end_s"]) for e in observed], record, tolerance_s)
+    p_start, p_end = _bounds(spans)
+    o_start, o_end = _bounds([(e["start_s"], e["end_s"]) for e in observed])
+    first = np.searchsorted(p_end, o_start - tolerance_s, side="left")
+    hit = first < np.searchsorted(p_start, o_end + tolerance_s, side="right")
+    matched_predicted = int(np.count_nonzero(
+        np.searchsorted(o_end, p_start - tolerance_s, side="left") < np.searchsorted(o_start, p_end + tolerance_s, side="right")))
+    matches = []
+    for k in np.flatnonzero(hit).tolist():
+        heard, guess = observed[k], predicted[int(first[k])]
+        mode, distance = nearest_mode(heard["frequency_hz"], mode_names, natural_frequencies_hz)
+        f_predicted = guess["predicted_frequency_hz"]
+        matches.append({
+            "observed_start_s": heard["start_s"],
+            "predicted_start_s": guess["start_s"],
+            "predicted_frequency_hz": f_predicted,
+            "observed_frequency_hz": heard["frequency_hz"],
+            "frequency_error_percent": None if f_predicted is None else 100.0 * (f_predicted - heard["frequency_hz"]) / heard["frequency_hz"],
+            "predicted_mode": guess["predicted_mode"],
+            "observed_mode": mode,
+            "observed_mode_distance_percent": distance,
+        })
+    precision = _ratio(matched_predicted, matched_predicted + counts["false_alarms"])
+    recall = _ratio(counts["hits"], len(observed))
+    f1 = None if precision is None or recall is None else (2 * precision * recall / (precision + recall) if precision + recall else 0.0)
+    agreeing = sum(m["predicted_mode"] == m["observed_mode"] for m in matches)
+    return {
+        "observed_episodes": [dict(e) for e in observed],
+        "hits": counts["hits"],
+        "misses": counts["misses"],
+        "false_alarms": counts["false_alarms"],
+        "f1": f1,
+        "matches": matches,
+        "mode_agreement": _ratio(agreeing, len(matches)),
+        "tolerance_s": tolerance_s,
     }
