@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PlotsUnavailable", "plot_map", "plot_simulation", "plot_stability", "plot_study"]
+__all__ = ["PlotsUnavailable", "plot_map", "plot_replay", "plot_simulation", "plot_stability", "plot_study"]
 
 
 class PlotsUnavailable(ImportError):
@@ -124,4 +124,59 @@ def plot_simulation(result, path) -> None:
     spectrum.set_xlim(0, min(result.spectrum_hz[-1], 12000.0))
     spectrum.set_title(f"spectrum of v_y (Fig. 10): fundamental {result.fundamental_hz or 0:.0f} Hz")
     fig.suptitle(_operating_point_title(result.operating_point), fontsize=11)
+    _save(fig, path)
+
+
+def plot_replay(path, name: str, start_s: float, assessments: dict, summary: dict, heard, audio) -> None:
+    """One replayed bag: the audio's spectrogram with the detected tone and the predicted frequency, and the
+    risk with the predicted and heard episodes, on one time axis (s from ``start_s``).
+
+    ``assessments``: arrays ``stamp_s``, ``risk``, ``predicted_frequency_hz``; ``summary``: the replay's;
+    ``heard``: :class:`squeal_ros.offline.audio_input.HeardSqueal` or None; ``audio``: (time s from
+    ``start_s``, frequency Hz, level dB per bin) or None."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), gridspec_kw={"height_ratios": [3, 1.3], "width_ratios": [40, 1]})
+    (top, bar), (bottom, spare) = axes
+    bottom.sharex(top)
+    spare.axis("off")  # the colour bar's column, so that both panels have the same width
+    t = assessments["stamp_s"] - start_s
+    predicted = np.where(assessments["predicted_frequency_hz"] > 0, assessments["predicted_frequency_hz"], np.nan)
+    if audio is not None:
+        time, frequency, level = audio
+        top_db = float(np.nanmax(level[np.isfinite(level)])) if np.isfinite(level).any() else 0.0
+        image = top.pcolormesh(time, frequency, level, shading="nearest", cmap="magma", vmin=top_db - 70, vmax=top_db, rasterized=True)
+        fig.colorbar(image, cax=bar, label=f"level per bin ({heard.settings.level_unit})")
+        tones = np.concatenate([predicted, heard.frames.frequency_hz if heard.frames is not None else []])
+        highest = np.nanmax(tones) if np.isfinite(tones).any() else heard.settings.band_high_hz
+        top.set_ylim(0, min(float(frequency[-1]), max(3.2 * highest, 2000.0)))
+    else:
+        bar.axis("off")
+        top.text(0.5, 0.5, "no audio", transform=top.transAxes, ha="center", va="center")
+    top.plot(t, predicted, color="white", linestyle="--", linewidth=1.5, zorder=4, label="predicted frequency (nominal)")
+    if heard is not None and heard.frames is not None:
+        frames = heard.frames
+        top.plot(frames.time_s[frames.squeal] - start_s, frames.frequency_hz[frames.squeal], ".", color="cyan", markersize=4,
+                 label="heard squeal (detected tone)")
+    top.set_ylabel("frequency (Hz)")
+    top.tick_params(labelbottom=False)
+    top.grid(False)
+    top.legend(loc="upper left", facecolor="0.2", labelcolor="white", framealpha=0.8)
+    acoustic = (summary.get("validation") or {}).get("acoustic")
+    title = f"{name}: predicted against heard squeal"
+    if acoustic and acoustic["matches"]:
+        m = acoustic["matches"][0]
+        title += (f" — predicted {m['predicted_mode']} {m['predicted_frequency_hz']:.0f} Hz, heard {m['observed_frequency_hz']:.0f} Hz "
+                  f"({m['observed_mode']}), {acoustic['hits']} hit(s), {acoustic['misses']} miss(es), {acoustic['false_alarms']} false alarm(s)")
+    top.set_title(title, fontsize=10)
+    bottom.plot(t, assessments["risk"], color="tab:red", label="risk")
+    for k, episode in enumerate(summary["episodes"]):
+        bottom.axvspan(episode["start_s"] - start_s, episode["end_s"] - start_s, ymin=0.0, ymax=1.0, color="tab:orange", alpha=0.25,
+                       label="predicted episode (WARN/ERROR)" if k == 0 else None)
+    for k, episode in enumerate(acoustic["observed_episodes"] if acoustic else []):
+        bottom.plot([episode["start_s"] - start_s, episode["end_s"] - start_s], [1.08, 1.08], color="tab:cyan", linewidth=6,
+                    solid_capstyle="butt", label="heard episode" if k == 0 else None)
+    bottom.set_ylim(-0.02, 1.15)
+    bottom.set_ylabel("risk")
+    bottom.set_xlabel(f"time (s) from {np.datetime64(int(start_s * 1e9), 'ns').astype('datetime64[ms]')} UTC")
+    bottom.legend(loc="lower right", fontsize=9, framealpha=0.8)
     _save(fig, path)

@@ -134,6 +134,11 @@ class DetectorSettings:
         return self.window_samples // 2
 
     @property
+    def level_reference(self) -> float:
+        """Mean square (sample units²) of 0 dB: (20 µPa / pa_per_unit)², or a full-scale sine's."""
+        return (PA_REFERENCE / self.pa_per_unit) ** 2 if self.pa_per_unit > 0 else FULL_SCALE_SINE_MS
+
+    @property
     def level_unit(self) -> str:
         return "dB re 20 uPa" if self.pa_per_unit > 0 else "dBFS"
 
@@ -206,7 +211,7 @@ class SquealDetector:
         # band edges in cumulative-power coordinates: bin k covers [(k - 1/2), (k + 1/2)) bin widths
         self._edges = [e[self.candidates] / self.bin_hz + 0.5 for e in (low, f1, f2, high)]
         self._criterion = prominence_criterion_db(frequency[self.candidates], s.prominence_db)
-        self._level_reference = (PA_REFERENCE / s.pa_per_unit) ** 2 if s.pa_per_unit > 0 else FULL_SCALE_SINE_MS
+        self._level_reference = s.level_reference
         self._min_frames = max(1, math.ceil(s.min_duration_s * s.sample_rate_hz / self.hop - 1e-9))
         self._buffer = np.zeros(0)
         self._stretch_s: float | None = None  # time of the first sample of the current stretch

@@ -579,7 +579,7 @@ def _read_observed(plan: BagPlan, config: ReplayConfig, counter: _Counter) -> tu
     return observed, None
 
 
-def _listen(plan: BagPlan, config: ReplayConfig) -> HeardSqueal | None:
+def heard_squeal(plan: BagPlan, config: ReplayConfig) -> HeardSqueal | None:
     """The squeal heard in the bag's audio topic or the WAV file beside it (the WAV wins), None without audio."""
     if plan.wav is not None:
         return listen_wav(*plan.wav, config.values)
@@ -599,7 +599,7 @@ def replay_bag(plan: BagPlan, config: ReplayConfig, folder: Path, progress=None)
     observed, error = None, plan.problem
     if plan.validation and info:
         observed, error = _read_observed(plan, config, counter)
-    heard = _listen(plan, config)
+    heard = heard_squeal(plan, config)
     if heard is not None:
         error = error or heard.error
         observed = observed or heard.track()
