@@ -236,9 +236,9 @@ class SquealDetector:
         (None: right after the previous chunk); the frames it completes.
 
         A chunk starting more than half its length (or one sample) after the expected time opens a
-        new stretch (a gap: the run ends, :attr:`gaps` counts it); one starting more than its length
-        before is out of order and dropped (:attr:`out_of_order`); anything in between is taken as
-        contiguous (log-time jitter)."""
+        new stretch (a gap: the run ends, :attr:`gaps` counts it); one starting half its length or
+        more before it overlaps what came and is dropped (:attr:`out_of_order`); anything in between
+        is taken as contiguous (log-time jitter)."""
         return self.push_many([samples], [end_time_s])
 
     def push_many(self, chunks, end_times_s) -> FrameResults:
@@ -260,7 +260,7 @@ class SquealDetector:
                     pending = []
                     self._restart(start)
                     self.gaps += 1
-                elif start < expected - length:
+                elif start <= expected - 0.5 * length:
                     self.out_of_order += 1
                     continue
             elif expected is None:

@@ -109,12 +109,18 @@ RUN_COLUMNS = {
     "bag": str, "vehicle": str, "wheel": str, "start_utc": str, "end_utc": str, "duration_s": float,
     "samples": int, "rejected": int, "assessments": int, "complete": bool, "error": str,
     "time_at_risk_fraction": float, "episodes": int, "validation_f1": float,
+    # validation.acoustic (squeal heard in the audio): None without audio
+    "acoustic_observed_episodes": int, "acoustic_hits": int, "acoustic_misses": int, "acoustic_false_alarms": int,
+    "acoustic_f1": float, "acoustic_mode_agreement": float,
 }
 EPISODE_COLUMNS = {
     "bag": str, "vehicle": str, "wheel": str, "start_utc": str, "start_s": float, "duration_s": float,
     "peak_risk": float, "predicted_mode": str, "predicted_frequency_hz": float, "max_growth_rate_db_s": float,
     "latitude_deg": float, "longitude_deg": float, "x_m": float, "y_m": float,
+    # the heard squeal this predicted episode was matched to (validation.acoustic matches), else None
+    "observed_frequency_hz": float, "observed_mode": str, "observed_mode_distance_percent": float,
 }
+ACOUSTIC_MATCH_COLUMNS = ("observed_frequency_hz", "observed_mode", "observed_mode_distance_percent")
 # position message type -> (episode column, field path) per coordinate
 POSITION_FIELDS = {
     "sensor_msgs/msg/NavSatFix": (("latitude_deg", "latitude"), ("longitude_deg", "longitude")),
@@ -279,6 +285,7 @@ def _record(bag: FleetBag, values: dict, info: BagInfo | None, summary: dict) ->
         "time_at_risk_fraction": summary["time_at_risk_fraction"],
         "episodes": len(episodes),
         "validation_f1": validation.get("f1"),
+        **_acoustic_run_columns(validation.get("acoustic")),
     }
     starts = [episode["start_s"] for episode in episodes]
     positions = positions_at(info, values, starts) if info else {}
@@ -290,10 +297,27 @@ def _record(bag: FleetBag, values: dict, info: BagInfo | None, summary: dict) ->
             "duration_s": episode["end_s"] - episode["start_s"],
             **{key: episode[key] for key in ("peak_risk", "predicted_mode", "predicted_frequency_hz", "max_growth_rate_db_s")},
             **{column: positions[column][k] if column in positions else None for column in POSITION_COLUMNS},
+            **_acoustic_episode_columns(validation.get("acoustic"), episode["start_s"]),
         }
         for k, episode in enumerate(episodes)
     ]
     return {"run": run, "episodes": rows}
+
+
+def _acoustic_run_columns(acoustic: dict | None) -> dict:
+    """The acoustic_* columns of a run from ``validation.acoustic`` (None without audio)."""
+    acoustic = acoustic or {}
+    observed = acoustic.get("observed_episodes")
+    return {
+        "acoustic_observed_episodes": None if observed is None else len(observed),
+        **{f"acoustic_{key}": acoustic.get(key) for key in ("hits", "misses", "false_alarms", "f1", "mode_agreement")},
+    }
+
+
+def _acoustic_episode_columns(acoustic: dict | None, start_s: float) -> dict:
+    """The heard tone of the first hit matched to the predicted episode starting at ``start_s`` (None elsewhere)."""
+    match = next((m for m in (acoustic or {}).get("matches", []) if m["predicted_start_s"] == start_s), {})
+    return {column: match.get(column) for column in ACOUSTIC_MATCH_COLUMNS}
 
 
 def _failed_record(bag: FleetBag, values: dict, error: str) -> dict:
