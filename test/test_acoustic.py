@@ -229,3 +229,22 @@ def test_check_frame_names_every_bad_frame(values):
 
 def test_check_frame_wrong_rate():
     assert check_frame(np.zeros(10), sample_rate_hz=8000, expected_rate_hz=16000) == ["wrong_rate"]
+
+
+def test_live_listener_verdict_per_message():
+    from squeal_ros.acoustic import LiveListener
+
+    listener = LiveListener(SETTINGS)
+    signal = sine(3.0, 1154.0, 0.05, 1.0, 2.0) + white(3.0, 0.005, 11)
+    states = []
+    for k in range(0, len(signal), 1600):
+        if listener.on_frame(signal[k:k + 1600], 100.0 + (k + 1599) / RATE):
+            states.append((listener.frame_time_s - 100.0, listener.observed, listener.frequency_hz))
+    observed = [t for t, seen, _ in states if seen]
+    assert observed[0] == pytest.approx(1.0 + SETTINGS.min_duration_s, abs=0.1)  # after the minimum duration
+    assert observed[-1] == pytest.approx(2.0, abs=0.1)
+    assert all(f == pytest.approx(1154.0, rel=0.002) for _, seen, f in states if seen)
+    assert all(f == 0.0 for _, seen, f in states if not seen)
+    assert not listener.on_frame(np.full(1600, np.nan), 103.2)
+    keys = listener.diagnostics()
+    assert keys["audio_non_finite"] == "1" and keys["observed_episodes"] == "1" and keys["observed_squeal"] == "false"

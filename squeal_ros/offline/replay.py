@@ -1,6 +1,7 @@
 """``squeal-ros replay``: recorded bags through the live squeal monitor, results as files.
 
     squeal-ros replay BAG [BAG ...] [--params-file F] [--output-dir DIR] [--json] [--quiet]
+                      [--audio FILE.wav [--audio-start ISO8601 | --audio-offset S]] [--plot FILE.png]
 
 A BAG is a rosbag2 MCAP directory (metadata.yaml + .mcap files) or a bare .mcap file
 (profile ros2, cdr messages, ros2msg schemas). Nothing is loaded whole: the bag is streamed
@@ -34,10 +35,17 @@ a path of an input), ``<name>`` being the bag directory's name or the .mcap file
 * ``<name>.summary.json``: bag (as given), complete, error (null or why the bag is incomplete),
   duration_s (log time of the first to the last input sample), samples / rejected /
   out_of_order per input (messages read; the monitor's counts), assessments,
-  time_at_risk_fraction, episodes, validation: topic, tp, fp, fn, tn, precision, recall, f1,
-  observed_episodes, hits, misses, false_alarms, median_onset_lead_s, tolerance_s (rules in
+  time_at_risk_fraction, episodes, validation: topic, reference, tp, fp, fn, tn, precision, recall,
+  f1, observed_episodes, hits, misses, false_alarms, median_onset_lead_s, tolerance_s (rules in
   :mod:`squeal_ros.offline.validation`; the observed topic is read in a first pass over the
-  bag), or null when ``validation.topic`` is empty or not in the bag.
+  bag), acoustic; or null when neither ``validation.topic`` nor audio is in the bag.
+
+**Audio** (``validation.audio.topic`` in the bag, or ``--audio FILE.wav`` beside it, which wins;
+:mod:`.audio_input`) is run through the squeal detector in a pass of its own. Its heard squeal
+gives ``validation.acoustic`` (:func:`squeal_ros.offline.validation.match_acoustic`, plus the
+audio's account). When the observed-squeal topic exists it gives the other validation fields
+(``reference``: "topic"); without it the heard squeal does (``reference``: "audio", ``topic``:
+the audio topic or WAV path).
 
 Every file is written under a temporary name and renamed when complete, the summary last.
 An **episode** is a maximal run of consecutive assessments whose status is WARN or ERROR with a
