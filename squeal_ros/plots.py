@@ -151,8 +151,10 @@ def plot_replay(path, name: str, start_s: float, assessments: dict, summary: dic
         top.set_ylim(0, min(float(frequency[-1]), max(3.2 * highest, 2000.0)))
     else:
         bar.axis("off")
-        top.text(0.5, 0.5, "no audio", transform=top.transAxes, ha="center", va="center")
-    top.plot(t, predicted, color="white", linestyle="--", linewidth=1.5, zorder=4, label="predicted frequency (nominal)")
+        top.set_ylim(0, 1.25 * np.nanmax(np.append(predicted, 1000.0)))
+        top.text(0.99, 0.97, "no audio", transform=top.transAxes, ha="right", va="top")
+    top.plot(t, predicted, ".", color="white" if audio is not None else "black", markersize=2, zorder=4,
+             label="predicted frequency (nominal)")  # dots: the nominal mode may jump between two frequencies
     if heard is not None and heard.frames is not None:
         frames = heard.frames
         top.plot(frames.time_s[frames.squeal] - start_s, frames.frequency_hz[frames.squeal], ".", color="cyan", markersize=4,

@@ -95,6 +95,7 @@ def test_shipped_bag_validates_mode_and_frequency_from_its_audio(shipped):
     assert abs(match["frequency_error_percent"]) < 0.2
     audio = acoustic["audio"]
     assert audio["source"] == "/audio" and audio["sample_rate_hz"] == RATE and audio["gaps"] == 0
+    assert audio["implied_sample_rate_hz"] == pytest.approx(RATE, rel=1e-3) and not audio["rate_mismatch"]
     assert all(audio[name] == 0 for name in ("empty", "non_finite", "wrong_rate", "undecodable", "out_of_order", "clipped"))
     heard = acoustic["observed_episodes"][0]
     bool_episode = validation["observed_episodes"]  # the Bool topic's count: one episode, heard within a second of it
@@ -152,6 +153,15 @@ def test_bad_audio_is_counted_and_named_and_never_stops_the_replay(tmp_path):
     heard = summary["validation"]["acoustic"]["observed_episodes"]
     assert len(heard) == 2  # the squeal (2.0-4.5 s) is cut by the clipped frame at 3.0 s (no tone in it)
     assert heard[0]["end_s"] < heard[1]["start_s"]
+
+
+def test_audio_logged_at_another_rate_than_configured_is_named(tmp_path):
+    audio = tone_audio(3.0)
+    slow = [(START_NS + int(round((k + 1599) / 8000 * 1e9)), audio[k:k + 1600]) for k in range(0, len(audio), 1600)]  # 8 kHz pace
+    code, summary = replay(write_audio_bag(tmp_path / "b", slow), tmp_path / "out")
+    audio_summary = summary["validation"]["acoustic"]["audio"]
+    assert code == 0 and audio_summary["rate_mismatch"]
+    assert audio_summary["implied_sample_rate_hz"] == pytest.approx(8000, rel=0.01)
 
 
 def test_audio_topic_of_another_type_is_a_usage_error(tmp_path, capsys):

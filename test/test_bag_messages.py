@@ -57,6 +57,12 @@ OUTPUT_STRATEGIES = dict(INPUT_STRATEGIES, **{
                                                    "stride": st.integers(0, 2**32 - 1)}), max_size=3),
             "data_offset": st.integers(0, 2**32 - 1)}),
         "data": st.lists(FINITE, max_size=20)}),
+    "std_msgs/msg/Float32MultiArray": st.fixed_dictionaries({  # microphone audio
+        "layout": st.fixed_dictionaries({"dim": st.just([]), "data_offset": st.integers(0, 2**32 - 1)}),
+        "data": st.lists(st.floats(-1.0, 1.0, width=32), max_size=20)}),
+    "std_msgs/msg/Int16MultiArray": st.fixed_dictionaries({
+        "layout": st.fixed_dictionaries({"dim": st.just([]), "data_offset": st.integers(0, 2**32 - 1)}),
+        "data": st.lists(st.integers(-32768, 32767), max_size=20)}),
     "diagnostic_msgs/msg/DiagnosticArray": st.fixed_dictionaries({
         "header": HEADER,
         "status": st.lists(st.fixed_dictionaries({

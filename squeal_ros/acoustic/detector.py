@@ -115,15 +115,8 @@ class DetectorSettings:
     @classmethod
     def from_parameters(cls, values: dict, sample_rate_hz: float | None = None) -> "DetectorSettings":
         """From the parameter dictionary; ``sample_rate_hz`` overrides ``validation.audio.sample_rate_hz`` (a WAV's rate)."""
-        return cls(
-            sample_rate_hz=float(sample_rate_hz or values["validation.audio.sample_rate_hz"]),
-            frame_s=values["validation.audio.frame_s"],
-            band_low_hz=values["validation.audio.band_low_hz"],
-            band_high_hz=values["validation.audio.band_high_hz"],
-            prominence_db=values["validation.audio.prominence_db"],
-            min_duration_s=values["validation.audio.min_duration_s"],
-            pa_per_unit=values["validation.audio.pa_per_unit"],
-        )
+        settings = {name: values[f"validation.audio.{name}"] for name in cls.__dataclass_fields__}  # the same names
+        return cls(**dict(settings, sample_rate_hz=float(sample_rate_hz or settings["sample_rate_hz"])))
 
     @property
     def window_samples(self) -> int:

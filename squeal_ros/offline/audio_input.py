@@ -32,6 +32,7 @@ from .validation import EpisodeTracker
 __all__ = ["HeardSqueal", "listen_bag", "listen_wav", "read_wav", "wav_start_s"]
 
 _FRAMES_PER_PUSH = 50  # frames analysed together (one spectrogram per stretch)
+RATE_TOLERANCE = 0.05  # relative difference of the implied and the configured rate that is a mismatch
 _WAV_FRAME_S = 0.1  # WAV samples checked as one frame
 
 
@@ -48,6 +49,12 @@ class HeardSqueal:
     last_s: float | None = None
     gaps: int = 0
     error: str | None = None  # damage of the bag that ended the audio
+    implied_rate_hz: float | None = None  # samples after the first good frame / the log time they span
+
+    @property
+    def rate_mismatch(self) -> bool:
+        """The log times imply a rate more than RATE_TOLERANCE off the configured one (a wrong sample_rate_hz)."""
+        return self.implied_rate_hz is not None and abs(self.implied_rate_hz / self.settings.sample_rate_hz - 1) > RATE_TOLERANCE
 
     def track(self) -> EpisodeTracker:
         """The heard squeal as an observed-squeal record (active inside an episode), for the validation."""
@@ -71,6 +78,8 @@ class HeardSqueal:
             "duration_s": None if self.first_s is None else self.last_s - self.first_s,
             **self.check.to_dict(),
             "gaps": self.gaps,
+            "implied_sample_rate_hz": self.implied_rate_hz,
+            "rate_mismatch": self.rate_mismatch,
             "error": self.error,
         }
 
@@ -80,10 +89,14 @@ def _detect(source: str, settings: DetectorSettings, frames) -> HeardSqueal:
     through the detector, ``_FRAMES_PER_PUSH`` at a time; bag damage ends the audio."""
     heard, detector = HeardSqueal(source, settings), SquealDetector(settings)
     parts, chunks, ends = [], [], []
+    first = None  # (end time s, samples counted before it) of the first good frame
     try:
         for end_s, samples, rate in frames:
             problems = ["undecodable"] if samples is None else check_frame(samples, 1.0, rate, settings.sample_rate_hz)
             if heard.check.note(problems, end_s):
+                first = first or (end_s, heard.check.samples + len(samples))
+                if end_s > first[0]:
+                    heard.implied_rate_hz = (heard.check.samples + len(samples) - first[1]) / (end_s - first[0])
                 heard.check.samples += len(samples)
                 chunks.append(samples)
                 ends.append(end_s)

@@ -131,8 +131,8 @@ def microphone_pressure(observed: ObservedSqueal, profile: RunProfile, microphon
     **Squeal.** The wheel's lateral velocity at the contact, v_y(t), is the nonlinear model's
     (eq. 9, :func:`observed_squeal`): its rms level at each check instant (the growth from the
     seed vibration, interpolated in dB between instants) carrying the waveform of the simulated
-    vibration at that instant — its fundamental and harmonics with their relative levels, their
-    frequencies interpolated between instants and their phases integrated. The wheel face radiates
+    vibration at the latest instant — its fundamental and harmonics with their relative levels,
+    held until the next instant (a change of the squealing mode is a jump), phases integrated. The wheel face radiates
     it as a plane radiator of area S = π R² with radiation efficiency σ into a half space (the
     ground is rigid and the wheel is close to it): W = ρc S σ <v²>, <v²> = β v_y², p² = ρc W / (2π r²),
     so p(t) = ρc √(σ β S / (2π)) v_y(t − r/c) / r. Assumptions: far field (r ≫ R), σ constant (true
@@ -162,8 +162,9 @@ def microphone_pressure(observed: ObservedSqueal, profile: RunProfile, microphon
             present = np.isfinite(frequency[:, h]) & (frequency[:, h] < 0.45 * rate)
             if not present.any():
                 continue
-            f_h = np.interp(time, instants[present], frequency[present, h])
-            g_h = np.interp(time, instants, np.where(present, gain[:, h], 0.0))
+            latest = np.clip(np.searchsorted(instants, time, side="right") - 1, 0, None)  # held: a change of mode is a jump
+            f_h = np.where(present, frequency[:, h], 0.0)[latest]
+            g_h = np.where(present, gain[:, h], 0.0)[latest]
             waveform += g_h * np.sin(2 * np.pi * np.cumsum(f_h) / rate)
             power += 0.5 * g_h**2
         level_db = np.interp(time, observed.time_s, np.where(np.isfinite(observed.level_db), observed.level_db, 0.0))
