@@ -62,6 +62,8 @@ def sample_messages():
         "geometry_msgs/msg/WrenchStamped": {"wrench": {"force": {"y": -3.0}}},
         "nav_msgs/msg/Odometry": {"child_frame_id": "base", "twist": {"twist": {"angular": {"z": 0.1}}}},
         "sensor_msgs/msg/NavSatFix": {"latitude": 47.4, "longitude": 8.5, "altitude": 410.0},
+        "std_msgs/msg/Float32MultiArray": {"data": np.array([0.25, -0.5], np.float32)},  # microphone audio
+        "std_msgs/msg/Int16MultiArray": {"data": np.array([-32768, 7, 32767], np.int16)},
     }
 
 
@@ -91,6 +93,7 @@ def test_every_output_type_round_trips_through_mcap_ros2(tmp_path):
     assert d["/t6"]["header"]["stamp"] == {"sec": T0 // 10**9, "nanosec": 0} and d["/t6"]["vector"]["z"] == 9.81
     assert d["/t9"]["pose"]["pose"]["orientation"]["w"] == 1.0 and d["/t9"]["twist"]["twist"]["angular"]["z"] == 0.1
     assert d["/t10"]["status"]["status"] == -2 and d["/t10"]["latitude"] == 47.4
+    assert list(d["/t11"]["data"]) == [0.25, -0.5] and list(d["/t12"]["data"]) == [-32768, 7, 32767]
 
 
 def test_file_structure_is_conformant(tmp_path):
