@@ -28,10 +28,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._scan import Damage, load_segment, walk_records
-from .errors import BagCorruptError, BagTopicError
+from .errors import BagTopicError
 from .messages import CDR_HEADER, PRIMITIVES, Field, normalize_type, parse_msg
-from .reader import BagInfo
+from .reader import BagInfo, iter_messages
 
 __all__ = ["AUDIO_MESSAGE_TYPES", "AudioFrame", "decode_cdr", "iter_audio_frames", "schema_definitions"]
 
@@ -144,8 +143,8 @@ def audio_samples(message: dict, type_name: str) -> tuple[np.ndarray, float | No
 
 
 def iter_audio_frames(info: BagInfo, topic: str) -> Iterator[AudioFrame]:
-    """Every message of ``topic`` as an :class:`AudioFrame`, chunk by chunk in file order (log-time
-    order within a chunk); BagCorruptError after the last readable frame of a damaged bag.
+    """Every message of ``topic`` as an :class:`AudioFrame`, in file order (:func:`.reader.iter_messages`);
+    BagCorruptError after the last readable frame of a damaged bag.
 
     BagTopicError before anything is read when the topic is missing or not an audio type."""
     found = info.topics.get(topic)
@@ -156,48 +155,19 @@ def iter_audio_frames(info: BagInfo, topic: str) -> Iterator[AudioFrame]:
 
 
 def _frames(info: BagInfo, topic: str, type_name: str) -> Iterator[AudioFrame]:
+    definitions = None  # from the first ros2msg schema of the topic's type in the bag
     for scan in info._scans:
-        wanted = {cid: sid for cid, (name, sid, _enc) in scan.channels.items() if name == topic}
-        if not wanted:
+        for name, schema_id, _encoding in scan.channels.values():
+            schema, encoding, text = scan.schemas.get(schema_id, ("", "", b""))
+            if definitions is None and name == topic and schema == type_name and encoding == "ros2msg":
+                definitions = schema_definitions(type_name, text.decode("utf-8", "replace"))
+    for message in iter_messages(info.path):
+        if message.topic != topic:
             continue
-        layouts = {}
-        for cid, sid in wanted.items():
-            name, encoding, data = scan.schemas.get(sid, ("", "", b""))
-            layouts[cid] = (schema_definitions(type_name, data.decode("utf-8", "replace"))
-                            if encoding == "ros2msg" and name == type_name else None)
-        with open(scan.path, "rb") as handle:
-            for segment in scan.segments:
-                if segment.indexed and scan.damage is None and wanted.keys().isdisjoint(segment.index):
-                    continue
-                try:
-                    buffer = load_segment(handle, segment)
-                    positions, damage = walk_records(buffer, None, segment)
-                except Damage as error:
-                    positions, damage = np.zeros(0, np.int64), error
-                yield from _segment_frames(buffer if len(positions) else b"", positions, wanted, layouts, type_name)
-                if damage is not None and not segment.truncated:
-                    raise BagCorruptError(f"{scan.path}: {damage.what}", scan.path, damage.offset)
-        if scan.damage is not None:
-            raise BagCorruptError(f"{scan.path}: {scan.damage[1]}", scan.path, scan.damage[0])
-
-
-def _segment_frames(buffer, positions, wanted, layouts, type_name) -> list[AudioFrame]:
-    frames = []
-    view = memoryview(buffer)
-    for position in positions.tolist():
-        channel = int.from_bytes(view[position + 9:position + 11], "little")
-        if channel not in wanted:
-            continue
-        length = int.from_bytes(view[position + 1:position + 9], "little")
-        log_time = int.from_bytes(view[position + 15:position + 23], "little")
         samples, rate = None, None
-        if layouts[channel] is not None:
+        if definitions is not None:
             try:
-                samples, rate = audio_samples(decode_cdr(bytes(view[position + 31:position + 9 + length]), type_name,
-                                                         layouts[channel]), type_name)
+                samples, rate = audio_samples(decode_cdr(message.data, type_name, definitions), type_name)
             except (ValueError, KeyError, TypeError, IndexError):
                 samples = None
-        frames.append(AudioFrame(log_time, samples, rate))
-    frames.sort(key=lambda frame: frame.log_time_ns)
-    return frames
-
+        yield AudioFrame(message.log_time_ns, samples, rate)

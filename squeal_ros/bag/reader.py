@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import glob
 import os
+import tempfile
+import weakref
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from itertools import chain, repeat
@@ -25,13 +27,14 @@ from typing import NamedTuple
 import numpy as np
 import yaml
 
-from . import _scan
-from ._scan import Damage, FileScan, load_segment, scan_file, walk_records
+from . import mcap_io as mc
+from .container import Damage, FileScan, decompress_messages, load_segment, scan_file, walk_records
 from .errors import BagCorruptError, BagEmptyError, BagError, BagNotFoundError, BagNotMcapError, BagTopicError
-from .messages import (SUPPORTED_INPUT_TYPES, FieldDecoder, _gather, field_decoder,
+from .messages import (SUPPORTED_INPUT_TYPES, FieldDecoder, encapsulation_problem, field_decoder, gather,
                        normalize_type, schema_mismatch)
 
 NO_STAMP = np.iinfo(np.int64).min   # SampleBatch.stamp_ns for types without a header
+_OTHER_FILES_READ = "; the bag's other files were read"  # ends the damage of a file of a split bag
 _KEY_SHIFT = 1 << 40                # order key = segment number * _KEY_SHIFT + record position
 
 
@@ -96,42 +99,116 @@ class SampleBatch:
 
 
 # ---------------------------------------------------------------- opening
-def _resolve_files(path: str) -> list[str]:
+@dataclass(frozen=True)
+class _Layout:
+    """The files of a bag and how rosbag2 compressed them (metadata.yaml compression_mode/format)."""
+    files: tuple[str, ...]
+    directory: bool
+    file_compression: str = ""      # compression_mode FILE: each file compressed whole
+    message_compression: str = ""   # compression_mode MESSAGE: each payload compressed
+
+
+def _regular_file(path: str) -> str:
+    """``path`` if it is a regular file; a named pipe, socket or device is bad usage (it would block)."""
+    if not os.path.isfile(path):
+        raise BagError(f"{path} is not a regular file (a named pipe, socket or device?); give a .mcap file "
+                       "or a rosbag2 directory")
+    return path
+
+
+def _metadata(meta: str) -> dict:
+    """The rosbag2_bagfile_information of ``metadata.yaml``; BagError of one line when it is not."""
+    try:
+        with open(meta) as f:
+            document = yaml.safe_load(f)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        what = getattr(exc, "problem", None) or " ".join(str(exc).split())
+        raise BagError(f"{meta}: {where}not valid YAML ({what})") from None
+    info = document.get("rosbag2_bagfile_information") if isinstance(document, dict) else None
+    if not isinstance(info, dict) or "relative_file_paths" not in info:
+        raise BagError(f"{meta} is not rosbag2 metadata (no rosbag2_bagfile_information.relative_file_paths)")
+    return info
+
+
+def _resolve_files(path: str) -> _Layout:
     if not os.path.exists(path):
         raise BagNotFoundError(f"bag not found: {path}")
     if not os.path.isdir(path):
-        return [path]
+        return _Layout((_regular_file(path),), False)
     meta = os.path.join(path, "metadata.yaml")
     if os.path.exists(meta):
-        try:
-            with open(meta) as f:
-                info = yaml.safe_load(f)["rosbag2_bagfile_information"]
-            storage, rels = info.get("storage_identifier", "mcap"), info["relative_file_paths"]
-        except (yaml.YAMLError, KeyError, TypeError) as exc:
-            raise BagError(f"{meta} is not rosbag2 metadata ({exc.__class__.__name__}: {exc})")
+        info = _metadata(meta)
+        storage = info.get("storage_identifier", "mcap")
         if storage != "mcap":
             raise BagError(f"{path} is a {storage} bag; only MCAP bags are supported "
                            "(convert with `ros2 bag convert`)")
+        mode = str(info.get("compression_mode") or "").upper()
+        compression = str(info.get("compression_format") or "") if mode in ("FILE", "MESSAGE") else ""
         files = []
-        for rel in rels:
+        for rel in info["relative_file_paths"] or ():
             cand = [os.path.join(path, rel), os.path.join(path, os.path.basename(rel))]
-            found = next((c for c in cand if os.path.isfile(c)), None)
+            found = next((c for c in cand if os.path.exists(c)), None)
             if found is None:
                 raise BagNotFoundError(f"{path}: metadata.yaml lists {rel}, which is missing")
-            files.append(found)
+            files.append(_regular_file(found))
         if files:
-            return files
+            return _Layout(tuple(files), True, compression if mode == "FILE" else "",
+                           compression if mode == "MESSAGE" else "")
     files = sorted(glob.glob(os.path.join(path, "*.mcap")))
     if not files:
         raise BagNotFoundError(f"{path} is a directory without .mcap files")
-    return files
+    return _Layout(tuple(map(_regular_file, files)), True)
+
+
+def _scan_one(path: str, layout: _Layout) -> FileScan:
+    """The scan of one file of a bag.  In a rosbag2 directory a file that is empty, no MCAP or
+    cut in its magic is a damaged file (the others are read); given alone, it is raised."""
+    try:
+        if layout.file_compression:
+            scan = _scan_decompressed(path, layout.file_compression)
+        else:
+            scan = scan_file(path)
+    except (BagEmptyError, BagNotMcapError, BagCorruptError) as error:
+        if not layout.directory:
+            raise
+        why = str(error).removeprefix(f"{path}: ").removeprefix(f"{path} ")
+        scan = FileScan(path, os.path.getsize(path), path, damage=(0, f"the file is damaged: {why}"))
+    scan.message_compression = layout.message_compression
+    return scan
+
+
+def _scan_decompressed(path: str, compression: str) -> FileScan:
+    """Scan of a file rosbag2 compressed whole (``x.mcap.zstd``), through a decompressed temporary copy
+    (removed when the scan is dropped)."""
+    copy = tempfile.NamedTemporaryFile(prefix="squeal_ros.", suffix=".mcap", delete=False)
+    try:
+        with open(path, "rb") as source, copy:
+            problem = mc.decompress_file(compression, source, copy)
+        if os.path.getsize(copy.name) == 0:
+            raise BagCorruptError(f"{path}: {compression} file compression: {problem or 'decompresses to 0 bytes'}", path, 0)
+        scan = scan_file(path, copy.name)
+    except BaseException:
+        os.remove(copy.name)
+        raise
+    weakref.finalize(scan, os.remove, copy.name)
+    if problem:  # the damage of the compressed file comes first; what decompressed is read
+        scan.damage = (0, f"{compression} file compression: {problem}")
+    return scan
+
+
+def _open_scans(path: str) -> tuple[FileScan, ...]:
+    """The scans of every file of the bag at ``path`` (module rules of damage and usage)."""
+    layout = _resolve_files(path)
+    return tuple(_scan_one(file, layout) for file in layout.files)
 
 
 def _catalog(scan: FileScan) -> None:
     """Count messages per channel by reading every segment (file without a sound summary)."""
     counts: dict[int, int] = {}
     t0, t1 = None, None
-    with open(scan.path, "rb") as f:
+    with open(scan.data_path, "rb") as f:
         for seg in scan.segments:
             try:
                 buf = load_segment(f, seg)
@@ -140,8 +217,8 @@ def _catalog(scan: FileScan) -> None:
                 pos, damage = np.zeros(0, np.int64), d
             if len(pos):
                 arr = np.frombuffer(buf, np.uint8)
-                ch = _gather(arr, pos + 9, "<u2")
-                lt = _gather(arr, pos + 15, "<i8")
+                ch = gather(arr, pos + 9, "<u2")
+                lt = gather(arr, pos + 15, "<i8")
                 for cid, n in zip(*np.unique(ch, return_counts=True)):
                     counts[int(cid)] = counts.get(int(cid), 0) + int(n)
                 t0 = int(lt.min()) if t0 is None else min(t0, int(lt.min()))
@@ -157,19 +234,14 @@ def _catalog(scan: FileScan) -> None:
 def open_bag(path: str | os.PathLike) -> BagInfo:
     """Topics, types, counts and time range of a bag (rosbag2 directory or .mcap file)."""
     path = os.fspath(path)
-    try:
-        scans = tuple(scan_file(p) for p in _resolve_files(path))
-    except BagNotMcapError as error:
-        if not os.path.isdir(path):
-            raise
-        raise BagCorruptError(f"{error}: the rosbag2 bag {path} is damaged", path, 0) from None
+    scans = _open_scans(path)
     topics: dict[str, TopicInfo] = {}
     times, problem = [], None
     for scan in scans:
         if scan.counts is None:
             _catalog(scan)
         if scan.damage is not None and problem is None:
-            problem = f"{scan.path}: {scan.damage[1]}"
+            problem = f"{scan.path}: {scan.damage[1]}{_OTHER_FILES_READ if len(scans) > 1 else ''}"
         if scan.time_range:
             times.append(scan.time_range)
         for cid, (topic, sid, enc) in scan.channels.items():
@@ -253,8 +325,8 @@ def _indexed_positions(f, seg, arr: np.ndarray, wanted) -> dict[int, np.ndarray]
             continue
         if pos[0] < 0 or pos[-1] + 31 > len(arr):
             return None
-        length = _gather(arr, pos + 1, "<u8").astype(np.int64)
-        if not ((arr[pos] == 5).all() and (_gather(arr, pos + 9, "<u2") == cid).all()
+        length = gather(arr, pos + 1, "<u8").astype(np.int64)
+        if not ((arr[pos] == 5).all() and (gather(arr, pos + 9, "<u2") == cid).all()
                 and (length >= 22).all() and (pos + 9 + length <= len(arr)).all()):
             return None
         out[cid] = pos
@@ -270,33 +342,35 @@ def _decode_segment(f, scan: FileScan, seg, k: int, wanted: dict):
         buf = load_segment(f, seg)
     except Damage as d:
         return _EMPTY, d, None
-    arr = np.frombuffer(buf, np.uint8)
     damage = soft = None
-    use_index = seg.indexed and scan.damage is None  # a damaged file is walked record by record
+    if scan.message_compression:
+        buf, damage = decompress_messages(buf, scan.message_compression, seg)
+    arr = np.frombuffer(buf, np.uint8)
+    # a damaged file is walked record by record, and so are decompressed messages (the index is the file's)
+    use_index = seg.indexed and scan.damage is None and not scan.message_compression
     by_cid = _indexed_positions(f, seg, arr, wanted) if use_index else None
     if by_cid is None and use_index:
         soft = Damage(seg.offset, f"the message index of the chunk at offset {seg.offset} does not "
                       "match the chunk (the chunk itself was read)")
     if by_cid is None:
-        pos, damage = walk_records(buf, scan, seg)
+        pos, walk_damage = walk_records(buf, scan, seg)
+        damage = damage or walk_damage
         if seg.truncated:
             damage = None  # reported from the scan once this segment is done
-        ch = _gather(arr, pos + 9, "<u2") if len(pos) else np.zeros(0, np.uint16)
+        ch = gather(arr, pos + 9, "<u2") if len(pos) else np.zeros(0, np.uint16)
         by_cid = {cid: pos[ch == cid] for cid in wanted}
     cut, cut_what, parts = None, None, []
     for cid, pos in by_cid.items():
         if not len(pos):
             continue
-        length = _gather(arr, pos + 1, "<u8").astype(np.int64)
-        lt = _gather(arr, pos + 15, "<i8")
+        length = gather(arr, pos + 1, "<u8").astype(np.int64)
+        lt = gather(arr, pos + 15, "<i8")
         for sel, problem in wanted[cid]:
             if problem:
                 bad, what = 0, problem
             else:
                 stamp, value, bad = sel.decoder.decode_many(arr, pos + 31, length - 22)
-                what = None if bad == len(pos) else (
-                    f"message at byte {pos[bad]} of the {_scan._what(seg)} ({sel.topic}) is not "
-                    f"a valid {sel.decoder.type_name} CDR payload for {sel.decoder.field_path}")
+                what = None if bad == len(pos) else _payload_problem(arr, int(pos[bad]), int(length[bad]), seg, sel)
                 parts.append((lt, k * _KEY_SHIFT + pos, np.full(len(pos), sel.index, np.int32),
                               np.full(len(pos), NO_STAMP, np.int64) if stamp is None else stamp, value))
             if bad < len(pos) and (cut is None or pos[bad] < cut):
@@ -308,6 +382,14 @@ def _decode_segment(f, scan: FileScan, seg, k: int, wanted: dict):
     if not parts:
         return _EMPTY, damage, soft
     return tuple(np.concatenate(c) for c in zip(*parts)), damage, soft
+
+
+def _payload_problem(arr: np.ndarray, pos: int, length: int, seg, sel: _Sel) -> str:
+    """Why the message record at ``pos`` of a segment's records gives no value."""
+    payload_head = arr[pos + 31:pos + 31 + min(4, length - 22)].tobytes()
+    why = encapsulation_problem(payload_head) or (f"is not a valid {sel.decoder.type_name} CDR payload "
+                                                  f"for {sel.decoder.field_path}")
+    return f"message at byte {pos} of the {seg.where} ({sel.topic}) {why}"
 
 
 def iter_sample_batches(bag: str | os.PathLike | BagInfo,
@@ -331,10 +413,12 @@ def _batches(info: BagInfo, sels: list[_Sel]) -> Iterator[SampleBatch]:
     starts = np.array([seg.start_time if seg and _may_hold(sc, seg, w) else 2**63 - 1
                        for sc, seg, w in plan] + [2**63 - 1], dtype=np.uint64)
     horizon = np.minimum.accumulate(starts[::-1])[::-1]  # earliest start of any later segment
-    pending, soft = _EMPTY, None
+    pending, soft, first_damage, broken = _EMPTY, None, None, set()
     f, fpath = None, None
     try:
         for k, (scan, seg, wanted) in enumerate(plan):
+            if id(scan) in broken:  # the rest of a damaged file; the bag's other files are still read
+                continue
             if seg is None:  # end of a file: report damage found by the scan
                 damage = Damage(*scan.damage) if scan.damage else None
                 new = _EMPTY
@@ -343,18 +427,17 @@ def _batches(info: BagInfo, sels: list[_Sel]) -> Iterator[SampleBatch]:
             elif not _may_hold(scan, seg, wanted):
                 continue
             else:
-                if fpath != scan.path:
+                if fpath != scan.data_path:
                     if f:
                         f.close()
-                    f, fpath = open(scan.path, "rb"), scan.path
+                    f, fpath = open(scan.data_path, "rb"), scan.data_path
                 new, damage, harmless = _decode_segment(f, scan, seg, k, wanted)
                 if harmless and not soft:
                     soft = (scan.path, harmless)
             pending = _merge(pending, new)
             if damage is not None:
-                if len(pending[0]):
-                    yield SampleBatch(names, pending[2], pending[0], pending[3], pending[4])
-                raise BagCorruptError(f"{scan.path}: {damage.what}", scan.path, damage.offset)
+                broken.add(id(scan))
+                first_damage = first_damage or (scan.path, damage)
             limit = int(horizon[k + 1])
             ready = len(pending[0]) if limit >= 2**63 - 1 else int(
                 np.searchsorted(pending[0], limit, side="right"))
@@ -362,6 +445,12 @@ def _batches(info: BagInfo, sels: list[_Sel]) -> Iterator[SampleBatch]:
                 out = tuple(a[:ready] for a in pending)
                 pending = tuple(a[ready:] for a in pending)
                 yield SampleBatch(names, out[2], out[0], out[3], out[4])
+        if len(pending[0]):
+            yield SampleBatch(names, pending[2], pending[0], pending[3], pending[4])
+        if first_damage:
+            path, damage = first_damage
+            others = _OTHER_FILES_READ if len(info._scans) > 1 else ""
+            raise BagCorruptError(f"{path}: {damage.what}{others}", path, damage.offset)
         if soft:
             raise BagCorruptError(f"{soft[0]}: {soft[1].what}", soft[0], soft[1].offset)
     finally:
@@ -395,3 +484,59 @@ def iter_samples(bag: str | os.PathLike | BagInfo,
     damaged bag.
     """
     return chain.from_iterable(map(SampleBatch.samples, iter_sample_batches(bag, selections)))
+
+
+# ---------------------------------------------------------------- raw messages
+class Message(NamedTuple):
+    """One Message record as stored: its channel's topic, and the record's fields."""
+    topic: str
+    sequence: int
+    log_time_ns: int
+    publish_time_ns: int
+    data: bytes
+
+
+def iter_messages(path: str | os.PathLike) -> Iterator[Message]:
+    """Yield every Message record of an MCAP file or rosbag2 directory as :class:`Message`, in file
+    order (the bag's files in turn), whatever its channels' encodings and schemas.
+
+    The container is parsed as for the samples (chunks in any compression, records outside chunks,
+    chunk CRCs, the data-section CRC of DataEnd and attachment CRCs); payloads of a rosbag2 bag
+    with ``compression_mode: MESSAGE`` are yielded decompressed.  Damage ends the file it is in
+    with :class:`BagCorruptError` raised after every message readable in the bag was yielded
+    (the other files of a rosbag2 directory are still read); a bag without messages yields none.
+    """
+    scans = _open_scans(os.fspath(path))
+    first_damage = None
+    for scan in scans:
+        found = (yield from _file_messages(scan)) or (Damage(*scan.damage) if scan.damage else None) or (Damage(*scan.note) if scan.note else None)
+        if found is not None and first_damage is None:
+            first_damage = (scan.path, found)
+    if first_damage is not None:
+        where, found = first_damage
+        others = _OTHER_FILES_READ if len(scans) > 1 else ""
+        raise BagCorruptError(f"{where}: {found.what}{others}", where, found.offset)
+
+
+def _file_messages(scan: FileScan):
+    """Generator of one file's messages; returns the damage that ended it (None: read to its end)."""
+    with open(scan.data_path, "rb") as f:
+        for seg in scan.segments:
+            try:
+                buf = load_segment(f, seg)
+            except Damage as damage:
+                return damage
+            damage = None
+            if scan.message_compression:
+                buf, damage = decompress_messages(buf, scan.message_compression, seg)
+            positions, walk_damage = walk_records(buf, scan, seg)
+            for pos in positions.tolist():
+                _op, length, cid, sequence, log_time, publish_time = mc.MESSAGE_HEAD.unpack_from(buf, pos)
+                channel = scan.channels.get(cid)
+                if channel is None:
+                    return Damage(seg.offset, f"message at byte {pos} of the {seg.where} refers to channel {cid}, "
+                                  "which the file does not define before it")
+                yield Message(channel[0], sequence, log_time, publish_time, bytes(buf[pos + 31:pos + 9 + length]))
+            if damage or (walk_damage and not seg.truncated):
+                return damage or walk_damage
+    return None

@@ -1,74 +1,17 @@
-"""``squeal-ros replay``: recorded bags through the live squeal monitor, results as files.
+"""``squeal-ros replay``: recorded bags through the node's squeal monitor, results as files.
 
-    squeal-ros replay BAG [BAG ...] [--params-file F] [--output-dir DIR] [--json] [--quiet]
-                      [--audio FILE.wav [--audio-start ISO8601 | --audio-offset S]] [--plot FILE.png]
-
-A BAG is a rosbag2 MCAP directory (metadata.yaml + .mcap files) or a bare .mcap file
-(profile ros2, cdr messages, ros2msg schemas). Nothing is loaded whole: the bag is streamed
-and every output is streamed out.
-
-Inputs are those of the node's parameter file: ``inputs.<name>.topic/type/field/scale``
-for the inputs the monitor uses (the required ones and the optional ones with a topic), of
-the types the node supports (:data:`squeal_ros.monitor.outputs.INPUT_TYPES`). **Topic matching**: a name starting with
-"/" must be in the bag as given; a relative name ``x`` (as in the parameter file) matches the
-bag topic ``/x``, else the one topic ending in ``/x`` (e.g. ``/train/x``); several of those
-are a usage error listing them. The same rule applies to ``validation.topic``.
-
-Each sample is ``scale × field`` stamped with ``header.stamp`` (sec + 1e-9 nanosec) for
-stamped types, else with its log time, as the node under ``ros2 bag play --clock`` would see
-it; samples reach :meth:`Monitor.process_arrays` in log-time order, so the assessments are those of
-the node (``Monitor`` is the node's class; nothing of the model or the monitor is redone here).
-
-Outputs in DIR (default: the current directory; never inside an input rosbag2 directory, never
-a path of an input), ``<name>`` being the bag directory's name or the .mcap file's stem:
-
-* ``<name>.results.mcap``: the node's output topics (``/squeal/risk``, ``/squeal/predicted_mode``,
-  ``/squeal/predicted_frequency``, ``/squeal/max_growth_rate``, ``/squeal/critical_angle``,
-  ``/squeal/growth_rates``; content rules of :func:`squeal_ros.monitor.outputs.outputs`), each logged at the log
-  time of the input message that brought the assessment, and ``/diagnostics``
-  (:func:`diagnostic_array`) every ``diagnostics.period_s`` of log time from the first input
-  message on, reflecting every input message logged until then (the node's timer).
-* ``<name>.assessments.csv``: one row per assessment with a header: ``log_time_ns``, then the
-  fields of :meth:`Assessment.flat` (every field but the message, which /diagnostics carries):
-  ``stamp_s`` as ``%.9f`` (s), other reals as ``%.12g`` (SI units), integers, booleans as
-  true/false, the status and mode by name, empty for None (:mod:`.table_format`).
-* ``<name>.summary.json``: bag (as given), complete, error (null or why the bag is incomplete),
-  duration_s (log time of the first to the last input sample), samples / rejected /
-  out_of_order per input (messages read; the monitor's counts), assessments,
-  time_at_risk_fraction, episodes, validation: topic, reference, tp, fp, fn, tn, precision, recall,
-  f1, observed_episodes, hits, misses, false_alarms, median_onset_lead_s, tolerance_s (rules in
-  :mod:`squeal_ros.offline.validation`; the observed topic is read in a first pass over the
-  bag), acoustic; or null when neither ``validation.topic`` nor audio is in the bag.
-
-**Audio** (``validation.audio.topic`` in the bag, or ``--audio FILE.wav`` beside it, which wins;
-:mod:`.audio_input`) is run through the squeal detector in a pass of its own. Its heard squeal
-gives ``validation.acoustic`` (:func:`squeal_ros.offline.validation.match_acoustic`, plus the
-audio's account). When the observed-squeal topic exists it gives the other validation fields
-(``reference``: "topic"); without it the heard squeal does (``reference``: "audio", ``topic``:
-the audio topic or WAV path).
-
-Every file is written under a temporary name and renamed when complete, the summary last.
-An **episode** is a maximal run of consecutive assessments whose status is WARN or ERROR with a
-risk (an alarm driven by the risk; ERROR outside the model has no risk and is none); it starts
-at its first assessment's stamp and ends at the stamp of the next assessment (or at the last
-one when the bag ends in an episode). Each lists start_s, end_s, peak_risk and, at its largest
-max_growth_rate_db_s, predicted_mode, predicted_frequency_hz and max_growth_rate_db_s.
-**time_at_risk_fraction** is the time in episodes over the time from the first to the last
-assessment (null when that is zero).
-
-Exit codes: 0 every bag complete; 2 bad usage or configuration (one line, nothing written:
-every bag is checked before the first is replayed; a missing topic lists the bag's topics
-and types, an unsupported type names the supported ones, an empty bag says so); 3 a bag was
-damaged (truncated, garbage, wrong schema, unknown encoding; a rosbag2 directory whose .mcap
-is no MCAP at all): everything before the damage is replayed and its outputs are written with
-``"complete": false`` and the reason (a bare file that is no MCAP is bad usage).
+Each bag is streamed through :class:`~squeal_ros.monitor.Monitor` exactly as the node would see it
+under ``ros2 bag play --clock``, so the assessments are the node's; they are streamed out as a results
+bag, a CSV table and a JSON summary, each written atomically. The README's "Offline replay" section
+states the rules (inputs and topic matching, outputs, episodes, validation, damage and exit codes);
+its "Acoustic validation" section those of the audio (``validation.audio.topic`` in the bag or
+``--audio FILE.wav`` beside it, :mod:`.audio_input`), whose heard squeal gives ``validation.acoustic``.
 """
 from __future__ import annotations
 
 import json
 import os
 import sys
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -78,24 +21,23 @@ import numpy as np
 from .. import parameters as params
 from ..bag import (NO_STAMP, BagCorruptError, BagEmptyError, BagError, BagInfo, ResultsWriter, SampleBatch, iter_sample_batches,
                    open_bag, validate_field_path)
-from ..bag.audio import AUDIO_MESSAGE_TYPES
-from ..bag.messages import CDR_HEADER, encode, fixed_layout, normalize_type
-from ..bag.writer import apply_default_mode
 from ..acoustic import DetectorSettings, SquealDetector
-from ..cli import UsageError
+from ..bag.audio import AUDIO_MESSAGE_TYPES
+from ..bag.messages import normalize_type
+from ..bag.writer import PayloadChoices, TailPayloads, fixed_payloads
+from ..bag.atomic import AtomicFile
 from ..model.wheel import ModalBasis
 from ..monitor import Assessment, AssessmentColumns, Monitor, Status
 from ..monitor.monitor import STATIONARY
 from ..monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diagnostic_status, growth_rates_layout, output_columns
 from ..progress import ProgressBar
+from ..usage import EXIT_INCOMPLETE, UsageError
 from ..wheel_file import WheelFileError
 from .audio_input import HeardSqueal, listen_bag, listen_wav, read_wav, wav_start_s
 from .table_format import Column, boolean, category, fixed, format_rows, integer, real
 from .validation import DEFAULT_TOLERANCE_S, EpisodeTracker, confusion_counts, match_acoustic, match_episodes, rates
 
 __all__ = [
-    "AtomicText",
-    "EXIT_INCOMPLETE",
     "OUTPUT_SUFFIXES",
     "RESULTS",
     "SUMMARY",
@@ -112,16 +54,15 @@ __all__ = [
     "bag_name",
     "replay_bag",
     "sample_stamps_s",
+    "skip_own_outputs",
     "run_replay_cli",
 ]
 
-EXIT_INCOMPLETE = 3
 VALIDATION_TYPES = ("std_msgs/msg/Bool", "std_msgs/msg/Float64", "std_msgs/msg/Float32")
 NODE_NAME = "/squeal_monitor"  # fully qualified name of the node in the root namespace
 OUTPUT_SUFFIXES = RESULTS, TABLE, SUMMARY = (".results.mcap", ".assessments.csv", ".summary.json")
 _ALARM = (Status.WARN, Status.ERROR)
 _ROWS_PER_FORMAT = 1 << 14  # CSV rows formatted per call
-_FLOAT64_PAYLOAD = fixed_layout("std_msgs/msg/Float64")  # its CDR payload: header, value
 
 
 def diagnostic_array(assessment: Assessment, stamp_ns: int, hardware_id: str, node_name: str = NODE_NAME) -> dict:
@@ -183,13 +124,17 @@ def _check_field(parameter: str, type_name: str, field: str) -> None:
 
 
 def match_topic(wanted: str, topics: Iterable[str]) -> str | None:
-    """The bag topic a parameter's topic names (module rule), None when there is none; LookupError when several fit."""
-    topics = list(topics)
+    """The bag topic a parameter's topic names, None when there is none; LookupError when several fit.
+
+    ``/x`` must be in the bag as given; ``x`` matches ``/x``, else the one topic ending in ``/x``. A bag topic
+    recorded without its leading slash (``x``, as some rosbag2 bags hold them) counts as ``/x``.
+    """
+    absolute = {topic if topic.startswith("/") else "/" + topic: topic for topic in topics}
     if wanted.startswith("/"):
-        return wanted if wanted in topics else None
-    if "/" + wanted in topics:
-        return "/" + wanted
-    candidates = [topic for topic in topics if topic.endswith("/" + wanted)]
+        return absolute.get(wanted)
+    if "/" + wanted in absolute:
+        return absolute["/" + wanted]
+    candidates = [topic for name, topic in absolute.items() if name.endswith("/" + wanted)]
     if len(candidates) > 1:
         raise LookupError(f"topic {wanted!r} matches several topics: {', '.join(candidates)}; give the full name")
     return candidates[0] if candidates else None
@@ -313,30 +258,6 @@ def sample_stamps_s(batch: SampleBatch) -> np.ndarray:
     return np.where(batch.stamp_ns != NO_STAMP, header, 1e-9 * batch.log_time_ns.astype(np.float64))
 
 
-class AtomicText:
-    """A file written under a temporary name beside ``path`` and renamed onto it by :meth:`commit`.
-
-    ``file`` takes text (UTF-8), or bytes when ``binary``.
-    """
-
-    def __init__(self, path: Path, binary: bool = False):
-        self.path = path
-        descriptor, self._temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        self.file = os.fdopen(descriptor, "wb") if binary else os.fdopen(descriptor, "w", encoding="utf-8", newline="")
-
-    def commit(self) -> None:
-        self.file.flush()
-        os.fsync(self.file.fileno())
-        self.file.close()
-        apply_default_mode(self._temporary)
-        os.replace(self._temporary, self.path)
-
-    def abort(self) -> None:
-        self.file.close()
-        if os.path.exists(self._temporary):
-            os.remove(self._temporary)
-
-
 def table_columns(columns: AssessmentColumns, log_ns: np.ndarray) -> list:
     """The CSV columns of assessments in the order of the header: log_time_ns, then :meth:`Assessment.flat`."""
     c = columns
@@ -348,12 +269,6 @@ def table_columns(columns: AssessmentColumns, log_ns: np.ndarray) -> list:
     table += [real(c.growth_rate_db_s[:, mode]) for mode in range(len(c.mode_names))]
     table += [integer(counts[:, k]) for counts in (c.rejected, c.out_of_order) for k in range(len(c.input_names))]
     return table
-
-
-def _payload_prefix(type_name: str, template: dict, tail_bytes: int) -> np.ndarray:
-    """The CDR bytes of a message before its last ``tail_bytes`` (the part that varies)."""
-    payload = encode(type_name, template)
-    return np.frombuffer(payload[:len(payload) - tail_bytes], np.uint8)
 
 
 class _Replay:
@@ -376,22 +291,20 @@ class _Replay:
         self.last: AssessmentColumns | None = None
         self.pending: list[list[Column]] = []  # CSV columns not yet formatted
         self.pending_rows = 0
-        labels = [encode("std_msgs/msg/String", name) for name in ("", *config.wheel.names)]  # "" when stable
-        self.mode_lengths = np.array([len(label) for label in labels])
-        self.mode_payloads = np.array([np.frombuffer(label.ljust(self.mode_lengths.max(), b"\0"), np.uint8) for label in labels])
-        self.rates_prefix = _payload_prefix("std_msgs/msg/Float64MultiArray",
-                                            {"layout": growth_rates_layout(config.wheel.names), "data": [0.0] * config.wheel.size},
-                                            8 * config.wheel.size)
+        self.mode_labels = PayloadChoices("std_msgs/msg/String", ("", *config.wheel.names))  # "" when stable
+        self.rates = TailPayloads("std_msgs/msg/Float64MultiArray",
+                                  {"layout": growth_rates_layout(config.wheel.names), "data": [0.0] * config.wheel.size},
+                                  8 * config.wheel.size)
         self.alarms = EpisodeTracker()
         self.details: list[list] = []  # per episode: [peak risk, (max growth dB/s, mode, frequency Hz) at the largest growth]
         self.counts = dict.fromkeys(("tp", "fp", "fn", "tn"), 0)
         self.results, self.table = ResultsWriter(plan.output(folder, RESULTS)), None
         try:
-            self.table = AtomicText(plan.output(folder, TABLE), binary=True)
+            self.table = AtomicFile(plan.output(folder, TABLE), "assessment table", binary=True)
             for topic, type_name in OUTPUT_TYPES.items():
                 self.results.add_topic("/" + topic, type_name)
             self.results.add_topic(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray")
-            self.table.file.write((",".join(["log_time_ns", *self.monitor.current(0.0).flat()]) + "\n").encode())
+            self.table.write((",".join(["log_time_ns", *self.monitor.current(0.0).flat()]) + "\n").encode())
         except BaseException:
             self.abort()
             raise
@@ -445,7 +358,7 @@ class _Replay:
         if self.pending and (table is None or self.pending_rows >= _ROWS_PER_FORMAT):
             joined = [Column(first.kind, np.concatenate([part[k].values for part in self.pending]), first.name, **first.options)
                       for k, first in enumerate(self.pending[0])]
-            self.table.file.write(format_rows(joined))
+            self.table.write(format_rows(joined))
             self.pending, self.pending_rows = [], 0
 
     def _publish(self, columns: AssessmentColumns, log_ns: np.ndarray, ticks) -> None:
@@ -455,15 +368,11 @@ class _Replay:
         for topic, (published, contents) in output_columns(columns).items():
             lengths = None
             if topic == "squeal/predicted_mode":
-                lengths = self.mode_lengths[contents + 1]
-                payloads = self.mode_payloads[contents + 1]
+                payloads, lengths = self.mode_labels.pick(contents + 1)
             elif topic == "squeal/growth_rates":
-                data = np.ascontiguousarray(contents, dtype="<f8").view(np.uint8)
-                payloads = np.concatenate([np.broadcast_to(self.rates_prefix, (len(data), self.rates_prefix.size)), data], axis=1)
+                payloads = self.rates(np.ascontiguousarray(contents, dtype="<f8").view(np.uint8))
             else:
-                payloads = np.empty(len(contents), _FLOAT64_PAYLOAD)
-                payloads["cdr"], payloads["value"] = CDR_HEADER, contents
-                payloads = payloads.view(np.uint8).reshape(len(contents), _FLOAT64_PAYLOAD.itemsize)
+                payloads = fixed_payloads("std_msgs/msg/Float64", contents)
             messages.append(("/" + topic, published, payloads, lengths))
         diagnostics = [(stop, DIAGNOSTICS_TOPIC, tick_ns, diagnostic_array(assessment, tick_ns, self.hardware_id))
                        for stop, tick_ns, assessment in ticks]  # as _diagnostics writes them, in one call with the rows
@@ -492,10 +401,10 @@ class _Replay:
             self._diagnostics(self.next_tick_ns, self.monitor.current(1e-9 * self.next_tick_ns))
             self.next_tick_ns += self.period_ns
         summary = self.summary(error)
-        document = AtomicText(self.plan.output(self.folder, SUMMARY))
+        document = AtomicFile(self.plan.output(self.folder, SUMMARY), "summary")
         try:
             self._tabulate()
-            document.file.write(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+            document.write(json.dumps(summary, indent=2, allow_nan=False) + "\n")
             self.results.close()
             self.table.commit()
         except BaseException:
@@ -666,10 +575,26 @@ def _with_wav(plans: list[BagPlan], config: ReplayConfig, args) -> list[BagPlan]
     return [replace(plan, wav=(args.audio, start_s))]
 
 
+def skip_own_outputs(paths: Sequence[str]) -> list[str]:
+    """``paths`` without our own results bags (``*.results.mcap``), with one line on stderr naming those skipped."""
+    ours = [path for path in map(str, paths) if path.endswith(RESULTS)]
+    bags = [path for path in map(str, paths) if not path.endswith(RESULTS)]
+    if not bags:
+        raise UsageError(f"no bag to replay: every BAG given is a results bag of an earlier replay (*{RESULTS})")
+    if ours:
+        print(f"squeal-ros: skipping {len(ours)} results {'bag' if len(ours) == 1 else 'bags'} of an earlier replay "
+              f"(*{RESULTS}): {', '.join(ours)}", file=sys.stderr)
+    return bags
+
+
 def run_replay_cli(args) -> int:
-    """``squeal-ros replay``: 0 when every bag was complete, 3 when one was damaged; UsageError otherwise."""
+    """``squeal-ros replay``: 0 when every bag was complete, 3 when one was damaged; UsageError otherwise.
+
+    Our own ``*.results.mcap`` among the BAGs (``replay *.mcap`` run again) are skipped, saying so once.
+    """
+    bags = skip_own_outputs(args.bags)
     config = load_config(args.params_file)
-    folder, plans = plan_bags(args.bags, config, args.output_dir)
+    folder, plans = plan_bags(bags, config, args.output_dir)
     plans = _with_wav(plans, config, args)
     if args.plot and len(plans) != 1:
         raise UsageError(f"--plot draws one bag; {len(plans)} were given")
