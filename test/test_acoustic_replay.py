@@ -246,7 +246,8 @@ def test_audio_data_raw_bytes_are_16_bit_little_endian_pcm():
     pcm = np.array([1, -2, 32767], "<i2").tobytes()
     message = decode_cdr(b"\x00\x01\x00\x00" + struct.pack("<I", len(pcm)) + pcm, "audio_common_msgs/msg/AudioData", definitions)
     samples, rate = audio_samples(message, "audio_common_msgs/msg/AudioData")
-    np.testing.assert_array_equal(samples * 32768, [1, -2, 32767]) and rate is None
+    np.testing.assert_array_equal(samples * 32768, [1, -2, 32767])
+    assert rate is None
 
 
 def test_audio_stamped_bag_written_by_the_mcap_library(tmp_path):
