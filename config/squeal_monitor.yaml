@@ -176,7 +176,7 @@
         band_low_hz: 400.0
         # Highest squeal frequency searched in Hz (also limited by the Nyquist frequency) (within [200, 100000]) [read-only]
         band_high_hz: 10000.0
-        # ECMA-418-1 prominence ratio in dB a tone must reach at and above 1 kHz (+10 lg(1 kHz/f) below) (within [0, 60]) [read-only]
+        # ECMA-418-1 prominence ratio in dB a tone must exceed above 1 kHz (+10 lg(1 kHz/f) up to 1 kHz) (within [0, 60]) [read-only]
         prominence_db: 9.0
         # Shortest run of prominent-tone frames in s that counts as squeal (within [0, 60]) [read-only]
         min_duration_s: 0.3

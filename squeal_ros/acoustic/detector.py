@@ -8,8 +8,8 @@ size; samples are buffered until a window is full, so the result does not depend
 chunking. A chunk that starts later than the one before ended (by more than half its own
 length, or one sample) starts a new stretch: a gap is a gap, no window spans it.
 
-**Tonal prominence: the prominence ratio of ECMA-418-1 (2nd ed., 2022, § 9; formerly ECMA-74
-Annex D.9).** For a candidate tone at f₀ (each spectral peak in the band),
+**Tonal prominence: the prominence ratio of ECMA-418-1 (prominent discrete tones, 2nd ed.
+2022, clause 12; formerly ECMA-74 Annex D).** For a candidate tone at f₀ (each spectral peak in the band),
 
     PR = 10 lg( W_M / ((W_L + W_U) / 2) )   dB
 
@@ -21,17 +21,19 @@ critical bands just below and just above it. The critical bandwidth is Zwicker a
 
 the middle band [f₁, f₂] having f₂ − f₁ = Δf_c(f₀) and √(f₁ f₂) = f₀, the lower band [l, f₁]
 and the upper band [f₂, u] each the width Δf_c of its own (geometric) centre. A tone is
-*prominent* when PR ≥ ``prominence_db`` + 10 lg(1 kHz / f₀) below 1 kHz and ≥ ``prominence_db``
-above (ECMA-418-1's frequency dependence; its criterion is ``prominence_db`` = 9 dB).
+*prominent* when PR > ``prominence_db`` + 10 lg(1 kHz / f₀) up to 1 kHz and > ``prominence_db``
+above (ECMA-418-1's frequency dependence; its criterion is ``prominence_db`` = 9 dB). The band
+starts at 200 Hz at the lowest, above the 171.4 Hz under which the standard narrows the lower band.
 
-Why the prominence ratio and not the tone-to-noise ratio (ECMA-418-1 § 8): the TNR separates
+Why the prominence ratio and not the tone-to-noise ratio (ECMA-418-1 clause 11): the TNR separates
 the tone from the noise within one critical band by the tone's own bandwidth, which for a
 short Hann window is the window's main lobe, smeared further by the amplitude and frequency
 modulation of a squeal; the PR needs only fixed band sums of the spectrum, so it is
 insensitive to leakage, handles a tone with close sidebands as one, and is computed for every
 bin of every frame at once from cumulative sums (the speed the live node needs). ECMA-418-1
-names the PR as the method for tones whose neighbouring bands hold other tones, which a
-squeal's harmonics do not break: they lie at least one fundamental apart, outside the bands.
+notes that the TNR can be the more accurate where tones lie in *adjacent* critical bands (strong
+harmonics): a squeal's harmonics do not, since above 400 Hz the second harmonic lies beyond the
+upper adjacent band of the fundamental (at 1154 Hz that band ends near 1.45 kHz).
 
 **Per frame**: the strongest prominent peak in [``band_low_hz``, min(``band_high_hz``, the
 highest frequency whose upper band fits below Nyquist)]; if a prominent peak lies at 1/2, 1/3
@@ -71,7 +73,7 @@ def critical_bandwidth_hz(frequency_hz):
 
 
 def prominence_criterion_db(frequency_hz, prominence_db: float = 9.0):
-    """The prominence ratio (dB) a tone at ``frequency_hz`` must reach: ECMA-418-1's frequency dependence."""
+    """The prominence ratio (dB) a tone at ``frequency_hz`` must exceed: ECMA-418-1's frequency dependence."""
     f = np.asarray(frequency_hz, dtype=float)
     return prominence_db + 10.0 * np.log10(1000.0 / np.minimum(f, 1000.0))
 
@@ -309,7 +311,7 @@ class SquealDetector:
         low, f1, f2, high = (below(edges) for edges in self._edges)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio_db = 10.0 * np.log10((f2 - f1) / (0.5 * ((f1 - low) + (high - f2))))
-        keep = ratio_db >= self._criterion[column]
+        keep = ratio_db > self._criterion[column]
         frame, column, ratio_db, middle = frame[keep], column[keep], ratio_db[keep], (f2 - f1)[keep]
         tonal = np.zeros(count, bool)
         tonal[frame] = True
