@@ -380,3 +380,20 @@ def test_microphone_pressure_follows_the_radiation_model():
     _, noise = microphone_pressure(silent, profile, rolling, 0.425, np.random.default_rng(0))
     level = 20 * np.log10(np.sqrt(np.mean(noise**2)) / 20e-6)
     assert level == pytest.approx(rolling.rolling_level_db + 30 * math.log10(5.0 / rolling.rolling_reference_speed_m_s), abs=0.1)
+
+
+def test_read_wav_24_bit(tmp_path):
+    import wave
+
+    from squeal_ros.offline.audio_input import read_wav
+
+    values = np.array([0, 1, -1, 2**23 - 1, -(2**23), 4096], np.int32)
+    path = tmp_path / "mic24.wav"
+    with wave.open(str(path), "wb") as handle:  # the standard library writes 24-bit PCM; scipy cannot
+        handle.setnchannels(1)
+        handle.setsampwidth(3)
+        handle.setframerate(48000)
+        handle.writeframes(b"".join(int(v).to_bytes(3, "little", signed=True) for v in values))
+    rate, samples = read_wav(str(path))
+    assert rate == 48000.0
+    np.testing.assert_allclose(samples, values / 2**23, atol=1e-12)
