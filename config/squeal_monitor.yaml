@@ -127,6 +127,10 @@
       stationary_speed_m_s: 0.5
       # Most assessments per second (0: one per input sample) (within [0, 1e+06])
       max_rate_hz: 0.0
+      # A sample stamped more than this (s) after its reference time (node clock on receipt; log time offline) is rejected (within [0, 3600])
+      max_future_s: 0.5
+      # Time going back by more than this (s), reference time or an input's stamps, resets the monitor (within [0.001, 3600])
+      time_jump_tolerance_s: 0.25
     risk:
       # Number of (mu_s, gamma) samples for the risk (0: risk from the nominal result only) (within [0, 65536]) [read-only]
       samples: 256

@@ -113,6 +113,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("monitor.stale_timeout_s", 0.5, "An input older than this (s) makes the assessment STALE", 0.001, 3600.0),
     ParameterSpec("monitor.stationary_speed_m_s", 0.5, "Below this speed (m/s) the wheel is stationary: risk 0, status OK", 0.0, 100.0),
     ParameterSpec("monitor.max_rate_hz", 0.0, "Most assessments per second (0: one per input sample)", 0.0, 1e6),
+    ParameterSpec("monitor.max_future_s", 0.5, "A sample stamped more than this (s) after its reference time (node clock on receipt; log time offline) is rejected", 0.0, 3600.0),
+    ParameterSpec("monitor.time_jump_tolerance_s", 0.25, "Time going back by more than this (s), reference time or an input's stamps, resets the monitor", 0.001, 3600.0),
     ParameterSpec("risk.samples", 256, "Number of (mu_s, gamma) samples for the risk (0: risk from the nominal result only)", 0, 65536, read_only=True),
     ParameterSpec("risk.seed", 0, "Seed of the scrambled Sobol sample set", 0, 2**31 - 1, read_only=True),
     ParameterSpec("risk.method", "approximate", "Stability method for the risk samples", choices=("approximate", "coupled")),

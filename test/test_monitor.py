@@ -14,13 +14,14 @@ from squeal_ros.parameters import ParameterError
 
 V, N = REFERENCE.speed_m_s, REFERENCE.load_n  # 20 km/h, 45 kN: alpha_c = 13.2 mrad
 FAST = {"risk.samples": 32}
+T0 = 100.0  # s: the stamp the tests' times count from (a stamp 0 is unset)
 
 
 def feed(monitor, stamp_s, **values):
-    """Samples at one stamp, in the order given; the last assessment."""
+    """Samples at one stamp (s after T0), in the order given; the last assessment."""
     assessment = None
     for name, value in values.items():
-        assessment = monitor.update(Sample(stamp_s, name, value))
+        assessment = monitor.update(Sample(T0 + stamp_s, name, value))
     return assessment
 
 
@@ -69,27 +70,27 @@ def test_invalid_samples_are_counted_and_the_last_good_value_kept(wheel):
     feed(monitor, 0.0, speed=V, load=N, alpha=0.005)
     bad = [math.nan, math.inf, -math.inf, 0.3, -0.3, 1e308, "x", None]
     for k, value in enumerate(bad):
-        assessment = monitor.update(Sample(0.01 * (k + 1), "alpha", value))
+        assessment = monitor.update(Sample(T0 + 0.01 * (k + 1), "alpha", value))
         assert assessment.alpha_rad == 0.005 and assessment.risk == 0.0
     assert assessment.rejected == {"alpha": len(bad), "speed": 0, "load": 0}
     feed(monitor, 0.1, speed=100.0, load=-5.0)
     assessment = feed(monitor, 0.1, load=500.0)  # below inputs.load.min = 1 kN
     assert assessment.rejected == {"alpha": len(bad), "speed": 1, "load": 2}
     assert (assessment.speed_m_s, assessment.load_n) == (V, N)
-    assert monitor.update(Sample(math.nan, "alpha", 0.01)).rejected["alpha"] == len(bad) + 1
+    assert monitor.update(Sample(math.nan, "alpha", 0.01)) is None  # an invalid stamp brings no assessment
+    assert feed(monitor, 0.2, alpha=0.01).rejected["alpha"] == len(bad) + 1
 
 
 def test_out_of_order_samples_are_dropped_per_input(wheel):
     monitor = Monitor(FAST, wheel)
     feed(monitor, 0.8, speed=V)
     feed(monitor, 1.0, load=N, alpha=0.01)
-    late = monitor.update(Sample(0.5, "alpha", 0.02))
-    assert late.out_of_order == {"alpha": 1, "speed": 0, "load": 0} and late.alpha_rad == 0.01
-    assert late.stamp_s == 1.0  # the monitor clock does not go back
-    same = monitor.update(Sample(1.0, "alpha", 0.005))  # equal stamps are in order (sim time steps)
-    assert same.alpha_rad == 0.005 and same.out_of_order["alpha"] == 1
-    other = monitor.update(Sample(0.9, "speed", V))  # older than alpha, but in order for speed
-    assert other.out_of_order["speed"] == 0 and other.stamp_s == 1.0
+    assert monitor.update(Sample(T0 + 0.9, "alpha", 0.02)) is None  # out of order: no assessment
+    same = feed(monitor, 1.0, alpha=0.005)  # equal stamps are in order (sim time steps)
+    assert same.out_of_order == {"alpha": 1, "speed": 0, "load": 0} and same.alpha_rad == 0.005
+    assert same.stamp_s == T0 + 1.0 and monitor.resets == 0  # the monitor clock did not go back
+    other = feed(monitor, 0.9, speed=V)  # older than alpha, but in order for speed
+    assert other.out_of_order["speed"] == 0 and other.stamp_s == T0 + 1.0
 
 
 def test_staleness_and_recovery(wheel):
@@ -203,22 +204,22 @@ def test_hysteresis_does_not_chatter_around_alpha_c(wheel):
 
 def test_rate_limit(wheel):
     monitor = Monitor({**FAST, "monitor.max_rate_hz": 10.0}, wheel)
-    samples = [Sample(1e-3 * k, name, value) for k in range(1000) for name, value in (("speed", V), ("load", N), ("alpha", 0.005 + 1e-5 * k))]
+    samples = [Sample(T0 + 1e-3 * k, name, value) for k in range(1000) for name, value in (("speed", V), ("load", N), ("alpha", 0.005 + 1e-5 * k))]
     assessments = [a for a in map(monitor.update, samples) if a is not None]
     assert len(assessments) == 10
     gaps = np.diff([a.stamp_s for a in assessments])
     assert np.all((gaps >= 0.1 - 1e-12) & (gaps <= 0.1 + 1e-3 + 1e-12))
     last = assessments[-1]  # due on a speed sample: the alpha of the step before
-    assert last.alpha_rad == pytest.approx(0.005 + 1e-5 * (round(1e3 * last.stamp_s) - 1))
+    assert last.alpha_rad == pytest.approx(0.005 + 1e-5 * (round(1e3 * (last.stamp_s - T0)) - 1))
 
 
 def test_current_reports_staleness_without_changing_the_state(wheel):
     monitor, twin = Monitor(FAST, wheel), Monitor(FAST, wheel)
     feed(twin, 0.0, speed=V, load=N, alpha=0.025)
     last = feed(monitor, 0.0, speed=V, load=N, alpha=0.025)
-    assert monitor.current(0.3) is last
-    stale = monitor.current(2.0)
-    assert stale.status is Status.STALE and stale.risk is None and stale.stamp_s == 2.0
+    assert monitor.current(T0 + 0.3) is last
+    stale = monitor.current(T0 + 2.0)
+    assert stale.status is Status.STALE and stale.risk is None and stale.stamp_s == T0 + 2.0
     assert feed(monitor, 0.4, alpha=0.005) == feed(twin, 0.4, alpha=0.005)
 
 

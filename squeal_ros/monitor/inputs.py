@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-__all__ = ["InputChannels", "as_float"]
+__all__ = ["COUNTS", "FUTURE", "OUT_OF_ORDER", "REJECTED", "UNSET", "InputChannels", "as_float"]
 
 
 def as_float(value) -> float:
@@ -16,48 +16,79 @@ def as_float(value) -> float:
         return math.nan
 
 
+# Per-input counters, rows of InputChannels.counts (and of the counts offer gives).
+COUNTS = REJECTED, OUT_OF_ORDER, FUTURE, UNSET = range(4)
+
+
 class InputChannels:
     """Samples of C inputs (SI value, stamp in s): per input the last good one is kept until it goes stale.
 
-    A sample is dropped as out of order when its stamp is earlier than the last stamp seen
-    on its input (equal stamps are accepted: sim time advances in steps), and rejected
-    when its stamp or value is not finite or the value is outside the input's [low, high].
-    The state is arrays over the inputs, so that samples of all inputs are taken together.
+    A sample's stamp is judged first: it is rejected when it is not finite, unset (0) or
+    further than ``max_future_s`` ahead of the sample's reference time (when it has one);
+    such a stamp is never taken as the input's latest. Otherwise the sample is dropped as
+    out of order when its stamp is earlier than the latest stamp seen on its input (equal
+    stamps are accepted: sim time advances in steps), and rejected when its value is not
+    finite or outside the input's [low, high]. The state is arrays over the inputs, so
+    that samples of all inputs are taken together; the counts survive :meth:`clear`.
     """
 
     __slots__ = ("value", "stamp_s", "latest_stamp_s", "counts")
 
     def __init__(self, count: int):
+        self.counts = np.zeros((len(COUNTS), count), dtype=np.int64)  # per row of COUNTS, per input
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget the held values and stamps (a reset of the monitor's time); keep the counts."""
+        count = self.counts.shape[1]
         self.value = np.full(count, np.nan)  # last good value per input (SI), NaN: none yet
         self.stamp_s = np.full(count, np.nan)  # its stamp (s)
-        self.latest_stamp_s = np.full(count, -np.inf)  # last in-order stamp, good value or not (s)
-        self.counts = np.zeros((2, count), dtype=np.int64)  # rejected (non-finite stamp or invalid value), out of order
+        self.latest_stamp_s = np.full(count, -np.inf)  # latest valid stamp, in order, good value or not (s)
 
-    def offer(self, stamps_s: np.ndarray, index: np.ndarray, values: np.ndarray, low: np.ndarray, high: np.ndarray):
-        """Take P samples in arrival order (float arrays: stamp s, SI value; ``index`` their input).
+    @staticmethod
+    def valid_stamps(stamps_s: np.ndarray, reference_s: np.ndarray | None, max_future_s: float) -> tuple[np.ndarray, ...]:
+        """Per sample: whether its stamp is valid, unset (0), and too far ahead of its reference (P,) each."""
+        unset = stamps_s == 0.0
+        with np.errstate(invalid="ignore"):
+            future = np.zeros(len(stamps_s), dtype=bool) if reference_s is None else stamps_s - reference_s > max_future_s
+        return np.isfinite(stamps_s) & ~unset & ~future, unset, future
+
+    def latest_before(self, stamps_s: np.ndarray, index: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(latest valid stamp of each sample's input before it (P,), the same per input after each sample (P + 1, C))."""
+        count, inputs = len(stamps_s), len(self.value)
+        own = (np.arange(count) + 1) * inputs + index  # flat index of each sample's input in the row after it
+        latest = np.full((count + 1, inputs), -np.inf)
+        latest[0] = self.latest_stamp_s
+        latest.put(own, np.where(valid, stamps_s, -np.inf))
+        np.maximum.accumulate(latest, axis=0, out=latest)
+        return latest.take(own - inputs), latest
+
+    def offer(self, stamps_s: np.ndarray, index: np.ndarray, values: np.ndarray, low: np.ndarray, high: np.ndarray,
+              reference_s: np.ndarray | None = None, max_future_s: float = np.inf):
+        """Take P samples in arrival order (float arrays: stamp s, SI value; ``index`` their input;
+        ``reference_s`` their reference times, s, or None).
 
         ``low``, ``high``: the valid range per input (finite). Returns whether each sample is in order
-        (its stamp not earlier than any before it on its input) (P,); the inputs' values and
-        stamps before these samples followed by the samples' own (C + P,) each; and, before the
+        (its stamp valid and not earlier than any before it on its input) (P,); the inputs' values
+        and stamps before these samples followed by the samples' own (C + P,) each; and, before the
         samples (row 0) and after each (row k + 1), per input: the index into those of its
-        last good value (P + 1, C) and the rejected and out-of-order counts (2, P + 1, C).
+        last good value (P + 1, C) and the counts of :data:`COUNTS` (4, P + 1, C).
         The state is then that after the last sample.
         """
         count, inputs = len(stamps_s), len(self.value)
         order = np.arange(count)
         own = (order + 1) * inputs + index  # flat index of each sample's input in the row after it
-        finite = np.isfinite(stamps_s)
-        latest = np.full((count + 1, inputs), -np.inf)
-        latest[0] = self.latest_stamp_s
-        latest.put(own, np.where(finite, stamps_s, -np.inf))
-        np.maximum.accumulate(latest, axis=0, out=latest)
-        in_order = finite & (stamps_s >= latest.take(own - inputs))
+        valid, unset, future = self.valid_stamps(stamps_s, reference_s, max_future_s)
+        before, latest = self.latest_before(stamps_s, index, valid)
+        in_order = valid & (stamps_s >= before)
         good = in_order & (values >= low[index]) & (values <= high[index])  # finite bounds: NaN and ±inf fail
-        out_of_order = finite & ~in_order
-        counts = np.zeros((2, count + 1, inputs), dtype=np.int64)
+        out_of_order = valid & ~in_order
+        counts = np.zeros((len(COUNTS), count + 1, inputs), dtype=np.int64)
         counts[:, 0] = self.counts
-        counts[0].put(own, ~(good | out_of_order))  # rejected: the rest
-        counts[1].put(own, out_of_order)
+        counts[REJECTED].put(own, ~(good | out_of_order))  # rejected: the rest
+        counts[OUT_OF_ORDER].put(own, out_of_order)
+        counts[FUTURE].put(own, future)
+        counts[UNSET].put(own, unset)
         counts.cumsum(axis=1, out=counts)
         last_good = np.zeros((count + 1, inputs), dtype=np.intp)
         last_good[0] = np.arange(inputs)

@@ -32,7 +32,7 @@ from ..model.stability import analyse_batch, tabulate
 from ..model.wheel import ModalBasis
 from ..parameters import INPUTS, ParameterError, check_consistency, contact_law, defaults, spec, validate
 from ..wheel_file import load_wheel
-from .inputs import InputChannels, as_float
+from .inputs import FUTURE, OUT_OF_ORDER, REJECTED, UNSET, InputChannels, as_float
 from .risk import FrictionDraws, unit_sobol
 from .status import Status, StatusLatch, Thresholds
 
@@ -91,11 +91,14 @@ class Assessment:
     max_growth_rate_db_s: float | None
     mode_names: tuple[str, ...]
     growth_rate_db_s: tuple[float, ...] | None
-    rejected: dict[str, int]  # samples with a non-finite stamp or an invalid value, per input
+    rejected: dict[str, int]  # samples with an invalid stamp (non-finite, unset, future) or value, per input
     out_of_order: dict[str, int]  # samples older than the previous one, per input
+    future: dict[str, int]  # of the rejected: stamped more than monitor.max_future_s after their reference time
+    unset: dict[str, int]  # of the rejected: stamp 0 (unset header.stamp)
+    resets: int  # times time went back by more than monitor.time_jump_tolerance_s so far (each a reset)
 
     def flat(self) -> dict[str, Any]:
-        """Every field but the message by name, per-mode and per-input ones as ``growth_rate_db_s.<mode>``, ``rejected.<input>``."""
+        """Every field but the message by name, per-mode and per-input ones as ``growth_rate_db_s.<mode>``, ``rejected.<input>``..."""
         flat = {}
         for field in fields(self):
             value = getattr(self, field.name)
@@ -135,14 +138,15 @@ class AssessmentColumns:
     ``trigger`` is the index of the sample that brought each assessment; ``condition`` what
     its inputs allowed (MODEL, STALE_INPUTS, STATIONARY, OUTSIDE); ``unstable`` is 1, 0 or
     −1 (None) and ``predicted_index`` −1 when stable. Per-input columns (``rejected``,
-    ``out_of_order``, ``age_s``: the age of each input's last good value, inf when none)
-    follow ``input_names``.
+    ``out_of_order``, ``future``, ``unset``, ``age_s``: the age of each input's last good
+    value, inf when none) follow ``input_names``; ``resets`` counts the monitor's resets.
     """
 
     mode_names: tuple[str, ...]
     input_names: tuple[str, ...]
     risk_samples: int
     stale_timeout_s: float
+    max_lead_s: float  # a held stamp further ahead of the assessment's time is stale (time went back)
     stationary_limit_m_s: float
     trigger: np.ndarray
     stamp_s: np.ndarray
@@ -157,7 +161,10 @@ class AssessmentColumns:
     growth_rate_db_s: np.ndarray  # (A, modes)
     rejected: np.ndarray  # (A, inputs)
     out_of_order: np.ndarray
+    future: np.ndarray
+    unset: np.ndarray
     age_s: np.ndarray
+    resets: np.ndarray  # (A,)
 
     def __len__(self) -> int:
         return len(self.stamp_s)
@@ -204,6 +211,9 @@ class AssessmentColumns:
             growth_rate_db_s=tuple(growth.tolist()) if modelled else None,
             rejected=dict(zip(self.input_names, self.rejected[k].tolist())),
             out_of_order=dict(zip(self.input_names, self.out_of_order[k].tolist())),
+            future=dict(zip(self.input_names, self.future[k].tolist())),
+            unset=dict(zip(self.input_names, self.unset[k].tolist())),
+            resets=self.resets.item(k),
             **results,
         )
 
@@ -211,9 +221,9 @@ class AssessmentColumns:
         condition = self.condition.item(k)
         if condition == STALE_INPUTS:
             stale = [
-                f"no valid {name} sample" if math.isinf(age) else f"{name} {age:.3g} s old"
+                f"no valid {name} sample" if math.isinf(age) else f"{name} {age:.3g} s old" if age > 0 else f"{name} stamped {-age:.3g} s ahead"
                 for name, age in zip(self.input_names, self.age_s[k].tolist())
-                if age > self.stale_timeout_s
+                if age > self.stale_timeout_s or age < -self.max_lead_s
             ]
             return f"stale: {'; '.join(stale)} (timeout {self.stale_timeout_s:g} s)"
         if condition == OUTSIDE:
@@ -229,6 +239,23 @@ class AssessmentColumns:
         return f"risk {r['risk']:.2f}, {margin}, {verdict}"
 
 
+def _concatenate(parts: list[tuple[int, AssessmentColumns]]) -> AssessmentColumns:
+    """The assessments of consecutive parts of the samples as one (each part: its first sample's index, its columns)."""
+    first = parts[0][1]
+    joined = {}
+    for field in fields(AssessmentColumns):
+        items = [getattr(columns, field.name) for _, columns in parts]
+        if field.name == "trigger":
+            joined["trigger"] = np.concatenate([start + columns.trigger for start, columns in parts])
+        elif field.name == "inputs":
+            joined["inputs"] = {name: np.concatenate([item[name] for item in items]) for name in first.inputs}
+        elif isinstance(items[0], np.ndarray):
+            joined[field.name] = np.concatenate(items)
+        else:
+            joined[field.name] = getattr(parts[-1][1], field.name)
+    return AssessmentColumns(**joined)
+
+
 @dataclass(frozen=True)
 class _Settings:
     """What the monitor derives from its parameters (replaced whole on reconfiguration)."""
@@ -236,6 +263,8 @@ class _Settings:
     limits: tuple[np.ndarray, np.ndarray]  # the valid range of each input in use: low, high (finite)
     fallback: np.ndarray  # the parameter values of the inputs not in use (Monitor._unused)
     stale_timeout_s: float
+    max_future_s: float
+    jump_tolerance_s: float
     stationary_limit_m_s: float
     min_period_s: float
     analysis_method: str
@@ -243,6 +272,12 @@ class _Settings:
     draws: FrictionDraws | None
     thresholds: Thresholds
     hold_s: float
+
+    @property
+    def max_lead_s(self) -> float:
+        """How far (s) a held stamp may be ahead of the time it is judged at: a sample may lead its
+        reference by ``max_future_s`` and time may go back by ``jump_tolerance_s`` without a reset."""
+        return self.max_future_s + self.jump_tolerance_s
 
 
 class Monitor:
@@ -272,8 +307,10 @@ class Monitor:
         self._unit_points = unit_sobol(merged["risk.samples"], merged["risk.seed"])
         self._settings = self._derive(merged)
         self._values = merged
-        self._clock_s = -math.inf
+        self._clock_s = -math.inf  # the latest in-order stamp (s)
+        self._reference_s = -math.inf  # the latest reference time (s)
         self._last_due_s = -math.inf
+        self._resets = 0
         self._latch = StatusLatch()
         self._last_alpha_c = np.full((4, 1), np.nan), np.full(1, np.nan)  # (V_x, N, μ_s, γ) and α_c of the last point modelled
         self._last: AssessmentColumns | Assessment | None = None  # materialised when first read
@@ -307,24 +344,32 @@ class Monitor:
         check_consistency(values)
         self._settings, self._values = self._derive(values), values
 
-    def update(self, sample: Sample) -> Assessment | None:
-        """Take one sample; the assessment it brings, or None when rate-limited (or no clock yet).
+    @property
+    def resets(self) -> int:
+        """How often time went back by more than ``monitor.time_jump_tolerance_s`` so far (each a reset)."""
+        return self._resets
+
+    def update(self, sample: Sample, reference_s: float | None = None) -> Assessment | None:
+        """Take one sample that arrived at ``reference_s`` (s; None: unknown); the assessment it
+        brings, or None when it brings none (rate-limited, an invalid stamp, out of order).
 
         ValueError when the input is unknown or not in use.
         """
-        columns, _ = self.process_arrays(*self._arrays([sample]))
+        columns, _ = self.process_arrays(*self._arrays([sample]), reference_s=None if reference_s is None else [reference_s])
         if not len(columns):
             return None
         self._last = columns.row(0)
         return self._last
 
-    def process(self, samples: Iterable[Sample]) -> list[Assessment]:
-        """Take many samples: exactly the assessments :meth:`update` would give one by one."""
-        columns, _ = self.process_arrays(*self._arrays(list(samples)))
+    def process(self, samples: Iterable[Sample], reference_s: Iterable[float] | None = None) -> list[Assessment]:
+        """Take many samples (and their reference times, s): exactly the assessments :meth:`update` would give one by one."""
+        samples = list(samples)
+        columns, _ = self.process_arrays(*self._arrays(samples), reference_s=None if reference_s is None else list(reference_s))
         return [columns.row(k) for k in range(len(columns))]
 
-    def process_arrays(self, stamps_s, input_index, values, probes=()) -> tuple[AssessmentColumns, list[Assessment | None]]:
-        """Take samples as arrays in arrival order: stamp (s), input (index into :attr:`inputs`), SI value.
+    def process_arrays(self, stamps_s, input_index, values, probes=(), reference_s=None) -> tuple[AssessmentColumns, list[Assessment | None]]:
+        """Take samples as arrays in arrival order: stamp (s), input (index into :attr:`inputs`), SI value,
+        and the reference time (s) at which each arrived (None: unknown).
 
         Gives the assessments :meth:`update` would give sample by sample, as columns, and for
         each probe ``(k, now_s)`` what :meth:`current` would give at ``now_s`` once the first
@@ -334,33 +379,29 @@ class Monitor:
         stamps = np.asarray(stamps_s, dtype=float).reshape(-1)
         index = np.asarray(input_index, dtype=np.intp).reshape(-1)
         values = np.asarray(values, dtype=float).reshape(-1)
-        if not len(stamps) == len(index) == len(values):
-            raise ValueError(f"{len(stamps)} stamps, {len(index)} input indices and {len(values)} values")
+        reference = None if reference_s is None else np.asarray(reference_s, dtype=float).reshape(-1)
+        if not len(stamps) == len(index) == len(values) == (len(stamps) if reference is None else len(reference)):
+            raise ValueError(f"{len(stamps)} stamps, {len(index)} input indices, {len(values)} values"
+                             f" and {'no' if reference is None else len(reference)} reference times")
         if len(index) and index.view(np.uintp).max() >= len(self._names):  # negative ones too: huge as unsigned
             raise ValueError(f"input indices must be within [0, {len(self._names) - 1}] (inputs {', '.join(self._names)})")
-        before = self._last
-        clock, (held_values, held_stamps, last_good, counts) = self._ingest(stamps, index, values)
-        due = self._due(clock)
-        after = due + 1  # the rows of last_good and counts after the samples due
-        good = last_good[after]
-        columns = self._assess(due, clock[due], (held_values[good], held_stamps[good]), counts[:, after])
-        probed = []
-        for k, now_s in probes:
-            at = [k]  # the row after the first k samples
-            good = last_good[at]
-            now = self._assess(np.array([-1]), np.array([float(now_s)]), (held_values[good], held_stamps[good]), counts[:, at], probe=True)
-            last = int(due.searchsorted(k - 1, side="right")) - 1
-            if now.condition[0] == STALE_INPUTS:
-                probed.append(now.row(0))
-            elif last >= 0:  # fresh inputs: the latest assessment stands
-                probed.append(columns.row(last))
-            else:
-                if isinstance(before, AssessmentColumns):
-                    before = self._last = before.row(len(before) - 1)
-                probed.append(before)
-        if len(columns):
-            self._last = columns
-        return columns, probed
+        probes = [(int(k), float(now_s)) for k, now_s in probes]
+        probed: list[Assessment | None] = [None] * len(probes)
+        parts, start = [], 0
+        while True:  # the samples between resets, one part at a time
+            stop = start + self._first_jump(stamps[start:], index[start:], None if reference is None else reference[start:])
+            mine = [j for j, (k, _) in enumerate(probes) if start < k <= stop or k == start == 0]
+            part = slice(start, stop)
+            columns, got = self._process_part(stamps[part], index[part], values[part], None if reference is None else reference[part],
+                                              [(probes[j][0] - start, probes[j][1]) for j in mine])
+            for j, assessment in zip(mine, got):
+                probed[j] = assessment
+            parts.append((start, columns))
+            if stop == len(stamps):
+                break
+            self._reset()
+            start = stop
+        return _concatenate(parts) if len(parts) > 1 else parts[0][1], probed
 
     def current(self, now_s: float) -> Assessment | None:
         """The latest assessment as of ``now_s`` (s): STALE when an input is stale by then.
@@ -379,36 +420,88 @@ class Monitor:
         stamps = [as_float(sample.stamp_s) for sample in samples]
         return np.array(stamps, dtype=float), np.array(index, dtype=np.intp), np.array([as_float(s.value) for s in samples], dtype=float)
 
-    def _ingest(self, stamps, index, values):
+    def _first_jump(self, stamps, index, reference) -> int:
+        """Index of the first sample at which time goes back by more than the tolerance (len: none):
+        its reference time behind the latest before it, or its valid stamp behind its input's latest."""
+        s = self._settings
+        first = len(stamps)
+        if reference is not None:
+            latest = np.fmax.accumulate(np.concatenate(([self._reference_s], reference)))[:-1]  # NaN: no reference
+            back = (reference < latest - s.jump_tolerance_s).nonzero()[0]
+            first = int(back[0]) if len(back) else first
+        valid, *_ = InputChannels.valid_stamps(stamps, reference, s.max_future_s)
+        before, _ = self._channels.latest_before(stamps, index, valid)
+        back = (valid & (stamps < before - s.jump_tolerance_s)).nonzero()[0]
+        return min(first, int(back[0])) if len(back) else first
+
+    def _reset(self) -> None:
+        """Time went back: forget the held inputs, the monitor clock, the rate limit and the status (counts stay)."""
+        self._channels.clear()
+        self._clock_s = self._last_due_s = self._reference_s = -math.inf
+        self._latch = StatusLatch()
+        self._resets += 1
+
+    def _process_part(self, stamps, index, values, reference, probes) -> tuple[AssessmentColumns, list[Assessment | None]]:
+        """:meth:`process_arrays` for samples without a reset among them (probes' k into these samples)."""
+        before = self._last
+        in_order, clock, (held_values, held_stamps, last_good, counts) = self._ingest(stamps, index, values, reference)
+        due = self._due(clock, in_order)
+        after = due + 1  # the rows of last_good and counts after the samples due
+        good = last_good[after]
+        columns = self._assess(due, clock[due], (held_values[good], held_stamps[good]), counts[:, after])
+        probed = []
+        for k, now_s in probes:
+            at = [k]  # the row after the first k samples
+            good = last_good[at]
+            now = self._assess(np.array([-1]), np.array([now_s]), (held_values[good], held_stamps[good]), counts[:, at], probe=True)
+            last = int(due.searchsorted(k - 1, side="right")) - 1
+            if now.condition[0] == STALE_INPUTS:
+                probed.append(now.row(0))
+            elif last >= 0:  # fresh inputs: the latest assessment stands
+                probed.append(columns.row(last))
+            else:
+                if isinstance(before, AssessmentColumns):
+                    before = self._last = before.row(len(before) - 1)
+                probed.append(before)
+        if len(columns):
+            self._last = columns
+        return columns, probed
+
+    def _ingest(self, stamps, index, values, reference):
         """Validate the samples (:meth:`InputChannels.offer`) and advance the monitor clock (the
-        latest in-order stamp, s): the clock after each sample, and the rest of what offer gives."""
-        in_order, *held = self._channels.offer(stamps, index, values, *self._settings.limits)
+        latest in-order stamp, s) and the reference clock: whether each sample is in order, the
+        clock after each sample, and the rest of what offer gives."""
+        s = self._settings
+        in_order, *held = self._channels.offer(stamps, index, values, *s.limits, reference, s.max_future_s)
         clock = np.maximum(np.maximum.accumulate(np.where(in_order, stamps, -np.inf)), self._clock_s)
         if len(clock):
             self._clock_s = float(clock[-1])
-        return clock, held
+        if reference is not None and len(reference):
+            self._reference_s = float(np.fmax.reduce(reference, initial=self._reference_s))
+        return in_order, clock, held
 
-    def _due(self, clock: np.ndarray) -> np.ndarray:
-        """Indices of the samples that bring an assessment: a finite clock at least
-        ``min_period_s`` after the previous assessment's."""
+    def _due(self, clock: np.ndarray, in_order: np.ndarray) -> np.ndarray:
+        """Indices of the samples that bring an assessment: in order, and at least ``min_period_s``
+        after the previous assessment's clock."""
         period = self._settings.min_period_s
-        start = int(clock.searchsorted(-np.inf, side="right"))  # the clock is finite from here on
+        candidates = in_order.nonzero()[0]
         if period == 0.0:
-            due = np.arange(start, len(clock))
+            due = candidates
         else:
+            times = clock[candidates]
             chosen, last = [], self._last_due_s
-            k = start
-            while k < len(clock):
-                j = max(k, int(np.searchsorted(clock, last + period, side="left")))
-                while j > k and clock[j - 1] - last >= period:
+            k = 0
+            while k < len(times):
+                j = max(k, int(np.searchsorted(times, last + period, side="left")))
+                while j > k and times[j - 1] - last >= period:
                     j -= 1
-                while j < len(clock) and not clock[j] - last >= period:
+                while j < len(times) and not times[j] - last >= period:
                     j += 1
-                if j == len(clock):
+                if j == len(times):
                     break
                 chosen.append(j)
-                last, k = float(clock[j]), j + 1
-            due = np.array(chosen, dtype=np.intp)
+                last, k = float(times[j]), j + 1
+            due = candidates[np.array(chosen, dtype=np.intp)]
         if len(due):
             self._last_due_s = float(clock[due[-1]])
         return due
@@ -417,7 +510,7 @@ class Monitor:
 
     def _assess(self, trigger, now, held, counts, probe: bool = False) -> AssessmentColumns:
         """Assessments at monitor times ``now`` (A,) from the inputs' last good values and their
-        stamps (A, inputs) and the counts (2, A, inputs).
+        stamps (A, inputs) and the counts (4, A, inputs; rows of inputs.COUNTS).
 
         A ``probe`` only asks whether the inputs are stale: no model, no change of the status.
         """
@@ -429,7 +522,7 @@ class Monitor:
         with np.errstate(over="ignore", invalid="ignore"):  # hostile stamps (±1e308): an infinite age is stale
             ages = now[:, None] - stamps
             ages[np.isnan(ages)] = np.inf
-            stale = (ages > s.stale_timeout_s).any(axis=1)
+            stale = ((ages > s.stale_timeout_s) | (ages < -s.max_lead_s)).any(axis=1)
             slow = np.abs(inputs["speed"]) < s.stationary_limit_m_s
             friction = _friction(inputs) > 0
         condition = np.where(stale, STALE_INPUTS, np.where(slow, STATIONARY, np.where(friction, MODEL, OUTSIDE))).astype(np.int8)
@@ -460,6 +553,7 @@ class Monitor:
             input_names=self._names,
             risk_samples=s.draws.count if s.draws else 0,
             stale_timeout_s=s.stale_timeout_s,
+            max_lead_s=s.max_lead_s,
             stationary_limit_m_s=s.stationary_limit_m_s,
             trigger=np.asarray(trigger, dtype=np.intp),
             stamp_s=now,
@@ -472,9 +566,12 @@ class Monitor:
             predicted_index=predicted,
             predicted_frequency_hz=frequency,
             growth_rate_db_s=growth,
-            rejected=counts[0],
-            out_of_order=counts[1],
+            rejected=counts[REJECTED],
+            out_of_order=counts[OUT_OF_ORDER],
+            future=counts[FUTURE],
+            unset=counts[UNSET],
             age_s=ages,
+            resets=np.full(count, self._resets, dtype=np.int64),
         )
 
     def _model(self, point: list[np.ndarray]) -> tuple[np.ndarray, ...]:
@@ -538,6 +635,8 @@ class Monitor:
             limits=tuple(np.array([ranges[name][side] for name in self._names]) for side in (0, 1)),
             fallback=np.array([values[_FALLBACK[name]] for name in self._unused], dtype=float),
             stale_timeout_s=values["monitor.stale_timeout_s"],
+            max_future_s=values["monitor.max_future_s"],
+            jump_tolerance_s=values["monitor.time_jump_tolerance_s"],
             stationary_limit_m_s=max(values["monitor.stationary_speed_m_s"], _MIN_MODEL_SPEED_M_S),
             min_period_s=1.0 / rate if rate > 0 else 0.0,
             analysis_method=values["analysis.method"],

@@ -311,7 +311,8 @@ def table_columns(columns: AssessmentColumns, log_ns: np.ndarray) -> list:
               real(c.risk), integer(np.full(len(c), c.risk_samples)), category(c.predicted_index, c.mode_names),
               real(c.predicted_frequency_hz), real(c.max_growth_rate_db_s)]
     table += [real(c.growth_rate_db_s[:, mode]) for mode in range(len(c.mode_names))]
-    table += [integer(counts[:, k]) for counts in (c.rejected, c.out_of_order) for k in range(len(c.input_names))]
+    table += [integer(counts[:, k]) for counts in (c.rejected, c.out_of_order, c.future, c.unset) for k in range(len(c.input_names))]
+    table.append(integer(c.resets))
     return table
 
 
@@ -380,7 +381,8 @@ class _Replay:
         while (cut := int(np.searchsorted(log_ns, self.next_tick_ns, side="right"))) < len(log_ns):
             ticks.append((cut, self.next_tick_ns))
             self.next_tick_ns += self.period_ns
-        columns, states = self.monitor.process_arrays(stamps, batch.input_index, values, [(cut, 1e-9 * tick) for cut, tick in ticks])
+        columns, states = self.monitor.process_arrays(stamps, batch.input_index, values, [(cut, 1e-9 * tick) for cut, tick in ticks],
+                                                      reference_s=1e-9 * log_ns.astype(np.float64))
         assessed = log_ns[columns.trigger]
         self._publish(columns, assessed, [(int(np.searchsorted(columns.trigger, cut)), tick, state) for (cut, tick), state in zip(ticks, states)])
         if len(columns):
@@ -480,8 +482,8 @@ class _Replay:
             "error": error,
             "duration_s": None if self.first_log_ns is None else 1e-9 * (self.last_log_ns - self.first_log_ns),
             "samples": self.samples,
-            "rejected": self._last_counts(self.last.rejected) if self.last else zeros,
-            "out_of_order": self._last_counts(self.last.out_of_order) if self.last else zeros,
+            **{kind: self._last_counts(getattr(self.last, kind)) if self.last else zeros for kind in ("rejected", "out_of_order", "future", "unset")},
+            "resets": self.monitor.resets,
             "assessments": self.assessments,
             "time_at_risk_fraction": at_risk / covered if covered > 0 else None,
             "episodes": [
