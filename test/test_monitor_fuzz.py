@@ -1,7 +1,7 @@
 """Random and hostile samples (hypothesis): no exception, never a NaN risk, counts right.
 
 200 sequences of at least 50 samples each: at least 10 000 samples in all, with NaN,
-inf, huge, negative and out-of-order stamps and values.
+inf, huge, negative, unset (0), backward-jumping and out-of-order stamps and values.
 """
 import math
 
@@ -39,35 +39,50 @@ def stamped(steps_list):
 
 
 class Reference:
-    """The documented counting rules, written out independently of the monitor."""
+    """The documented stamp and counting rules, written out independently of the monitor (no reference times)."""
 
-    def __init__(self):
+    def __init__(self, tolerance_s):
+        self.tolerance_s = tolerance_s
         self.latest = {name: -math.inf for name in PLAUSIBLE}
         self.rejected = dict.fromkeys(PLAUSIBLE, 0)
         self.out_of_order = dict.fromkeys(PLAUSIBLE, 0)
+        self.unset = dict.fromkeys(PLAUSIBLE, 0)
+        self.resets = 0
 
-    def take(self, name, stamp, value):
-        if not math.isfinite(stamp):
+    def take(self, name, stamp, value) -> bool:
+        """Count one sample; whether it is in order (it may bring an assessment)."""
+        if not math.isfinite(stamp) or stamp == 0.0:
             self.rejected[name] += 1
-        elif stamp < self.latest[name]:
+            self.unset[name] += stamp == 0.0
+            return False
+        if stamp < self.latest[name] - self.tolerance_s:  # time went back: a reset
+            self.latest = dict.fromkeys(self.latest, -math.inf)
+            self.resets += 1
+        if stamp < self.latest[name]:
             self.out_of_order[name] += 1
-        else:
-            self.latest[name] = stamp
-            low, high = RANGES[name]
-            if not (math.isfinite(value) and low <= value <= high):
-                self.rejected[name] += 1
+            return False
+        self.latest[name] = stamp
+        low, high = RANGES[name]
+        if not (math.isfinite(value) and low <= value <= high):
+            self.rejected[name] += 1
+        return True
 
 
 @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(st.lists(sample_steps(), min_size=MIN_SAMPLES, max_size=80), st.booleans())
 def test_hostile_streams(steps_list, rate_limited):
     monitor = Monitor({"risk.samples": 16, "monitor.max_rate_hz": 100.0 if rate_limited else 0.0})
-    reference = Reference()
+    reference = Reference(monitor.values["monitor.time_jump_tolerance_s"])
     for sample in stamped(steps_list):
-        reference.take(sample.name, sample.stamp_s, sample.value)
+        in_order = reference.take(sample.name, sample.stamp_s, sample.value)
         assessment = monitor.update(sample)
+        assert monitor.resets == reference.resets
         if assessment is None:
+            assert rate_limited or not in_order
             continue
+        assert in_order
+        assert assessment.unset == reference.unset and assessment.resets == reference.resets
+        assert assessment.future == dict.fromkeys(PLAUSIBLE, 0)  # no reference times: no future stamps
         assert assessment.risk is None or 0.0 <= assessment.risk <= 1.0
         assert (assessment.risk is None) == (assessment.status is Status.STALE or assessment.message.startswith("outside"))
         assert math.isfinite(assessment.stamp_s)
