@@ -163,7 +163,7 @@ def test_summary_contents(curve):
     assert summary["samples"] == {"alpha": 200, "speed": 200, "load": 200}
     assert summary["rejected"] == {"alpha": 1, "speed": 0, "load": 0}  # NaN alpha
     assert summary["out_of_order"] == {"alpha": 0, "speed": 0, "load": 1}
-    assert summary["assessments"] == len(rows) == 600  # one per sample (no rate limit), STALE ones included
+    assert summary["assessments"] == len(rows) == 599  # one per sample in order (no rate limit), STALE ones included
     assert summary["duration_s"] == pytest.approx(19.9, abs=1e-8)
     starts = [round(e["start_s"] - T0 * 1e-9, 2) for e in summary["episodes"]]
     ends = [round(e["end_s"] - T0 * 1e-9, 2) for e in summary["episodes"]]
@@ -216,7 +216,7 @@ def live_rows(mcap_path, values, wheel):
                 value = getattr(value, part)
             header = getattr(ros_msg, "header", None)
             stamp = header.stamp.sec + 1e-9 * header.stamp.nanosec if header else 1e-9 * message.log_time
-            assessment = monitor.update(Sample(stamp, name, values[f"inputs.{name}.scale"] * value))
+            assessment = monitor.update(Sample(stamp, name, values[f"inputs.{name}.scale"] * value), 1e-9 * message.log_time)
             if assessment is not None:
                 rows.append([str(message.log_time), *(csv_text(name, value) for name, value in assessment.flat().items())])
     return rows

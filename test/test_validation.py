@@ -1,6 +1,8 @@
 """Validation metrics (squeal_ros.offline.validation) on constructed data with known answers."""
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from squeal_ros.offline.validation import EpisodeTracker, confusion_counts, match_episodes, rates
 
@@ -76,3 +78,44 @@ def test_matching_without_episodes_or_observations():
     assert match_episodes([(1.0, 2.0)], [], (0.0, 5.0))["false_alarms"] == 1
     assert match_episodes([(1.0, 2.0)], [], None) == empty  # no observed sample at all: nothing to compare with
     assert match_episodes([], [(1.0, 2.0)], (0.0, 5.0))["misses"] == 1
+
+
+def _episodes_one_by_one(stamps, active, expiry):
+    """The episode rule with expiries written out sample by sample (the reference for EpisodeTracker)."""
+    episodes, held = [], 0.0
+    for k, (stamp, on) in enumerate(zip(stamps, active)):
+        if k:
+            until = min(stamp, expiry[k - 1])
+            held += max(0.0, until - stamps[k - 1])
+            if active[k - 1] and not (on and expiry[k - 1] >= stamp):
+                episodes[-1][1] = until
+            if on and not (active[k - 1] and expiry[k - 1] >= stamp):
+                episodes.append([stamp, None])
+        elif on:
+            episodes.append([stamp, None])
+    return [(start, stamps[-1] if end is None else end) for start, end in episodes], held
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.floats(0.0, 2.0), st.booleans(), st.floats(0.0, 1.5)), min_size=1, max_size=60),
+       st.lists(st.integers(1, 59), max_size=4))
+def test_episodes_end_at_the_expiry_of_their_last_sample(steps, cuts):
+    """A gap longer than a sample's hold ends its episode there (a pause inside a squeal is no episode), in any batches."""
+    stamps = np.cumsum([step for step, _, _ in steps])
+    active = np.array([on for _, on, _ in steps])
+    expiry = stamps + np.array([hold for _, _, hold in steps])
+    expected, held = _episodes_one_by_one(stamps.tolist(), active.tolist(), expiry.tolist())
+    tracker = EpisodeTracker()
+    cuts = sorted({cut for cut in cuts if cut < len(steps)})
+    for part in zip(np.split(stamps, cuts), np.split(active, cuts), np.split(expiry, cuts)):
+        tracker.add(*part)
+    assert tracker.episodes() == pytest.approx(expected) and tracker.held_s == pytest.approx(held)
+
+
+def test_a_long_pause_inside_an_episode():
+    tracker = EpisodeTracker()
+    tracker.add([0.0, 1.0, 3601.0, 3602.0], [True, True, True, False], [0.5, 1.5, 3601.5, 3602.5])
+    assert tracker.episodes() == [(0.0, 0.5), (1.0, 1.5), (3601.0, 3601.5)] and tracker.held_s == 1.5
+    observed = EpisodeTracker()
+    observed.add_in_order([0.0, 0.1, 3600.0], [True, True, False], hold_s=0.5)
+    assert observed.episodes() == [(0.0, 0.6)]

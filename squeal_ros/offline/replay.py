@@ -333,6 +333,8 @@ class _Replay:
         self.names = tuple(plan.selections or config.inputs)
         self.scales = np.array([values[f"inputs.{name}.scale"] for name in self.names], dtype=float)
         self.period_ns = max(1, round(values["diagnostics.period_s"] * 1e9))
+        # after this long without a message (ns) every input is stale: ticks stop until the next message
+        self.quiet_ns = round((values["monitor.max_future_s"] + values["monitor.stale_timeout_s"]) * 1e9) + self.period_ns
         self.next_tick_ns: int | None = None
         self.samples = dict.fromkeys(self.names, 0)
         self.first_log_ns: int | None = None
@@ -374,11 +376,14 @@ class _Replay:
         if self.first_log_ns is None:
             self.first_log_ns = int(log_ns[0])
             self.next_tick_ns = self.first_log_ns + self.period_ns
-        self.last_log_ns = int(log_ns[-1])
+        previous_ns, self.last_log_ns = self.last_log_ns, int(log_ns[-1])
         stamps = sample_stamps_s(batch)
         values = self.scales[batch.input_index] * batch.value
         ticks = []  # (samples logged up to the tick, tick ns): the ticks this batch passes
         while (cut := int(np.searchsorted(log_ns, self.next_tick_ns, side="right"))) < len(log_ns):
+            quiet_since_ns = int(log_ns[cut - 1]) if cut else previous_ns
+            if self.next_tick_ns > quiet_since_ns + self.quiet_ns:  # in a gap, every input stale since a period:
+                self.next_tick_ns += (int(log_ns[cut]) - self.next_tick_ns) // self.period_ns * self.period_ns  # the tick before the next message
             ticks.append((cut, self.next_tick_ns))
             self.next_tick_ns += self.period_ns
         columns, states = self.monitor.process_arrays(stamps, batch.input_index, values, [(cut, 1e-9 * tick) for cut, tick in ticks],
@@ -395,7 +400,8 @@ class _Replay:
     def _record(self, columns: AssessmentColumns, log_ns: np.ndarray) -> None:
         self._tabulate(table_columns(columns, log_ns))
         alarm = ~np.isnan(columns.risk) & np.isin(columns.status, _ALARM)
-        episodes = self.alarms.add(columns.stamp_s, alarm)
+        fresh_until = columns.stamp_s + columns.stale_timeout_s - columns.age_s.max(axis=1)  # when the inputs go stale
+        episodes = self.alarms.add(columns.stamp_s, alarm, fresh_until)
         self._note(columns, episodes)
         if self.observed is not None:
             for key, count in confusion_counts(alarm, self.observed.state_at(columns.stamp_s)).items():
@@ -473,7 +479,7 @@ class _Replay:
 
     def summary(self, error: str | None) -> dict:
         episodes = self.alarms.episodes()
-        covered = (self.alarms.last_s - self.alarms.first_s) if self.assessments else 0.0
+        covered = self.alarms.held_s  # the time with fresh inputs
         at_risk = sum(end - start for start, end in episodes)
         zeros = dict.fromkeys(self.names, 0)
         return {
@@ -534,7 +540,7 @@ def _read_observed(plan: BagPlan, config: ReplayConfig, counter: _Counter) -> tu
     try:
         for batch in iter_sample_batches(plan.info, {"observed": (topic, type_name, field)}):
             active = batch.value != 0 if type_name == "std_msgs/msg/Bool" else batch.value >= threshold
-            observed.add_in_order(sample_stamps_s(batch), active)
+            observed.add_in_order(sample_stamps_s(batch), active, config.values["monitor.stale_timeout_s"])
             counter.advance(len(batch))
     except BagCorruptError as error:
         return observed, str(error)

@@ -2,11 +2,14 @@
 
 Matching rules (times are stamps in s; a signal holds its last sample's value until the next):
 
-* **Episode**: a maximal run of consecutive active samples of a two-state signal. It starts
-  at the stamp of its first active sample and ends at the stamp of the next inactive sample,
-  or at the last sample's stamp when the signal is still active at the end of the record.
-  Predicted episodes come from the assessments (active: the status is WARN or ERROR with a
-  risk); observed ones from the reference topic (active: ``Bool`` true, or a level
+* **Episode**: a maximal run of consecutive active samples of a two-state signal, each
+  holding until the next sample but no longer than its expiry (for assessments, the moment
+  their inputs go stale; for the reference, ``monitor.stale_timeout_s`` after its stamp), so
+  that a gap in the record ends an episode. It starts at the stamp of its first active sample
+  and ends at the stamp of the next inactive sample or at the expiry of its last active one,
+  whichever is first, or at the last sample's stamp when the signal is still active at the end
+  of the record. Predicted episodes come from the assessments (active: the status is WARN or
+  ERROR with a risk); observed ones from the reference topic (active: ``Bool`` true, or a level
   >= ``validation.threshold``). Reference samples older than the previous one are dropped
   (as the monitor drops out-of-order input samples).
 * **Per-sample confusion**: every assessment is compared with the latest observed value at
@@ -39,29 +42,40 @@ Episode = tuple[float, float]  # (start_s, end_s)
 
 
 class EpisodeTracker:
-    """Episodes of a two-state signal sampled at nondecreasing stamps (s), fed batch by batch.
+    """Episodes of a two-state signal sampled at nondecreasing stamps (s), fed batch by batch;
+    each sample holds until the next one, or until its expiry (s) when earlier (module rules).
 
-    Memory grows with the number of episodes, not of samples.
+    Memory grows with the number of episodes, not of samples. :attr:`held_s` is the time
+    covered by the samples (each from its stamp to the next one's or its expiry).
     """
 
     def __init__(self):
         self._episodes: list[list] = []  # [start_s, end_s]; end None while the last one is open
         self.first_s: float | None = None  # stamp of the first sample
         self.last_s: float | None = None  # stamp of the last sample
+        self._last_expiry_s = math.inf  # expiry of the last sample
+        self.held_s = 0.0
 
     @property
     def _open(self) -> bool:
         return bool(self._episodes) and self._episodes[-1][1] is None
 
-    def add(self, stamps_s, active) -> np.ndarray:
-        """Take samples in stamp order; per sample, the index of its episode (-1 when inactive)."""
+    def add(self, stamps_s, active, expiry_s=None) -> np.ndarray:
+        """Take samples in stamp order (``expiry_s``: when each stops holding, s; None: never);
+        per sample, the index of its episode (-1 when inactive)."""
         stamps_s, active = np.asarray(stamps_s, dtype=float), np.asarray(active, dtype=bool)
         if not len(stamps_s):
             return np.zeros(0, np.int64)
+        expiry_s = np.full(len(stamps_s), np.inf) if expiry_s is None else np.asarray(expiry_s, dtype=float)
+        held_until = np.minimum(stamps_s, np.concatenate(([self._last_expiry_s], expiry_s[:-1])))  # of the sample before each
+        if self.last_s is not None:
+            self.held_s += max(0.0, held_until[0] - self.last_s)
+        self.held_s += float(np.maximum(held_until[1:] - stamps_s[:-1], 0.0).sum())
         before = np.concatenate(([self._open], active[:-1]))
-        starts, ends = active & ~before, ~active & before
+        continued = before & (held_until >= stamps_s)  # the sample before still held at this one's stamp
+        starts, ends = active & ~continued, before & ~(active & continued)
         index = np.where(active, len(self._episodes) - 1 + np.cumsum(starts), -1)
-        end_stamps = stamps_s[ends].tolist()
+        end_stamps = held_until[ends].tolist()
         if self._open and end_stamps:
             self._episodes[-1][1] = end_stamps.pop(0)
         for k, start in enumerate(stamps_s[starts].tolist()):
@@ -69,14 +83,16 @@ class EpisodeTracker:
         if self.first_s is None:
             self.first_s = float(stamps_s[0])
         self.last_s = float(stamps_s[-1])
+        self._last_expiry_s = float(expiry_s[-1])
         return index
 
-    def add_in_order(self, stamps_s, active) -> None:
-        """Like :meth:`add`, first dropping samples older than the previous one."""
+    def add_in_order(self, stamps_s, active, hold_s: float = math.inf) -> None:
+        """Like :meth:`add` with each sample expiring ``hold_s`` after its stamp, first dropping
+        samples older than the previous one."""
         stamps_s = np.asarray(stamps_s, dtype=float)
         latest = np.maximum.accumulate(np.concatenate(([-math.inf if self.last_s is None else self.last_s], stamps_s)))
         keep = stamps_s >= latest[:-1]
-        self.add(stamps_s[keep], np.asarray(active, dtype=bool)[keep])
+        self.add(stamps_s[keep], np.asarray(active, dtype=bool)[keep], stamps_s[keep] + hold_s)
 
     def episodes(self) -> list[Episode]:
         """Every episode so far; one still open ends at the last sample."""
