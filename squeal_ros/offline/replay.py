@@ -15,7 +15,7 @@ are a usage error listing them. The same rule applies to ``validation.topic``.
 
 Each sample is ``scale × field`` stamped with ``header.stamp`` (sec + 1e-9 nanosec) for
 stamped types, else with its log time, as the node under ``ros2 bag play --clock`` would see
-it; samples reach :meth:`Monitor.process_arrays` in log-time order, so the assessments are those of
+it, and its log time is its reference time (README: Time and stamps); samples reach :meth:`Monitor.process_arrays` in log-time order, so the assessments are those of
 the node (``Monitor`` is the node's class; nothing of the model or the monitor is redone here).
 
 Outputs in DIR (default: the current directory; never inside an input rosbag2 directory, never
@@ -26,14 +26,16 @@ a path of an input), ``<name>`` being the bag directory's name or the .mcap file
   ``/squeal/growth_rates``; content rules of :func:`squeal_ros.monitor.outputs.outputs`), each logged at the log
   time of the input message that brought the assessment, and ``/diagnostics``
   (:func:`diagnostic_array`) every ``diagnostics.period_s`` of log time from the first input
-  message on, reflecting every input message logged until then (the node's timer).
+  message on, reflecting every input message logged until then (the node's timer); in a gap
+  of log time the ticks stop once every input is stale and resume at the tick before the
+  next message.
 * ``<name>.assessments.csv``: one row per assessment with a header: ``log_time_ns``, then the
   fields of :meth:`Assessment.flat` (every field but the message, which /diagnostics carries):
   ``stamp_s`` as ``%.9f`` (s), other reals as ``%.12g`` (SI units), integers, booleans as
   true/false, the status and mode by name, empty for None (:mod:`.table_format`).
 * ``<name>.summary.json``: bag (as given), complete, error (null or why the bag is incomplete),
   duration_s (log time of the first to the last input sample), samples / rejected /
-  out_of_order per input (messages read; the monitor's counts), assessments,
+  out_of_order / future / unset per input (messages read; the monitor's counts), resets, assessments,
   time_at_risk_fraction, episodes, validation: topic, tp, fp, fn, tn, precision, recall, f1,
   observed_episodes, hits, misses, false_alarms, median_onset_lead_s, tolerance_s (rules in
   :mod:`squeal_ros.offline.validation`; the observed topic is read in a first pass over the
@@ -42,11 +44,11 @@ a path of an input), ``<name>`` being the bag directory's name or the .mcap file
 Every file is written under a temporary name and renamed when complete, the summary last.
 An **episode** is a maximal run of consecutive assessments whose status is WARN or ERROR with a
 risk (an alarm driven by the risk; ERROR outside the model has no risk and is none); it starts
-at its first assessment's stamp and ends at the stamp of the next assessment (or at the last
-one when the bag ends in an episode). Each lists start_s, end_s, peak_risk and, at its largest
+at its first assessment's stamp and ends at the stamp of the next assessment, or where the inputs
+of its last assessment went stale when earlier (or at the last one when the bag ends in an episode). Each lists start_s, end_s, peak_risk and, at its largest
 max_growth_rate_db_s, predicted_mode, predicted_frequency_hz and max_growth_rate_db_s.
-**time_at_risk_fraction** is the time in episodes over the time from the first to the last
-assessment (null when that is zero).
+**time_at_risk_fraction** is the time in episodes over the time with fresh inputs (null when
+that is zero).
 
 Exit codes: 0 every bag complete; 2 bad usage or configuration (one line, nothing written:
 every bag is checked before the first is replayed; a missing topic lists the bag's topics
