@@ -3,7 +3,10 @@
 1. One update end to end (sample in -> assessment out, risk included) with the 8-mode
    reference wheel on one core: median and p99 latency of ``Monitor.update`` and
    updates/s, for several numbers of risk samples (default 256), against the goal of
-   1 kHz per wheel (p99 <= 1 ms); then ``Monitor.process`` on the same stream.
+   1 kHz per wheel (p99 <= 1 ms); with the defaults also the part spent in the model
+   (nominal analysis, risk, alpha_c) and the rest, the monitor's own work (goal: a
+   single-sample assessment <= 150 us median), and the cost of a sample that brings no
+   assessment (rate-limited); then ``Monitor.process`` on the same stream.
 2. How often the approximate criterion (eq. 14, used for the risk draws) and the coupled
    analysis (eq. 10, the nominal result) disagree on stable / unstable: over a grid of
    operating points (Table 1 x alpha 0-30 mrad), right at the instability onset, as
@@ -35,12 +38,26 @@ def sample_stream(updates, seed=0):
     rng = np.random.default_rng(seed)
     samples = []
     for k in range(updates):
-        stamp = 1e-3 * k
+        stamp = 1.0 + 1e-3 * k  # s (a stamp 0 is unset)
         if k % 10 == 0:
             samples.append(Sample(stamp, "speed", REFERENCE.speed_m_s * rng.uniform(0.9, 1.1)))
             samples.append(Sample(stamp, "load", REFERENCE.load_n * rng.uniform(0.9, 1.1)))
         samples.append(Sample(stamp, "alpha", rng.uniform(0.005, 0.025)))
     return samples
+
+
+class TimedModel(Monitor):
+    """A Monitor that records how long each call of the model takes (s)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.model_s = []
+
+    def _model(self, point):
+        start = time.perf_counter()
+        result = super()._model(point)
+        self.model_s.append(time.perf_counter() - start)
+        return result
 
 
 def bench_updates(wheel, updates):
@@ -65,6 +82,24 @@ def bench_updates(wheel, updates):
             f"   {label}: median {1e6 * np.median(times):5.0f} us, p99 {1e6 * np.percentile(times, 99):5.0f} us, "
             f"{1 / times.mean():6.0f} updates/s, {risks}/{len(samples)} with a risk{default}"
         )
+    timed = TimedModel({}, wheel)
+    times = []
+    for sample in samples:
+        start = time.perf_counter()
+        timed.update(sample, sample.stamp_s)
+        times.append(time.perf_counter() - start)
+    whole, model = np.median(times), np.median(timed.model_s)
+    print(f"   defaults, with reference times: median {1e6 * whole:5.0f} us = model {1e6 * model:5.0f} us"
+          f" (nominal coupled analysis, 256-draw risk, alpha_c) + monitor {1e6 * (whole - model):4.0f} us")
+    limited = Monitor({"monitor.max_rate_hz": 1.0}, wheel)
+    times = []
+    for sample in samples:
+        start = time.perf_counter()
+        assessment = limited.update(sample, sample.stamp_s)
+        if assessment is None:
+            times.append(time.perf_counter() - start)
+    print(f"   a sample that brings no assessment (monitor.max_rate_hz 1): median {1e6 * np.median(times):4.1f} us,"
+          f" p99 {1e6 * np.percentile(times, 99):4.1f} us")
     monitor = Monitor({}, wheel)
     start = time.perf_counter()
     offline = monitor.process(samples)
@@ -121,9 +156,9 @@ def bench_criteria(wheel, contact):
         risks = {}
         for method in ("approximate", "coupled"):
             monitor = Monitor({"risk.method": method}, wheel)
-            monitor.update(Sample(0.0, "speed", speed))
-            monitor.update(Sample(0.0, "load", load))
-            risks[method] = np.array([monitor.update(Sample(0.0, "alpha", a)).risk for a in curve])
+            monitor.update(Sample(1.0, "speed", speed))
+            monitor.update(Sample(1.0, "load", load))
+            risks[method] = np.array([monitor.update(Sample(1.0, "alpha", a)).risk for a in curve])
         gap = np.abs(risks["approximate"] - risks["coupled"])
         print(
             f"   risk curve alpha 0-30 mrad (0.1 mrad), V {speed / KMH:.0f} km/h, N {load / 1e3:g} kN, 256 draws:"

@@ -15,9 +15,9 @@ ALPHAS = np.linspace(0.0, 0.03, 31)
 
 def risk_curve(monitor, alphas=ALPHAS):
     """Risk and nominal result at each angle of attack (rad), at the reference speed and load."""
-    monitor.update(Sample(0.0, "speed", V))
-    monitor.update(Sample(0.0, "load", N))
-    assessments = [monitor.update(Sample(0.0, "alpha", float(a))) for a in alphas]
+    monitor.update(Sample(1.0, "speed", V))
+    monitor.update(Sample(1.0, "load", N))
+    assessments = [monitor.update(Sample(1.0, "alpha", float(a))) for a in alphas]
     return np.array([a.risk for a in assessments]), np.array([a.unstable for a in assessments])
 
 

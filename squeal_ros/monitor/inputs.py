@@ -45,6 +45,26 @@ class InputChannels:
         self.stamp_s = np.full(count, np.nan)  # its stamp (s)
         self.latest_stamp_s = np.full(count, -np.inf)  # latest valid stamp, in order, good value or not (s)
 
+    def take(self, stamp_s: float, input_: int, value: float, low: float, high: float, reference_s: float | None, max_future_s: float) -> bool:
+        """Take one sample (the rules of :meth:`offer` without numpy): whether it is in order."""
+        unset = stamp_s == 0.0
+        future = reference_s is not None and stamp_s - reference_s > max_future_s
+        valid = math.isfinite(stamp_s) and not unset and not future
+        latest = self.latest_stamp_s.item(input_)
+        in_order = valid and stamp_s >= latest
+        good = in_order and low <= value <= high
+        out_of_order = valid and not in_order
+        counts = self.counts
+        counts[REJECTED, input_] += not (good or out_of_order)
+        counts[OUT_OF_ORDER, input_] += out_of_order
+        counts[FUTURE, input_] += future
+        counts[UNSET, input_] += unset
+        if in_order:
+            self.latest_stamp_s[input_] = stamp_s
+        if good:
+            self.value[input_], self.stamp_s[input_] = value, stamp_s
+        return in_order
+
     @staticmethod
     def valid_stamps(stamps_s: np.ndarray, reference_s: np.ndarray | None, max_future_s: float) -> tuple[np.ndarray, ...]:
         """Per sample: whether its stamp is valid, unset (0), and too far ahead of its reference (P,) each."""

@@ -179,64 +179,73 @@ class AssessmentColumns:
 
     def row(self, k: int) -> Assessment:
         """The k-th assessment."""
-        inputs = {name: _optional(column.item(k)) for name, column in self.inputs.items()}
-        growth = self.growth_rate_db_s[k]
-        condition = self.condition.item(k)
-        modelled = condition == MODEL
-        index = self.predicted_index.item(k)
-        alpha_c = _optional(self.alpha_c_rad.item(k))
-        unstable = self.unstable.item(k)
-        results = dict(
-            alpha_c_rad=alpha_c,
-            margin_rad=abs(inputs["alpha"]) - alpha_c if alpha_c is not None else None,
-            unstable=None if unstable < 0 else bool(unstable),
-            risk=_optional(self.risk.item(k)),
-            predicted_mode=self.mode_names[index] if index >= 0 else None,
-            predicted_frequency_hz=_optional(self.predicted_frequency_hz.item(k)),
-            max_growth_rate_db_s=float(growth.max()) if modelled else None,
-        )
-        return Assessment(
-            stamp_s=self.stamp_s.item(k),
-            status=Status(self.status.item(k)),
-            message=self._message(k, inputs, results),
-            alpha_rad=inputs["alpha"],
-            speed_m_s=inputs["speed"],
-            load_n=inputs["load"],
-            lateral_offset_m=inputs["lateral_offset"],
-            mu_s=inputs["mu_s"],
-            gamma_s_per_m=inputs["gamma"],
-            stationary=condition == STATIONARY,
-            risk_samples=self.risk_samples,
-            mode_names=self.mode_names,
-            growth_rate_db_s=tuple(growth.tolist()) if modelled else None,
-            rejected=dict(zip(self.input_names, self.rejected[k].tolist())),
-            out_of_order=dict(zip(self.input_names, self.out_of_order[k].tolist())),
-            future=dict(zip(self.input_names, self.future[k].tolist())),
-            unset=dict(zip(self.input_names, self.unset[k].tolist())),
-            resets=self.resets.item(k),
-            **results,
-        )
+        counts = [dict(zip(self.input_names, column[k].tolist())) for column in (self.rejected, self.out_of_order, self.future, self.unset)]
+        return _assessment(self, self.stamp_s.item(k), self.status.item(k), self.condition.item(k),
+                           {name: column.item(k) for name, column in self.inputs.items()}, self.alpha_c_rad.item(k),
+                           self.unstable.item(k), self.risk.item(k), self.predicted_index.item(k), self.predicted_frequency_hz.item(k),
+                           self.growth_rate_db_s[k], counts, self.resets.item(k), self.age_s[k].tolist())
 
-    def _message(self, k: int, inputs: dict, results: dict) -> str:
-        condition = self.condition.item(k)
-        if condition == STALE_INPUTS:
-            stale = [
-                f"no valid {name} sample" if math.isinf(age) else f"{name} {age:.3g} s old" if age > 0 else f"{name} stamped {-age:.3g} s ahead"
-                for name, age in zip(self.input_names, self.age_s[k].tolist())
-                if age > self.stale_timeout_s or age < -self.max_lead_s
-            ]
-            return f"stale: {'; '.join(stale)} (timeout {self.stale_timeout_s:g} s)"
-        if condition == OUTSIDE:
-            return f"outside the model: friction mu_s + gamma |V_x alpha| = {_friction(inputs):.3g} <= 0"
-        if condition == STATIONARY:
-            return f"stationary: |V_x| = {abs(inputs['speed']):.3g} m/s below {self.stationary_limit_m_s:g} m/s"
-        r = results
-        margin = "no alpha_c (gamma >= 0)" if r["margin_rad"] is None else f"|alpha| - alpha_c = {1e3 * r['margin_rad']:+.2f} mrad"
-        if r["unstable"]:
-            verdict = f"{r['predicted_mode']} unstable at {r['predicted_frequency_hz']:.0f} Hz, {r['max_growth_rate_db_s']:+.3g} dB/s"
-        else:
-            verdict = f"stable, max growth {r['max_growth_rate_db_s']:+.3g} dB/s"
-        return f"risk {r['risk']:.2f}, {margin}, {verdict}"
+
+def _assessment(context, stamp_s: float, status: int, condition: int, inputs: dict[str, float], alpha_c: float, unstable: int,
+                risk: float, index: int, frequency_hz: float, growth: np.ndarray, counts: list[dict], resets: int, ages: list[float]) -> Assessment:
+    """One :class:`Assessment` from plain values (NaN where None; ``unstable`` 1, 0 or −1), ``context`` giving
+    the fields of :class:`AssessmentColumns` every row shares (mode and input names, ...)."""
+    inputs = {name: _optional(value) for name, value in inputs.items()}
+    modelled = condition == MODEL
+    alpha_c = _optional(alpha_c)
+    results = dict(
+        alpha_c_rad=alpha_c,
+        margin_rad=abs(inputs["alpha"]) - alpha_c if alpha_c is not None else None,
+        unstable=None if unstable < 0 else bool(unstable),
+        risk=_optional(risk),
+        predicted_mode=context.mode_names[index] if index >= 0 else None,
+        predicted_frequency_hz=_optional(frequency_hz),
+        max_growth_rate_db_s=float(growth.max()) if modelled else None,
+    )
+    rejected, out_of_order, future, unset = counts
+    return Assessment(
+        stamp_s=stamp_s,
+        status=Status(status),
+        message=_message(context, condition, inputs, results, ages),
+        alpha_rad=inputs["alpha"],
+        speed_m_s=inputs["speed"],
+        load_n=inputs["load"],
+        lateral_offset_m=inputs["lateral_offset"],
+        mu_s=inputs["mu_s"],
+        gamma_s_per_m=inputs["gamma"],
+        stationary=condition == STATIONARY,
+        risk_samples=context.risk_samples,
+        mode_names=context.mode_names,
+        growth_rate_db_s=tuple(growth.tolist()) if modelled else None,
+        rejected=rejected,
+        out_of_order=out_of_order,
+        future=future,
+        unset=unset,
+        resets=resets,
+        **results,
+    )
+
+
+def _message(context, condition: int, inputs: dict, results: dict, ages: list[float]) -> str:
+    """The one-line message of an assessment (:func:`_assessment`'s arguments)."""
+    if condition == STALE_INPUTS:
+        stale = [
+            f"no valid {name} sample" if math.isinf(age) else f"{name} {age:.3g} s old" if age > 0 else f"{name} stamped {-age:.3g} s ahead"
+            for name, age in zip(context.input_names, ages)
+            if age > context.stale_timeout_s or age < -context.max_lead_s
+        ]
+        return f"stale: {'; '.join(stale)} (timeout {context.stale_timeout_s:g} s)"
+    if condition == OUTSIDE:
+        return f"outside the model: friction mu_s + gamma |V_x alpha| = {_friction(inputs):.3g} <= 0"
+    if condition == STATIONARY:
+        return f"stationary: |V_x| = {abs(inputs['speed']):.3g} m/s below {context.stationary_limit_m_s:g} m/s"
+    r = results
+    margin = "no alpha_c (gamma >= 0)" if r["margin_rad"] is None else f"|alpha| - alpha_c = {1e3 * r['margin_rad']:+.2f} mrad"
+    if r["unstable"]:
+        verdict = f"{r['predicted_mode']} unstable at {r['predicted_frequency_hz']:.0f} Hz, {r['max_growth_rate_db_s']:+.3g} dB/s"
+    else:
+        verdict = f"stable, max growth {r['max_growth_rate_db_s']:+.3g} dB/s"
+    return f"risk {r['risk']:.2f}, {margin}, {verdict}"
 
 
 def _concatenate(parts: list[tuple[int, AssessmentColumns]]) -> AssessmentColumns:
@@ -260,6 +269,9 @@ def _concatenate(parts: list[tuple[int, AssessmentColumns]]) -> AssessmentColumn
 class _Settings:
     """What the monitor derives from its parameters (replaced whole on reconfiguration)."""
 
+    mode_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    risk_samples: int
     limits: tuple[np.ndarray, np.ndarray]  # the valid range of each input in use: low, high (finite)
     fallback: np.ndarray  # the parameter values of the inputs not in use (Monitor._unused)
     stale_timeout_s: float
@@ -314,6 +326,7 @@ class Monitor:
         self._latch = StatusLatch()
         self._last_alpha_c = np.full((4, 1), np.nan), np.full(1, np.nan)  # (V_x, N, μ_s, γ) and α_c of the last point modelled
         self._last: AssessmentColumns | Assessment | None = None  # materialised when first read
+        self._no_growth = np.full(self.wheel.size, np.nan)  # the growth rates of an assessment without the model
 
     @property
     def values(self) -> dict[str, Any]:
@@ -353,12 +366,31 @@ class Monitor:
         """Take one sample that arrived at ``reference_s`` (s; None: unknown); the assessment it
         brings, or None when it brings none (rate-limited, an invalid stamp, out of order).
 
-        ValueError when the input is unknown or not in use.
+        The rules of :meth:`process_arrays` for one sample, without its arrays (the live path's
+        speed): the same assessments, bit for bit. ValueError when the input is unknown or not in use.
         """
-        columns, _ = self.process_arrays(*self._arrays([sample]), reference_s=None if reference_s is None else [reference_s])
-        if not len(columns):
+        input_ = self._index.get(sample.name)
+        if input_ is None:
+            raise ValueError(f"input {sample.name!r} is not in use; inputs in use: {', '.join(self._names)}")
+        s = self._settings
+        stamp, value = as_float(sample.stamp_s), as_float(sample.value)
+        reference = None if reference_s is None else as_float(reference_s)
+        latest = self._channels.latest_stamp_s.item(input_)
+        if reference is not None and reference < self._reference_s - s.jump_tolerance_s:
+            self._reset()
+        elif (math.isfinite(stamp) and stamp != 0.0 and not (reference is not None and stamp - reference > s.max_future_s)
+              and stamp < latest - s.jump_tolerance_s):
+            self._reset()
+        if reference is not None and reference > self._reference_s:
+            self._reference_s = reference
+        low, high = s.limits
+        if not self._channels.take(stamp, input_, value, low.item(input_), high.item(input_), reference, s.max_future_s):
             return None
-        self._last = columns.row(0)
+        now = self._clock_s = max(self._clock_s, stamp)
+        if s.min_period_s and not now - self._last_due_s >= s.min_period_s:
+            return None
+        self._last_due_s = now
+        self._last = self._assess_one(now)
         return self._last
 
     def process(self, samples: Iterable[Sample], reference_s: Iterable[float] | None = None) -> list[Assessment]:
@@ -419,6 +451,32 @@ class Monitor:
             raise ValueError(f"input {error.args[0]!r} is not in use; inputs in use: {', '.join(self._names)}") from None
         stamps = [as_float(sample.stamp_s) for sample in samples]
         return np.array(stamps, dtype=float), np.array(index, dtype=np.intp), np.array([as_float(s.value) for s in samples], dtype=float)
+
+    def _assess_one(self, now: float) -> Assessment:
+        """The assessment at monitor time ``now`` (s) from the inputs held: the rules of :meth:`_assess` for one."""
+        s, channels = self._settings, self._channels
+        inputs = dict(zip(self._unused, s.fallback.tolist()))
+        inputs.update(zip(self._names, channels.value.tolist()))
+        ages = [math.inf if math.isnan(age) else age for age in (now - stamp for stamp in channels.stamp_s.tolist())]
+        if any(age > s.stale_timeout_s or age < -s.max_lead_s for age in ages):
+            condition = STALE_INPUTS
+        elif abs(inputs["speed"]) < s.stationary_limit_m_s:
+            condition = STATIONARY
+        else:
+            condition = MODEL if _friction(inputs) > 0 else OUTSIDE
+        growth = self._no_growth
+        alpha_c = frequency = risk = math.nan
+        index, unstable = -1, -1
+        if condition == MODEL:
+            columns = self._model([np.array([inputs[name]]) for name in _MODEL_INPUTS])
+            alpha_c, growth, index, frequency, risk = (column[0] for column in columns)
+            alpha_c, index, frequency, risk = alpha_c.item(), index.item(), frequency.item(), risk.item()
+            unstable = int(index >= 0)
+        elif condition == STATIONARY:
+            risk, unstable = 0.0, 0
+        status = self._latch.step(int(_IMPOSED[condition]), risk, now, s.thresholds, s.hold_s)
+        counts = [dict(zip(self._names, row)) for row in channels.counts.tolist()]
+        return _assessment(s, now, status, condition, inputs, alpha_c, unstable, risk, index, frequency, growth, counts, self._resets, ages)
 
     def _first_jump(self, stamps, index, reference) -> int:
         """Index of the first sample at which time goes back by more than the tolerance (len: none):
@@ -551,7 +609,7 @@ class Monitor:
         return AssessmentColumns(
             mode_names=self.wheel.names,
             input_names=self._names,
-            risk_samples=s.draws.count if s.draws else 0,
+            risk_samples=s.risk_samples,
             stale_timeout_s=s.stale_timeout_s,
             max_lead_s=s.max_lead_s,
             stationary_limit_m_s=s.stationary_limit_m_s,
@@ -593,6 +651,8 @@ class Monitor:
         elsewhere: α_c does not depend on α, and a sample mostly brings a new α alone."""
         key = np.array([speed, load, mu, gamma])
         last_key, last_alpha_c = self._last_alpha_c
+        if key.shape[1] == 1 and key.tobytes() == last_key.tobytes():  # one point, as the one before (live, mostly)
+            return last_alpha_c.copy()
         new = (key.view(np.int64) != np.concatenate((last_key, key[:, :-1]), axis=1).view(np.int64)).any(axis=0)
         fresh = new.nonzero()[0]
         computed = critical_creepage(*key[:, fresh], self._contact) if fresh.size else last_alpha_c[:0]
@@ -632,6 +692,9 @@ class Monitor:
             raise ParameterError(f"operating.lateral_offset_m must be within the wheel's offsets [{table_low}, {table_high}] m")
         rate = values["monitor.max_rate_hz"]
         return _Settings(
+            mode_names=self.wheel.names,
+            input_names=self._names,
+            risk_samples=values["risk.samples"],
             limits=tuple(np.array([ranges[name][side] for name in self._names]) for side in (0, 1)),
             fallback=np.array([values[_FALLBACK[name]] for name in self._unused], dtype=float),
             stale_timeout_s=values["monitor.stale_timeout_s"],

@@ -56,6 +56,14 @@ class StatusLatch:
         self.status = Status.STALE
         self.since_s = -math.inf
 
+    def step(self, imposed: int, risk: float, stamp_s: float, thresholds: Thresholds, hold_s: float) -> int:
+        """The status of one assessment (the rule of :meth:`run` for a sequence of one, without numpy)."""
+        status = self.status
+        level = int(thresholds.level(status, risk)) if imposed < 0 else imposed
+        if level != status and (imposed >= 0 or status is Status.STALE or stamp_s - self.since_s >= hold_s):
+            self.status, self.since_s = Status(level), stamp_s
+        return int(self.status)
+
     def run(self, imposed, risks, stamps_s, thresholds: Thresholds, hold_s: float) -> np.ndarray:
         """Statuses (Status values, int8) of a sequence of assessments, in order.
 
