@@ -109,7 +109,7 @@ def test_episodes_end_at_the_expiry_of_their_last_sample(steps, cuts):
     cuts = sorted({cut for cut in cuts if cut < len(steps)})
     for part in zip(np.split(stamps, cuts), np.split(active, cuts), np.split(expiry, cuts)):
         tracker.add(*part)
-    assert tracker.episodes() == pytest.approx(expected) and tracker.held_s == pytest.approx(held)
+    assert tracker.episodes() == expected and tracker.held_s == pytest.approx(held)
 
 
 def test_a_long_pause_inside_an_episode():
