@@ -123,7 +123,7 @@ _IMPOSED = np.array([-1, Status.STALE, Status.OK, Status.ERROR], dtype=np.int8)
 
 def _friction(inputs: Mapping[str, Any]):
     """μ_s + γ |V_x α| (eq. 7) of the inputs: the model needs it positive."""
-    return inputs["mu_s"] + inputs["gamma"] * np.abs(inputs["speed"]) * np.abs(inputs["alpha"])
+    return inputs["mu_s"] + inputs["gamma"] * abs(inputs["speed"]) * abs(inputs["alpha"])  # floats or arrays
 
 
 def _optional(value: float) -> float | None:

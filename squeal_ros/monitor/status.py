@@ -36,7 +36,7 @@ class Thresholds:
         """The level a risk (a float, or an array of them) calls for, given the current status (STALE starts afresh)."""
         error_at = self.error_off if current is Status.ERROR else self.error_on
         warn_at = self.warn_off if current in (Status.WARN, Status.ERROR) else self.warn_on
-        if np.ndim(risk) == 0:
+        if not isinstance(risk, np.ndarray):
             return Status.ERROR if risk >= error_at else Status.WARN if risk >= warn_at else Status.OK
         return np.where(risk >= error_at, _ERROR, np.where(risk >= warn_at, _WARN, _OK))
 
