@@ -2,13 +2,18 @@
 
 One :class:`Monitor` serves the ``squeal_monitor`` node (one sample per message, through
 :meth:`Monitor.update`) and the offline replay (whole streams as arrays, through
-:meth:`Monitor.process_arrays`, which gives :class:`AssessmentColumns`). There is one
-implementation: :meth:`Monitor.update` is :meth:`Monitor.process_arrays` on one sample,
-and every step gives a point's result from that point alone, so identical samples give
-identical assessments, bit for bit, however they are batched:
+:meth:`Monitor.process_arrays`, which gives :class:`AssessmentColumns`). Each sample comes
+with its reference time, when it arrived (the node clock; the log time offline). The model
+and the status rules have one implementation; the ingest rules have an array form and,
+for the live path's speed, a scalar one in :meth:`Monitor.update`, tested equal. Every step
+gives a point's result from that point alone, so identical samples give identical
+assessments, bit for bit, however they are batched:
 
-1. ingest: validate the sample, keep the last good value per input, advance the
-   monitor clock (the latest in-order stamp, s) and apply the rate limit;
+1. ingest: judge the stamp against the reference time (unset, non-finite or further ahead
+   than ``monitor.max_future_s``: rejected), reset everything held when time goes back by
+   more than ``monitor.time_jump_tolerance_s``, validate the value, keep the last good
+   value per input, advance the monitor clock (the latest in-order stamp, s) and apply
+   the rate limit; rejected and out-of-order samples bring no assessment;
 2. snapshot: the inputs at that instant, and whether they are stale, the wheel is
    stationary or the operating point is outside the model;
 3. model: the nominal analysis (``analysis.method``; coupled eigenvalues by the secular
