@@ -170,7 +170,7 @@ def _latch_one_by_one(imposed, risks, stamps, thresholds, hold_s):
                           st.floats(0.0, 0.3)), max_size=400),
        st.sampled_from([0.0, 0.2, 1.0]), st.integers(1, 400))
 def test_latch_run_equals_one_by_one(steps, hold_s, split):
-    """Long sequences (the windowed search between changes), in one call or cut in two, as the rule one by one."""
+    """Long sequences (the windowed search between changes), in one call, cut in two or step by step, as the rule one by one."""
     thresholds = Thresholds(warn_on=0.3, warn_off=0.2, error_on=0.7, error_off=0.6)
     imposed = [forced for forced, _, _ in steps]
     risks = [risk for _, risk, _ in steps]
@@ -183,6 +183,9 @@ def test_latch_run_equals_one_by_one(steps, hold_s, split):
     first = parts.run(imposed[:split], risks[:split], stamps[:split], thresholds, hold_s)
     second = parts.run(imposed[split:], risks[split:], stamps[split:], thresholds, hold_s)
     assert first.tolist() + second.tolist() == expected and (parts.status, parts.since_s) == (status, since)
+    steps_ = StatusLatch()  # one at a time, as the live path
+    assert [steps_.step(forced, risk, now, thresholds, hold_s) for forced, risk, now in zip(imposed, risks, stamps.tolist())] == expected
+    assert (steps_.status, steps_.since_s) == (status, since)
 
 
 def test_hysteresis_does_not_chatter_around_alpha_c(wheel):
