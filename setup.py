@@ -41,7 +41,7 @@ setup(
     entry_points={
         "console_scripts": [
             "squeal-ros = squeal_ros.cli:main",
-            "squeal_monitor = squeal_ros.node:main",
+            "squeal_monitor = squeal_ros.node_main:main",
         ],
     },
 )

@@ -5,14 +5,19 @@
 Inputs (parameters ``inputs.<name>.topic/type/field/scale``): one value per message,
 taken by a validated field path and multiplied by the scale into SI units, stamped with
 ``header.stamp`` for stamped types and with the node clock (sim time too) otherwise.
-Outputs, relative to the namespace, on every assessment that has them
-(:func:`squeal_ros.monitor.outputs.outputs` decides, for the replay too):
+A subscription callback only appends (stamp, input, value, node clock on receipt) to the
+intake; every ``DRAIN_PERIOD_S`` (steady clock) the whole intake goes through
+:meth:`Monitor.process_arrays` at once, and the latest assessment of the batch is published
+(the others are counted as coalesced). Outputs, relative to the namespace, for that
+assessment where it has them (:func:`squeal_ros.monitor.outputs.outputs` decides, for the
+replay too):
 ``squeal/risk`` (Float64, never NaN: not published while STALE or outside the model),
 ``squeal/predicted_mode`` (String, empty when stable), ``squeal/predicted_frequency``
 (Float64 Hz, 0 when stable), ``squeal/max_growth_rate`` (Float64 dB/s),
 ``squeal/critical_angle`` (Float64 rad), ``squeal/growth_rates`` (Float64MultiArray, one
 dimension labelled with the mode names); and every ``diagnostics.period_s`` one status
-on ``/diagnostics`` (hardware_id = wheel_id, every number as a KeyValue).
+on ``/diagnostics`` (hardware_id = wheel_id, every number as a KeyValue), followed by
+the intake's status: samples received, assessed, coalesced, lost; WARN on overload.
 Every parameter of :data:`squeal_ros.parameters.PARAMETERS` is declared with its range;
 the non-read-only ones can change at run time (``ros2 param set``).
 
@@ -21,14 +26,25 @@ This is the only module of squeal_ros that imports rclpy.
 from __future__ import annotations
 
 import array
+import copy
+import difflib
 import importlib
 import math
 import operator
+import os
+import re
+import signal
 import sys
+import tempfile
+import time
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, NameValidationException
 from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
@@ -36,18 +52,27 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
-from .monitor import Assessment, Monitor, Sample
+from .monitor import Assessment, Monitor
 from .monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diagnostic_status, outputs
+from .node_main import handle_signals_quietly
 from .parameters import PARAMETERS, ParameterError, ParameterSpec
 from .wheel_file import WheelFileError
 
-__all__ = ["SquealMonitorNode", "field_reader", "main"]
+__all__ = ["DRAIN_PERIOD_S", "LATE_S", "SquealMonitorNode", "field_reader", "main"]
 
 _NUMERIC_FIELDS = {"double", "float", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64"}
 # Best effort is compatible with reliable and best-effort publishers (sensor drivers, bag play).
 _INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
 _OUTPUT_DEPTH = 10
 _PARAMETER_NAMES = {spec.name for spec in PARAMETERS}
+# Period (s, steady clock) at which the intake is assessed: a batch costs far less per sample
+# than one sample at a time (bench/bench_node.py), and waits at most this long.
+DRAIN_PERIOD_S = 0.005
+# A batch whose first sample waited longer than this (s) before it was assessed counts as late:
+# the node is overloaded (the latency goal of bench/bench_node.py).
+LATE_S = 0.02
+# Exit code for bad configuration (as the squeal-ros command line).
+_BAD_CONFIGURATION = 2
 
 
 def _message_class(type_name: str):
@@ -103,6 +128,55 @@ def _seconds(stamp) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
+class _Intake:
+    """Samples received since the last drain, and counts of what became of every sample so far."""
+
+    def __init__(self):
+        self.pending: list[tuple[float, int, float, float]] = []  # (stamp s, input index, SI value, reference s)
+        self.first_at = 0.0  # time.monotonic() when the first pending sample arrived
+        self.received = self.assessed = self.published = self.lost = 0
+        self.late_batches = self.late_samples = 0
+        self.largest_batch = 0
+        self.reported = (0, 0, 0)  # (late batches, late samples, lost) at the last diagnostics
+
+    def add(self, sample: tuple[float, int, float, float]) -> None:
+        if not self.pending:
+            self.first_at = time.monotonic()
+        self.pending.append(sample)
+
+    def take(self) -> tuple[np.ndarray, float]:
+        """The pending samples as columns (4, n) and how long (s) the first of them waited."""
+        batch, self.pending = self.pending, []
+        waited = time.monotonic() - self.first_at
+        self.received += len(batch)
+        self.largest_batch = max(self.largest_batch, len(batch))
+        if waited > LATE_S:
+            self.late_batches += 1
+            self.late_samples += len(batch)
+        return np.array(batch, dtype=float).T, waited
+
+    def status_fields(self) -> tuple[int, str, list[tuple[str, int]]]:
+        """(level, message, counts) for /diagnostics: WARN when samples waited too long or were lost since the last call."""
+        now = (self.late_batches, self.late_samples, self.lost)
+        late_batches, late_samples, lost = (a - b for a, b in zip(now, self.reported))
+        self.reported = now
+        coalesced = self.assessed - self.published
+        counts = [
+            ("samples.received", self.received), ("samples.assessed", self.assessed), ("samples.coalesced", coalesced),
+            ("samples.published", self.published), ("samples.lost", self.lost), ("samples.late", self.late_samples),
+            ("batches.late", self.late_batches), ("batches.largest", self.largest_batch),
+        ]
+        summary = f"{self.received} samples received, {self.assessed} assessed, {coalesced} coalesced, {self.lost} lost"
+        if late_batches or lost:
+            return (
+                DiagnosticStatus.WARN,
+                f"overload: {late_samples} samples in {late_batches} batches waited over {LATE_S * 1e3:g} ms, "
+                f"{lost} lost in the last period; {summary}",
+                counts,
+            )
+        return DiagnosticStatus.OK, summary, counts
+
+
 class SquealMonitorNode(Node):
     """The monitor of one wheel; ``node_options`` go to rclpy's Node (context, overrides, namespace...).
 
@@ -112,18 +186,22 @@ class SquealMonitorNode(Node):
     def __init__(self, **node_options):
         super().__init__("squeal_monitor", **node_options)
         values = {spec.name: self._declare(spec) for spec in PARAMETERS}
+        self._warn_unknown_parameters()
         self._monitor = Monitor(values)
         self._monitor.precompute()  # before the first sample, so that no assessment waits for it
         self._wheel_id = values["wheel_id"]
+        self._intake = _Intake()
         self._outputs = {
             topic: self.create_publisher(_message_class(type_name), topic, _OUTPUT_DEPTH)
             for topic, type_name in OUTPUT_TYPES.items()
         }
         self._diagnostics_publisher = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, _OUTPUT_DEPTH)
-        for name in self._monitor.inputs:
-            self._subscribe(name, values)
+        for index, name in enumerate(self._monitor.inputs):
+            self._subscribe(index, name, values)
+        self._drain_timer = self.create_timer(DRAIN_PERIOD_S, self._drain, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._diagnostics_timer = self.create_timer(values["diagnostics.period_s"], self._publish_diagnostics)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(
             f"wheel {self._wheel_id}: {self._monitor.wheel.size} modes, inputs {', '.join(self._monitor.inputs)}"
         )
@@ -134,25 +212,52 @@ class SquealMonitorNode(Node):
         except (InvalidParameterTypeException, InvalidParameterValueException) as error:
             raise ParameterError(f"{error} ({spec.valid_range()})") from None
 
-    def _subscribe(self, name: str, values: dict):
+    def _warn_unknown_parameters(self):
+        """One warning naming every parameter given (file or -p) that is not declared, and the closest declared name."""
+        declared = self.list_parameters([], 0).names
+        # rclpy keeps the overrides for this node (params file and -p) in _parameter_overrides; undeclared ones are ignored
+        unknown = sorted(name for name in self._parameter_overrides if not self.has_parameter(name))
+        if unknown:
+            hints = []
+            for name in unknown:
+                close = difflib.get_close_matches(name, declared, n=1)
+                hints.append(f"{name} (did you mean {close[0]}?)" if close else f"{name} (no declared parameter is close)")
+            self.get_logger().warn(f"unknown parameters, ignored: {', '.join(hints)}")
+
+    def _subscribe(self, index: int, name: str, values: dict):
         prefix = f"inputs.{name}."
         try:
             message_class, read, stamped = field_reader(values[prefix + "type"], values[prefix + "field"])
         except ParameterError as error:
             raise ParameterError(f"inputs.{name}: {error}") from None
-        scale, clock = values[prefix + "scale"], self.get_clock()
+        scale, clock, add = values[prefix + "scale"], self.get_clock(), self._intake.add
 
         def receive(message):
-            stamp_s = _seconds(message.header.stamp) if stamped else 1e-9 * clock.now().nanoseconds
-            assessment = self._monitor.update(Sample(stamp_s, name, scale * read(message)))
-            if assessment is not None:
-                self._publish(assessment)
+            received_s = 1e-9 * clock.now().nanoseconds
+            add((_seconds(message.header.stamp) if stamped else received_s, index, scale * read(message), received_s))
 
         try:
-            self.create_subscription(message_class, values[prefix + "topic"], receive, _INPUT_QOS)
+            self.create_subscription(
+                message_class, values[prefix + "topic"], receive, _INPUT_QOS,
+                event_callbacks=SubscriptionEventCallbacks(message_lost=self._count_lost),
+            )
         except NameValidationException as error:
             reason = str(error).splitlines()[0]
             raise ParameterError(f"{prefix}topic = {values[prefix + 'topic']!r}: {reason}") from None
+
+    def _count_lost(self, status):
+        self._intake.lost += status.total_count_change
+
+    def _drain(self):
+        """Assess every sample received since the last drain in one batch; publish the latest assessment."""
+        if not self._intake.pending:
+            return
+        (stamps, index, values, _received), _waited = self._intake.take()
+        columns, _ = self._monitor.process_arrays(stamps, index, values)
+        self._intake.assessed += len(columns)
+        if len(columns):
+            self._publish(columns.row(len(columns) - 1))
+            self._intake.published += 1
 
     def _publish(self, assessment: Assessment):
         """The outputs the assessment has (squeal_ros.monitor.outputs decides which)."""
@@ -166,50 +271,91 @@ class SquealMonitorNode(Node):
             publisher.publish(message)
 
     def _publish_diagnostics(self):
-        """The latest assessment as of the node clock (STALE when an input is stale by then)."""
+        """The latest assessment as of the node clock (STALE when an input is stale by then), then the intake's status."""
+        self._drain()  # what has arrived is part of the latest assessment
         now = self.get_clock().now()
         assessment = self._monitor.current(1e-9 * now.nanoseconds)
         fields = diagnostic_status(assessment, self.get_fully_qualified_name(), self._wheel_id)
-        status = DiagnosticStatus(
+        squeal = DiagnosticStatus(
             level=bytes([fields["level"]]),
             name=fields["name"],
             message=fields["message"],
             hardware_id=fields["hardware_id"],
             values=[KeyValue(**pair) for pair in fields["values"]],
         )
-        self._diagnostics_publisher.publish(DiagnosticArray(header=Header(stamp=now.to_msg()), status=[status]))
+        level, message, counts = self._intake.status_fields()
+        intake = DiagnosticStatus(
+            level=level,
+            name=f"{self.get_fully_qualified_name()}: intake",
+            message=message,
+            hardware_id=self._wheel_id,
+            values=[KeyValue(key=key, value=str(count)) for key, count in counts],
+        )
+        self._diagnostics_publisher.publish(DiagnosticArray(header=Header(stamp=now.to_msg()), status=[squeal, intake]))
 
-    def _on_set_parameters(self, parameters) -> SetParametersResult:
-        """Validate and apply run-time changes (ros2 param set); a rejected change leaves all unchanged."""
+    def _validate_parameters(self, parameters) -> SetParametersResult:
+        """On-set: accept run-time changes (ros2 param set) only if valid all together; nothing changes here."""
         changes = {p.name: _plain(p.value) for p in parameters if p.name in _PARAMETER_NAMES}
         try:
-            self._monitor.reconfigure(changes)
+            # reconfigure only rebinds the monitor's settings: on a shallow copy it validates without applying
+            copy.copy(self._monitor).reconfigure(changes)
         except ParameterError as error:
             return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters):
+        """Post-set: apply the changes that _validate_parameters accepted."""
+        changes = {p.name: _plain(p.value) for p in parameters if p.name in _PARAMETER_NAMES}
+        self._monitor.reconfigure(changes)
         if "diagnostics.period_s" in changes:
             self.destroy_timer(self._diagnostics_timer)
             self._diagnostics_timer = self.create_timer(changes["diagnostics.period_s"], self._publish_diagnostics)
-        return SetParametersResult(successful=True)
+
+
+def _init_rclpy(args) -> None:
+    """rclpy.init with what rcl prints on stderr held back: on RCLError (bad --ros-args) the error alone, in one line."""
+    with tempfile.TemporaryFile() as held:
+        sys.stderr.flush()
+        saved = os.dup(2)
+        os.dup2(held.fileno(), 2)
+        try:
+            rclpy.init(args=args)
+            error = None
+        except RCLError as caught:
+            error = caught
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        if error is None:
+            held.seek(0)
+            sys.stderr.buffer.write(held.read())
+            sys.stderr.flush()
+            return
+    reason = re.sub(r", at [^,]*:\d+", "", str(error).splitlines()[0])
+    raise ParameterError(reason.removeprefix("failed to initialize rcl: "))
 
 
 def main(args=None) -> int:
-    """Run the node until Ctrl-C or shutdown; 1 with a one-line error when it cannot start."""
-    rclpy.init(args=args)
+    """Run the node until Ctrl-C, SIGTERM or shutdown (exit 0, no traceback, at any moment);
+    2 with a one-line error when the configuration is bad (--ros-args, parameters, wheel file)."""
+    handle_signals_quietly()
     node = None
     try:
+        _init_rclpy(args)
         node = SquealMonitorNode()
         rclpy.spin(node)
     except (ParameterError, WheelFileError, FileNotFoundError) as error:
         get_logger("squeal_monitor").fatal(f"cannot start: {error}")
-        return 1
+        return _BAD_CONFIGURATION
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:  # the context was shut down by a signal while the node was being built
+        if rclpy.ok():
+            raise
     finally:
+        for signum in (signal.SIGINT, signal.SIGTERM):  # a second Ctrl-C does not interrupt the clean-up
+            signal.signal(signum, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
