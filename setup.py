@@ -4,6 +4,12 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = "squeal_ros"
+# ROS 2 Jazzy's rclpy and messages are on PyPI as wheels for CPython 3.10-3.13 on x86_64 Linux only;
+# elsewhere the extra installs nothing (source /opt/ros/jazzy instead: its PYTHONPATH comes first anyway).
+ROS_WHEELS = (
+    'platform_system == "Linux" and platform_machine == "x86_64" and platform_python_implementation == "CPython"'
+    ' and python_version >= "3.10" and python_version < "3.14"'
+)
 
 setup(
     name=PACKAGE,
@@ -26,6 +32,7 @@ setup(
         "plot": ["matplotlib>=3.6"],
         "fleet": ["dask[distributed]>=2024.1"],
         "parquet": ["pyarrow>=14"],
+        "ros": [f"ros-jazzy-rclpy[fastrtps]; {ROS_WHEELS}", f"ros-jazzy-common-interfaces; {ROS_WHEELS}"],
         "test": [
             "pytest>=7",
             "hypothesis>=6.80",

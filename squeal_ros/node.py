@@ -144,8 +144,8 @@ class _Intake:
             self.first_at = time.monotonic()
         self.pending.append(sample)
 
-    def take(self) -> tuple[np.ndarray, float]:
-        """The pending samples as columns (4, n) and how long (s) the first of them waited."""
+    def take(self) -> np.ndarray:
+        """The pending samples as columns (4, n): stamps, input indices, values, reference times."""
         batch, self.pending = self.pending, []
         waited = time.monotonic() - self.first_at
         self.received += len(batch)
@@ -153,7 +153,7 @@ class _Intake:
         if waited > LATE_S:
             self.late_batches += 1
             self.late_samples += len(batch)
-        return np.array(batch, dtype=float).T, waited
+        return np.array(batch, dtype=float).T
 
     def status_fields(self) -> tuple[int, str, list[tuple[str, int]]]:
         """(level, message, counts) for /diagnostics: WARN when samples waited too long or were lost since the last call."""
@@ -252,8 +252,14 @@ class SquealMonitorNode(Node):
         """Assess every sample received since the last drain in one batch; publish the latest assessment."""
         if not self._intake.pending:
             return
-        (stamps, index, values, _received), _waited = self._intake.take()
-        columns, _ = self._monitor.process_arrays(stamps, index, values)
+        stamps, index, values, received = self._intake.take()
+        resets = self._monitor.resets
+        columns, _ = self._monitor.process_arrays(stamps, index, values, reference_s=received)
+        if self._monitor.resets > resets:
+            self.get_logger().warn(
+                f"time went back by more than monitor.time_jump_tolerance_s: monitor reset "
+                f"({self._monitor.resets - resets} now, {self._monitor.resets} so far); held inputs and status cleared"
+            )
         self._intake.assessed += len(columns)
         if len(columns):
             self._publish(columns.row(len(columns) - 1))

@@ -1,8 +1,9 @@
-"""The squeal_monitor node with real rclpy (skipped where rclpy is not importable).
+"""The squeal_monitor node with real rclpy (skipped where rclpy is not importable: pip install -e '.[ros]').
 
-Each test has its own Context and SingleThreadedExecutor; discovery stays on this host
-(loopback, no multicast), and every test uses its own namespace and wheel_id.
+Each test has its own Context and SingleThreadedExecutor; conftest keeps discovery on this
+host and picks a random ROS_DOMAIN_ID per run; every test uses its own namespace and wheel_id.
 """
+import ast
 import functools
 import itertools
 import math
@@ -14,17 +15,8 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
-
-# Before rclpy initialises: discovery on this host only (setup.bash sets SUBNET, so that is overridden).
-if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") not in ("LOCALHOST", "OFF"):
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault(
-    "CYCLONEDDS_URI",
-    "<CycloneDDS><Domain><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
-    "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
-    "<Peers><Peer address=\"localhost\"/></Peers></Discovery></Domain></CycloneDDS>",
-)
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -37,6 +29,7 @@ from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 from std_msgs.msg import Float64, Float64MultiArray, String  # noqa: E402
 
 from squeal_ros.model.reference import REFERENCE  # noqa: E402
+from squeal_ros.monitor import Monitor  # noqa: E402
 from squeal_ros.node import INPUT_TYPES, SquealMonitorNode, _message_class  # noqa: E402
 from squeal_ros.parameters import PARAMETERS, ParameterError  # noqa: E402
 
@@ -76,8 +69,14 @@ class Harness:
         self.probe.create_subscription(message_type, topic, received.append, 100)
         return received
 
-    def statuses(self):
-        return [s for array in self.diagnostics for s in array.status if s.hardware_id == self.wheel_id]
+    def statuses(self, part="squeal"):
+        """This test's wheel's statuses of one part ("squeal" or "intake"), oldest first."""
+        return [s for array in self.diagnostics for s in array.status if s.hardware_id == self.wheel_id and s.name.endswith(f": {part}")]
+
+    def values(self, part="squeal"):
+        """The KeyValues of the latest status of that part as a dict ({} before the first)."""
+        statuses = self.statuses(part)
+        return {kv.key: kv.value for kv in statuses[-1].values} if statuses else {}
 
     def spin_until(self, done, timeout_s=10.0, each=None):
         deadline = time.monotonic() + timeout_s
@@ -273,58 +272,279 @@ def test_startup_errors(ros, overrides, error, match):
         ros.monitor(**overrides)
 
 
-def run_node(*ros_args, **popen):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
-    command = [sys.executable, "-m", "squeal_ros.node", "--ros-args", *ros_args]
-    return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
+def test_a_batch_is_assessed_as_offline_and_its_latest_assessment_published(ros):
+    """Live = offline bit for bit, however the intake is split into batches; the rest counted as coalesced."""
+    node = ros.monitor()
+    published = []
+    node._publish = published.append
+    rng = np.random.default_rng(1)
+    count = 60
+    stamps = 1000.0 + np.cumsum(rng.uniform(1e-4, 2e-3, count))
+    index = np.arange(count) % 3
+    values = np.where(index == 0, rng.uniform(0.0, 0.03, count), np.where(index == 1, REFERENCE.speed_m_s, REFERENCE.load_n))
+    reference = stamps + 1e-3
+    offline, _ = Monitor(node._monitor.values).process_arrays(stamps, index, values, reference_s=reference)
+    cuts = [0, 1, 4, 5, 23, 59, 60]
+    for start, stop in zip(cuts, cuts[1:]):
+        for k in range(start, stop):
+            node._intake.add((stamps[k], int(index[k]), values[k], reference[k]))
+        node._drain()
+    node._drain()  # nothing pending: nothing published
+    assert published == [offline.row(stop - 1) for stop in cuts[1:]]
+    intake = node._intake
+    assert (intake.received, intake.assessed, intake.published) == (count, count, len(cuts) - 1)
+    level, message, counts = intake.status_fields()
+    assert level == DiagnosticStatus.OK and f"{count} assessed, {count - len(cuts) + 1} coalesced" in message
+    assert dict(counts)["samples.coalesced"] == count - len(cuts) + 1
 
 
-def test_main_exits_with_a_one_line_error():
-    process = run_node("-p", "wheel_file:=no_such_wheel.yaml")
+def test_every_sample_received_is_accounted_for_in_diagnostics(ros):
+    ros.monitor()
+    inputs = Inputs(ros)
+    for _ in range(50):
+        inputs.send(5.0)
+    ros.spin_until(lambda: False, timeout_s=0.3)
+    done = lambda: ros.values("intake").get("samples.received") == "150"  # noqa: E731
+    assert ros.spin_until(done)
+    values = ros.values("intake")
+    assert values["samples.assessed"] == "150" and values["samples.lost"] == "0"
+    published, coalesced = int(values["samples.published"]), int(values["samples.coalesced"])
+    assert published >= 1 and published + coalesced == 150
+    assert ros.statuses("intake")[-1].level == DiagnosticStatus.OK
+
+
+def test_overload_is_a_warning_with_counts(ros):
+    node = ros.monitor()
+    intake = node._intake
+    intake.add((1.0, 0, 0.005, 1.0))
+    intake.first_at -= 1.0  # as if it had waited a second for the node
+    node._drain()
+    level, message, counts = intake.status_fields()
+    assert level == DiagnosticStatus.WARN and message.startswith("overload: 1 samples in 1 batches waited over 20 ms")
+    assert dict(counts)["batches.late"] == 1
+    assert intake.status_fields()[0] == DiagnosticStatus.OK  # a warning for the period it happened in
+
+
+def stamped_sender(ros, inputs, alpha_mrad, speed_stamp=lambda now: now):
+    """Send the three inputs now, the Odometry stamped by ``speed_stamp`` of the probe's clock."""
+    def send():
+        now = ros.probe.get_clock().now()
+        for topic, value, stamp in (
+            ("odom", REFERENCE.speed_m_s, speed_stamp(now)), ("wheel_load", REFERENCE.load_n, now), ("angle_of_attack", alpha_mrad, now),
+        ):
+            type_name, field = inputs.types[topic]
+            inputs.publishers[topic].publish(message(type_name, field, float(value), stamp.to_msg()))
+    return send
+
+
+def test_a_stamp_an_hour_ahead_is_rejected_and_counted_and_the_node_stays_fresh(ros):
+    from rclpy.duration import Duration
+
+    ros.monitor(**{"status.min_hold_s": 0.0})
+    inputs = Inputs(ros)
+    send = stamped_sender(ros, inputs, 5.0)
+    assert ros.spin_until(lambda: ros.values().get("status") == "OK", each=send)
+    ahead = stamped_sender(ros, inputs, 5.0, speed_stamp=lambda now: now + Duration(seconds=3600))
+    # one Odometry an hour ahead among fresh ones (sent until one arrives: best effort may drop a message)
+    assert ros.spin_until(lambda: ros.values().get("future.speed", "0") != "0", each=lambda: (ahead(), send()))
+    ros.diagnostics.clear()
+    assert ros.spin_until(lambda: len(ros.statuses()) >= 3, each=send)
+    assert {s.level for s in ros.statuses()} == {DiagnosticStatus.OK}, [s.message for s in ros.statuses()]
+    values = ros.values()
+    assert values["rejected.speed"] == values["future.speed"] and values["future.load"] == values["rejected.load"] == "0"
+
+
+def test_unset_stamps_are_rejected_and_named_in_the_stale_message(ros):
+    from rclpy.time import Time
+
+    risks = ros.listen("squeal/risk", Float64)
+    ros.monitor()
+    inputs = Inputs(ros)
+    send = stamped_sender(ros, inputs, 5.0, speed_stamp=lambda now: Time())
+    assert ros.spin_until(lambda: int(ros.values().get("unset.speed", "0")) >= 3, each=send)
+    status = ros.statuses()[-1]
+    assert status.level == DiagnosticStatus.STALE and "no valid speed sample" in status.message
+    assert not risks
+
+
+def test_an_optional_input_never_published_keeps_the_node_stale_and_is_named(ros):
+    ros.monitor(**{"inputs.mu_s.topic": "friction_estimate"})
+    inputs = Inputs(ros)
+    assert ros.spin_until(lambda: len(ros.statuses()) >= 3, each=lambda: inputs.send(5.0))
+    status = ros.statuses()[-1]
+    assert status.level == DiagnosticStatus.STALE and "no valid mu_s sample" in status.message
+    assert "no valid speed sample" not in status.message
+
+
+def test_clock_jumping_back_resets_and_never_republishes_the_old_assessment(ros, capfd):
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+
+    ros.monitor(use_sim_time=True, **{"status.min_hold_s": 0.0})
+    risks = ros.listen("squeal/risk", Float64)
+    clock = ros.probe.create_publisher(Clock, "/clock", 10)
+    inputs = Inputs(ros)
+    sim = {"ns": 200 * 10**9, "alpha": 25.0}
+
+    def tick():  # sim time advancing 10 ms per tick; stamped inputs carry it
+        sim["ns"] += 10**7
+        now = Time(sec=sim["ns"] // 10**9, nanosec=sim["ns"] % 10**9)
+        clock.publish(Clock(clock=now))
+        for topic, value in (("odom", REFERENCE.speed_m_s), ("wheel_load", REFERENCE.load_n), ("angle_of_attack", sim["alpha"])):
+            type_name, field = inputs.types[topic]
+            inputs.publishers[topic].publish(message(type_name, field, float(value), now))
+
+    assert ros.spin_until(lambda: risks and risks[-1].data == 1.0, each=tick)  # 25 mrad: unstable
+    ros.spin_until(lambda: False, timeout_s=0.3)  # what is in flight arrives
+    before = len(risks)
+    sim["ns"] -= 100 * 10**9
+    sim["alpha"] = 5.0  # stable from now on: a risk of 1 after the jump would be the old assessment
+    assert ros.spin_until(lambda: ros.values().get("resets") == "1" and len(risks) > before + 5, each=tick)
+    assert {r.data for r in risks[before:]} == {0.0}
+    assert float(ros.values()["stamp_s"]) < 150.0
+    assert "monitor reset" in capfd.readouterr().err
+
+
+def run_node(*ros_args, env=None):
+    """The squeal_monitor executable's entry point in a subprocess (this checkout's code)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]), "OPENBLAS_NUM_THREADS": "1", **(env or {})}
+    command = [sys.executable, "-m", "squeal_ros.node_main", "--ros-args", *ros_args]
+    return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.parametrize(
+    "ros_args, message",
+    [
+        (["-p", "wheel_file:=no_such_wheel.yaml"], "cannot start: no_such_wheel.yaml"),
+        (["--params-file", "/no/such/params.yaml"], "cannot start: Couldn't parse params file: '--params-file /no/such/params.yaml'"),
+        (["--params-file", "{malformed}"], "cannot start: Couldn't parse params file"),
+        (["-p", "wheel_file"], "cannot start: Couldn't parse parameter override rule: '-p wheel_file'"),
+        (["-p", "monitor.stale_timeout_s:=fast"], "cannot start: "),
+    ],
+)
+def test_bad_configuration_is_one_line_and_exit_2(tmp_path, ros_args, message):
+    if ros_args[-1] == "{malformed}":
+        (tmp_path / "bad.yaml").write_text("/**:\n  ros__parameters: [unclosed\n")
+        ros_args = [ros_args[0], str(tmp_path / "bad.yaml")]
+    process = run_node(*ros_args)
     out, err = process.communicate(timeout=60)
-    assert process.returncode == 1
     lines = [line for line in (out + err).splitlines() if line.strip()]
-    assert len(lines) == 1 and "cannot start: no_such_wheel.yaml" in lines[0]
+    assert process.returncode == 2, out + err
+    assert len(lines) == 1 and message in lines[0], lines
 
 
-def test_main_shuts_down_cleanly_on_ctrl_c():
-    process = run_node("-r", f"__ns:=/squeal_test_{os.getpid()}_main")
+def wait_for(process, lines, done, timeout_s=60.0):
+    deadline = time.monotonic() + timeout_s
+    while not done() and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.02)
+    return done()
+
+
+def read_lines(process):
     lines = []
     reader = threading.Thread(target=lambda: lines.extend(process.stderr), daemon=True)
     reader.start()
+    return lines, reader
+
+
+def test_misspelled_parameters_warn_once_and_double_ctrl_c_exits_0(tmp_path):
+    params = tmp_path / "params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    monitor.stale_timeout: 1.0\n    inputs:\n      alpha:\n        topc: aoa\n")
+    process = run_node("--params-file", str(params), "-r", f"__ns:=/squeal_test_{os.getpid()}_main")
+    lines, reader = read_lines(process)
     try:
-        deadline = time.monotonic() + 60
-        while not any("8 modes" in line for line in lines) and time.monotonic() < deadline:
-            time.sleep(0.1)  # until it has started and spins
+        assert wait_for(process, lines, lambda: any("8 modes" in line for line in lines)), "".join(lines)
         process.send_signal(signal.SIGINT)
+        process.send_signal(signal.SIGINT)  # a double Ctrl-C
         process.wait(timeout=30)
     finally:
         process.kill()
     reader.join(timeout=10)
     assert process.returncode == 0, "".join(lines)
-    assert any("wheel wheel: 8 modes" in line for line in lines)
+    warnings = [line for line in lines if "unknown parameters" in line]
+    assert len(warnings) == 1
+    assert "inputs.alpha.topc (did you mean inputs.alpha.topic?)" in warnings[0]
+    assert "monitor.stale_timeout (did you mean monitor.stale_timeout_s?)" in warnings[0]
     assert not any("Traceback" in line for line in lines)
 
 
-def load_launch_file(name, monkeypatch, tmp_path):
+def has_sockets(pid):
+    """Whether the process has a socket open: the middleware is up (rclpy.init done), the node being built or running."""
+    try:
+        return any(os.readlink(f"/proc/{pid}/fd/{fd}").startswith("socket:") for fd in os.listdir(f"/proc/{pid}/fd"))
+    except OSError:  # gone, or an fd closed meanwhile
+        return False
+
+
+@pytest.mark.parametrize("moment", ["at once", "0.3 s", "0.6 s", "DDS up", "spinning"])
+def test_sigterm_at_any_moment_exits_0_without_a_traceback(moment):
+    """SIGTERM before the interpreter runs our first line kills by the default action (-15, no output);
+    from then on exit 0. "DDS up": rclpy.init has opened the middleware's sockets, the node is being built (0.5 s of precompute)."""
+    process = run_node()
+    lines, reader = read_lines(process)
+    try:
+        if moment.endswith(" s"):
+            time.sleep(float(moment.split()[0]))
+        elif moment == "DDS up":
+            assert wait_for(process, lines, lambda: has_sockets(process.pid), timeout_s=60.0)
+        elif moment == "spinning":
+            assert wait_for(process, lines, lambda: any("8 modes" in line for line in lines))
+        process.send_signal(signal.SIGTERM)
+        process.wait(timeout=30)
+    finally:
+        process.kill()
+    reader.join(timeout=10)
+    assert not any("Traceback" in line or "RCLError" in line for line in lines), "".join(lines)
+    if moment in ("DDS up", "spinning"):
+        assert process.returncode == 0, "".join(lines)
+    else:
+        assert process.returncode == 0 or (process.returncode == -signal.SIGTERM and not lines)
+
+
+def launch_calls(name):
+    """The calls in a launch file by callee name, with their literal positional and keyword arguments (ast, no launch_ros)."""
+    tree = ast.parse((REPO / "launch" / name).read_text())
+    calls = {}
+    for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)):
+        callee = call.func.id if isinstance(call.func, ast.Name) else getattr(call.func, "attr", "")
+        keywords = {k.arg: k.value for k in call.keywords}
+        calls.setdefault(callee, []).append(([ast.literal_eval(a) if isinstance(a, ast.Constant) else a for a in call.args], keywords))
+    return tree, calls
+
+
+@pytest.mark.parametrize("name, arguments", [("squeal_monitor.launch.py", ["params_file", "namespace"]), ("bogie.launch.py", ["params_file", "bogie"])])
+def test_launch_files_name_what_exists(name, arguments):
+    """Without launch_ros: arguments, executable, default parameter file and parameter names checked in the source."""
+    tree, calls = launch_calls(name)
+    assert [args[0] for args, _ in calls["DeclareLaunchArgument"]] == arguments
+    (args, node), = calls["Node"]
+    assert ast.literal_eval(node["package"]) == "squeal_ros" and ast.literal_eval(node["executable"]) == "squeal_monitor"
+    assert "squeal_monitor = squeal_ros.node_main:main" in (REPO / "setup.py").read_text()
+    (share, *path), _ = calls["join"][0]
+    assert (REPO.joinpath(*path)).is_file() and path == ["config", "squeal_monitor.yaml"]
+    names = {spec.name for spec in PARAMETERS}
+    for entry in node["parameters"].elts:
+        if isinstance(entry, ast.Dict):
+            assert {ast.literal_eval(key) for key in entry.keys} <= names
+    wheels = [n for n in ast.walk(tree) if isinstance(n, ast.Assign) and n.targets[0].id == "WHEELS"]
+    if name == "bogie.launch.py":
+        assert len(set(ast.literal_eval(wheels[0].value))) == 4
+
+
+def test_launch_files_with_launch_ros(monkeypatch, tmp_path):
+    """The launch descriptions themselves (needs launch_ros: ROS 2 Jazzy sourced; not on PyPI)."""
     launch_ros = pytest.importorskip("launch_ros")
     import importlib.util
 
     import ament_index_python.packages
 
     monkeypatch.setattr(ament_index_python.packages, "get_package_share_directory", lambda package: str(tmp_path))
-    spec = importlib.util.spec_from_file_location(name.replace(".", "_"), REPO / "launch" / name)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    description = module.generate_launch_description()
-    arguments = [e.name for e in description.entities if type(e).__name__ == "DeclareLaunchArgument"]
-    nodes = [e for e in description.entities if isinstance(e, launch_ros.actions.Node)]
-    return arguments, nodes
-
-
-def test_launch_files(monkeypatch, tmp_path):
-    arguments, nodes = load_launch_file("squeal_monitor.launch.py", monkeypatch, tmp_path)
-    assert arguments == ["params_file", "namespace"] and len(nodes) == 1
-    arguments, nodes = load_launch_file("bogie.launch.py", monkeypatch, tmp_path)
-    assert arguments == ["params_file", "bogie"] and len(nodes) == 4
-    assert {(n.node_package, n.node_executable) for n in nodes} == {("squeal_ros", "squeal_monitor")}
+    found = {}
+    for name in ("squeal_monitor.launch.py", "bogie.launch.py"):
+        spec = importlib.util.spec_from_file_location(name.replace(".", "_"), REPO / "launch" / name)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        description = module.generate_launch_description()
+        found[name] = [e for e in description.entities if isinstance(e, launch_ros.actions.Node)]
+    assert len(found["squeal_monitor.launch.py"]) == 1 and len(found["bogie.launch.py"]) == 4
+    assert {(n.node_package, n.node_executable) for nodes in found.values() for n in nodes} == {("squeal_ros", "squeal_monitor")}
