@@ -30,10 +30,10 @@ import copy
 import difflib
 import importlib
 import math
-import operator
 import os
 import re
 import signal
+import struct
 import sys
 import tempfile
 import time
@@ -47,6 +47,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, NameValidationException
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -60,14 +61,20 @@ from .wheel_file import WheelFileError
 
 __all__ = ["DRAIN_PERIOD_S", "LATE_S", "SquealMonitorNode", "field_reader", "main"]
 
+# CDR primitives: struct format (little-endian) and size in bytes, which is also their alignment.
+_PRIMITIVES = {
+    "double": "d", "float": "f", "int8": "b", "uint8": "B", "int16": "h", "uint16": "H",
+    "int32": "i", "uint32": "I", "int64": "q", "uint64": "Q", "boolean": "?", "octet": "B", "char": "B", "byte": "B",
+}
 _NUMERIC_FIELDS = {"double", "float", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64"}
+_STRING = None  # a step of a CDR reading plan: skip a string (its length is in the message)
 # Best effort is compatible with reliable and best-effort publishers (sensor drivers, bag play).
 _INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
 _OUTPUT_DEPTH = 10
 _PARAMETER_NAMES = {spec.name for spec in PARAMETERS}
 # Period (s, steady clock) at which the intake is assessed: a batch costs far less per sample
 # than one sample at a time (bench/bench_node.py), and waits at most this long.
-DRAIN_PERIOD_S = 0.005
+DRAIN_PERIOD_S = 0.01
 # A batch whose first sample waited longer than this (s) before it was assessed counts as late:
 # the node is overloaded (the latency goal of bench/bench_node.py).
 LATE_S = 0.02
@@ -82,7 +89,8 @@ def _message_class(type_name: str):
 
 
 def field_reader(type_name: str, field: str):
-    """(message class, reader of the number at ``field``, stamped) for a supported input type.
+    """(message class, reader of the number at ``field`` from the serialised message, reader of its
+    header.stamp in s or None when unstamped) for a supported input type.
 
     The path is checked attribute by attribute against get_fields_and_field_types();
     ParameterError names what is wrong.
@@ -104,7 +112,69 @@ def field_reader(type_name: str, field: str):
             current = _message_class(kind)
         else:
             raise ParameterError(f"field {where!r} of {type_name} is {kind}, not a message")
-    return message_class, operator.attrgetter(field), INPUT_TYPES[type_name]
+    if not INPUT_TYPES[type_name]:
+        return message_class, cdr_reader(message_class, field), None
+    seconds, nanoseconds = cdr_reader(message_class, "header.stamp.sec"), cdr_reader(message_class, "header.stamp.nanosec")
+    return message_class, cdr_reader(message_class, field), lambda data: seconds(data) + 1e-9 * nanoseconds(data)
+
+
+def _cdr_steps(message_class, path: list[str]) -> tuple[list, str]:
+    """How to reach the field at ``path`` in a CDR-serialised ``message_class``: steps (_STRING, or the
+    alignment and size of a fixed part) over the fields before it, and the field's primitive type."""
+    steps = []
+    for depth, part in enumerate(path):
+        for name, kind in message_class.get_fields_and_field_types().items():
+            if name == part:
+                if depth == len(path) - 1:
+                    return steps, kind
+                message_class = _message_class(kind)
+                break
+            steps += _cdr_skip(kind)
+    raise ParameterError(f"{message_class.__name__} has no field {'.'.join(path)!r}")
+
+
+def _cdr_skip(kind: str) -> list:
+    """Steps over a whole field of type ``kind``: primitives, fixed arrays of them, strings, nested messages."""
+    if kind == "string":
+        return [_STRING]
+    element, _, count = kind.partition("[")
+    if element in _PRIMITIVES and (not count or count[:-1].isdigit()):
+        size = struct.calcsize(_PRIMITIVES[element])
+        return [(size, size * int(count[:-1] or 1))]
+    if "/" in kind and not count and "<" not in kind:
+        message_class = _message_class(kind)
+        return [step for field in message_class.get_fields_and_field_types().values() for step in _cdr_skip(field)]
+    raise ParameterError(f"cannot read past a field of type {kind} in a serialised message")
+
+
+def cdr_reader(message_class, field: str):
+    """A reader of the number at dotted ``field`` from a CDR-serialised ``message_class`` (bytes, as a raw
+    subscription gives them): a few struct reads instead of building the Python message (about 10x faster)."""
+    steps, kind = _cdr_steps(message_class, field.split("."))
+    plan = []  # fixed parts merged: ("fixed", alignment, size) or ("string",)
+    for step in steps:
+        if step is _STRING or not plan or plan[-1][0] == "string":
+            plan.append(("string",) if step is _STRING else ("fixed", *step))
+        else:  # a fixed part after a fixed part: its offset within the run is known now
+            _, align, size = plan[-1]
+            plan[-1] = ("fixed", align, -(-size // step[0]) * step[0] + step[1])
+    width = struct.calcsize(_PRIMITIVES[kind])
+    formats = {endian: struct.Struct(endian + _PRIMITIVES[kind]) for endian in "<>"}
+    lengths = {endian: struct.Struct(endian + "I") for endian in "<>"}
+
+    def read(data: bytes) -> float:
+        endian = "<" if data[1] & 1 else ">"  # encapsulation: CDR_LE / CDR_BE
+        position = 0  # CDR offsets count from after the 4-byte encapsulation header
+        for part in plan:
+            if part[0] == "string":
+                position = -(-position // 4) * 4
+                position += 4 + lengths[endian].unpack_from(data, 4 + position)[0]
+            else:
+                position = -(-position // part[1]) * part[1] + part[2]
+        position = -(-position // width) * width
+        return formats[endian].unpack_from(data, 4 + position)[0]
+
+    return read
 
 
 def _descriptor(spec: ParameterSpec) -> ParameterDescriptor:
@@ -122,10 +192,6 @@ def _descriptor(spec: ParameterSpec) -> ParameterDescriptor:
 def _plain(value):
     """A parameter value as parameters.validate expects it (lists, not array.array)."""
     return list(value) if isinstance(value, (array.array, tuple)) else value
-
-
-def _seconds(stamp) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
 
 
 class _Intake:
@@ -227,18 +293,19 @@ class SquealMonitorNode(Node):
     def _subscribe(self, index: int, name: str, values: dict):
         prefix = f"inputs.{name}."
         try:
-            message_class, read, stamped = field_reader(values[prefix + "type"], values[prefix + "field"])
+            message_class, read, stamp = field_reader(values[prefix + "type"], values[prefix + "field"])
         except ParameterError as error:
             raise ParameterError(f"inputs.{name}: {error}") from None
         scale, clock, add = values[prefix + "scale"], self.get_clock(), self._intake.add
 
-        def receive(message):
-            received_s = 1e-9 * clock.now().nanoseconds
-            add((_seconds(message.header.stamp) if stamped else received_s, index, scale * read(message), received_s))
+        def receive(data: bytes):
+            # the node clock: sim time when active, else ROS time, which is the system time (time_ns: 50x cheaper than now())
+            received_s = 1e-9 * (clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns())
+            add((stamp(data) if stamp else received_s, index, scale * read(data), received_s))
 
         try:
             self.create_subscription(
-                message_class, values[prefix + "topic"], receive, _INPUT_QOS,
+                message_class, values[prefix + "topic"], receive, _INPUT_QOS, raw=True,  # serialised: no Python message built
                 event_callbacks=SubscriptionEventCallbacks(message_lost=self._count_lost),
             )
         except NameValidationException as error:
@@ -349,7 +416,10 @@ def main(args=None) -> int:
     try:
         _init_rclpy(args)
         node = SquealMonitorNode()
-        rclpy.spin(node)
+        executor = EventsExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)  # back in Python at least every 0.1 s: signal handlers run
     except (ParameterError, WheelFileError, FileNotFoundError) as error:
         get_logger("squeal_monitor").fatal(f"cannot start: {error}")
         return _BAD_CONFIGURATION

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -30,7 +32,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String  # noqa: E402
 
 from squeal_ros.model.reference import REFERENCE  # noqa: E402
 from squeal_ros.monitor import Monitor  # noqa: E402
-from squeal_ros.node import INPUT_TYPES, SquealMonitorNode, _message_class  # noqa: E402
+from squeal_ros.node import INPUT_TYPES, SquealMonitorNode, _message_class, field_reader  # noqa: E402
 from squeal_ros.parameters import PARAMETERS, ParameterError  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -142,6 +144,32 @@ ALPHA_FIELDS = {
     "geometry_msgs/msg/WrenchStamped": "wrench.torque.y",
     "nav_msgs/msg/Odometry": "twist.twist.angular.z",
 }
+
+
+@given(
+    type_name=st.sampled_from(sorted(INPUT_TYPES)),
+    value=st.floats(-1e6, 1e6),
+    frame_ids=st.tuples(st.text(max_size=9), st.text(max_size=9)),
+    sec=st.integers(0, 2**31 - 1),
+    nanosec=st.integers(0, 10**9 - 1),
+)
+@settings(max_examples=25, deadline=None)
+def test_fields_are_read_from_the_serialised_message_as_from_the_message(type_name, value, frame_ids, sec, nanosec):
+    """The raw-subscription readers against rclpy's own serialisation (strings of any length before the field)."""
+    from rclpy.serialization import serialize_message
+
+    from builtin_interfaces.msg import Time
+
+    msg = message(type_name, ALPHA_FIELDS[type_name], value, Time(sec=sec, nanosec=nanosec))
+    if INPUT_TYPES[type_name]:
+        msg.header.frame_id = frame_ids[0]
+    if hasattr(msg, "child_frame_id"):
+        msg.child_frame_id = frame_ids[1]
+    _, read, stamp = field_reader(type_name, ALPHA_FIELDS[type_name])
+    data = serialize_message(msg)
+    expected = functools.reduce(getattr, ALPHA_FIELDS[type_name].split("."), msg)
+    assert read(data) == (float(np.float32(expected)) if type_name.endswith("Float32") else expected)  # what the wire holds
+    assert (stamp(data) if stamp else None) == (sec + 1e-9 * nanosec if INPUT_TYPES[type_name] else None)
 
 
 @pytest.mark.parametrize("type_name", sorted(INPUT_TYPES))
