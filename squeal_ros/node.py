@@ -47,7 +47,6 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, NameValidationException
 from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -58,6 +57,11 @@ from .monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diagn
 from .node_main import handle_signals_quietly
 from .parameters import PARAMETERS, ParameterError, ParameterSpec
 from .wheel_file import WheelFileError
+
+try:  # the C++ events executor of newer Jazzy rclpy: far less overhead per message than the Python executors
+    from rclpy.experimental import EventsExecutor as _Executor
+except ImportError:
+    from rclpy.executors import SingleThreadedExecutor as _Executor
 
 __all__ = ["DRAIN_PERIOD_S", "LATE_S", "SquealMonitorNode", "field_reader", "main"]
 
@@ -416,7 +420,7 @@ def main(args=None) -> int:
     try:
         _init_rclpy(args)
         node = SquealMonitorNode()
-        executor = EventsExecutor()
+        executor = _Executor()
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)  # back in Python at least every 0.1 s: signal handlers run
