@@ -72,8 +72,9 @@ _PRIMITIVES = {
 }
 _NUMERIC_FIELDS = {"double", "float", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64"}
 _STRING = None  # a step of a CDR reading plan: skip a string (its length is in the message)
-# Best effort is compatible with reliable and best-effort publishers (sensor drivers, bag play).
-_INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
+# Best effort is compatible with reliable and best-effort publishers (sensor drivers, bag play);
+# 1000 samples queue 1 s of a 1 kHz input while the node is held up (another process on its core).
+_INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
 _OUTPUT_DEPTH = 10
 _PARAMETER_NAMES = {spec.name for spec in PARAMETERS}
 # Period (s, steady clock) at which the intake is assessed: a batch costs far less per sample

@@ -37,9 +37,22 @@ def test_share_holds_package_config_and_launch(install):
     assert (install / "share" / "ament_index" / "resource_index" / "packages" / "squeal_ros").is_file()
 
 
-def test_installed_cli_runs_the_reference(install):
+def installed_env(install):
     site = next((install / "lib").glob("python3*/site-packages"))
+    return dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]))
+
+
+def test_installed_cli_runs_the_reference(install):
     done = subprocess.run([str(install / "lib" / "squeal_ros" / "squeal-ros"), "stability", "--json"], capture_output=True,
-                          text=True, env=dict(os.environ, PYTHONPATH=str(site)), cwd="/", timeout=120)
+                          text=True, env=installed_env(install), cwd="/", timeout=120)
     assert done.returncode == 0, done.stderr
     assert '"predicted_mode": "0L3"' in done.stdout
+
+
+def test_installed_node_executable_starts_with_rclpy(install):
+    """ros2 run's executable: with rclpy (sourced ROS or the ros extra) it parses its --ros-args and reports a bad wheel file in one line."""
+    pytest.importorskip("rclpy")
+    done = subprocess.run([str(install / "lib" / "squeal_ros" / "squeal_monitor"), "--ros-args", "-p", "wheel_file:=no_such_wheel.yaml"],
+                          capture_output=True, text=True, env=installed_env(install), cwd="/", timeout=120)
+    lines = [line for line in (done.stdout + done.stderr).splitlines() if line.strip()]
+    assert done.returncode == 2 and len(lines) == 1 and "cannot start: no_such_wheel.yaml" in lines[0], lines
