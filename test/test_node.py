@@ -80,12 +80,16 @@ class Harness:
         statuses = self.statuses(part)
         return {kv.key: kv.value for kv in statuses[-1].values} if statuses else {}
 
-    def spin_until(self, done, timeout_s=10.0, each=None):
+    def spin_until(self, done, timeout_s=10.0, each=None, period_s=0.02):
+        """Spin until done() (True) or the timeout (False), calling each() every period_s
+        (spin_once runs one callback: it spins far more often than each() sends)."""
         deadline = time.monotonic() + timeout_s
+        next_call = 0.0
         while time.monotonic() < deadline:
-            if each:
+            if each and time.monotonic() >= next_call:
                 each()
-            self.executor.spin_once(timeout_sec=0.02)
+                next_call = time.monotonic() + period_s
+            self.executor.spin_once(timeout_sec=0.005)
             if done():
                 return True
         return False
