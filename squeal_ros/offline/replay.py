@@ -15,7 +15,7 @@ are a usage error listing them. The same rule applies to ``validation.topic``.
 
 Each sample is ``scale × field`` stamped with ``header.stamp`` (sec + 1e-9 nanosec) for
 stamped types, else with its log time, as the node under ``ros2 bag play --clock`` would see
-it; samples reach :meth:`Monitor.process_arrays` in log-time order, so the assessments are those of
+it, and its log time is its reference time (README: Time and stamps); samples reach :meth:`Monitor.process_arrays` in log-time order, so the assessments are those of
 the node (``Monitor`` is the node's class; nothing of the model or the monitor is redone here).
 
 Outputs in DIR (default: the current directory; never inside an input rosbag2 directory, never
@@ -26,14 +26,16 @@ a path of an input), ``<name>`` being the bag directory's name or the .mcap file
   ``/squeal/growth_rates``; content rules of :func:`squeal_ros.monitor.outputs.outputs`), each logged at the log
   time of the input message that brought the assessment, and ``/diagnostics``
   (:func:`diagnostic_array`) every ``diagnostics.period_s`` of log time from the first input
-  message on, reflecting every input message logged until then (the node's timer).
+  message on, reflecting every input message logged until then (the node's timer); in a gap
+  of log time the ticks stop once every input is stale and resume at the tick before the
+  next message.
 * ``<name>.assessments.csv``: one row per assessment with a header: ``log_time_ns``, then the
   fields of :meth:`Assessment.flat` (every field but the message, which /diagnostics carries):
   ``stamp_s`` as ``%.9f`` (s), other reals as ``%.12g`` (SI units), integers, booleans as
   true/false, the status and mode by name, empty for None (:mod:`.table_format`).
 * ``<name>.summary.json``: bag (as given), complete, error (null or why the bag is incomplete),
   duration_s (log time of the first to the last input sample), samples / rejected /
-  out_of_order per input (messages read; the monitor's counts), assessments,
+  out_of_order / future / unset per input (messages read; the monitor's counts), resets, assessments,
   time_at_risk_fraction, episodes, validation: topic, tp, fp, fn, tn, precision, recall, f1,
   observed_episodes, hits, misses, false_alarms, median_onset_lead_s, tolerance_s (rules in
   :mod:`squeal_ros.offline.validation`; the observed topic is read in a first pass over the
@@ -42,11 +44,11 @@ a path of an input), ``<name>`` being the bag directory's name or the .mcap file
 Every file is written under a temporary name and renamed when complete, the summary last.
 An **episode** is a maximal run of consecutive assessments whose status is WARN or ERROR with a
 risk (an alarm driven by the risk; ERROR outside the model has no risk and is none); it starts
-at its first assessment's stamp and ends at the stamp of the next assessment (or at the last
-one when the bag ends in an episode). Each lists start_s, end_s, peak_risk and, at its largest
+at its first assessment's stamp and ends at the stamp of the next assessment, or where the inputs
+of its last assessment went stale when earlier (or at the last one when the bag ends in an episode). Each lists start_s, end_s, peak_risk and, at its largest
 max_growth_rate_db_s, predicted_mode, predicted_frequency_hz and max_growth_rate_db_s.
-**time_at_risk_fraction** is the time in episodes over the time from the first to the last
-assessment (null when that is zero).
+**time_at_risk_fraction** is the time in episodes over the time with fresh inputs (null when
+that is zero).
 
 Exit codes: 0 every bag complete; 2 bad usage or configuration (one line, nothing written:
 every bag is checked before the first is replayed; a missing topic lists the bag's topics
@@ -333,6 +335,8 @@ class _Replay:
         self.names = tuple(plan.selections or config.inputs)
         self.scales = np.array([values[f"inputs.{name}.scale"] for name in self.names], dtype=float)
         self.period_ns = max(1, round(values["diagnostics.period_s"] * 1e9))
+        # after this long without a message (ns) every input is stale: ticks stop until the next message
+        self.quiet_ns = round((values["monitor.max_future_s"] + values["monitor.stale_timeout_s"]) * 1e9) + self.period_ns
         self.next_tick_ns: int | None = None
         self.samples = dict.fromkeys(self.names, 0)
         self.first_log_ns: int | None = None
@@ -374,11 +378,14 @@ class _Replay:
         if self.first_log_ns is None:
             self.first_log_ns = int(log_ns[0])
             self.next_tick_ns = self.first_log_ns + self.period_ns
-        self.last_log_ns = int(log_ns[-1])
+        previous_ns, self.last_log_ns = self.last_log_ns, int(log_ns[-1])
         stamps = sample_stamps_s(batch)
         values = self.scales[batch.input_index] * batch.value
         ticks = []  # (samples logged up to the tick, tick ns): the ticks this batch passes
         while (cut := int(np.searchsorted(log_ns, self.next_tick_ns, side="right"))) < len(log_ns):
+            quiet_since_ns = int(log_ns[cut - 1]) if cut else previous_ns
+            if self.next_tick_ns > quiet_since_ns + self.quiet_ns:  # in a gap, every input stale since a period:
+                self.next_tick_ns += (int(log_ns[cut]) - self.next_tick_ns) // self.period_ns * self.period_ns  # the tick before the next message
             ticks.append((cut, self.next_tick_ns))
             self.next_tick_ns += self.period_ns
         columns, states = self.monitor.process_arrays(stamps, batch.input_index, values, [(cut, 1e-9 * tick) for cut, tick in ticks],
@@ -395,7 +402,8 @@ class _Replay:
     def _record(self, columns: AssessmentColumns, log_ns: np.ndarray) -> None:
         self._tabulate(table_columns(columns, log_ns))
         alarm = ~np.isnan(columns.risk) & np.isin(columns.status, _ALARM)
-        episodes = self.alarms.add(columns.stamp_s, alarm)
+        fresh_until = columns.stamp_s + columns.stale_timeout_s - columns.age_s.max(axis=1)  # when the inputs go stale
+        episodes = self.alarms.add(columns.stamp_s, alarm, fresh_until)
         self._note(columns, episodes)
         if self.observed is not None:
             for key, count in confusion_counts(alarm, self.observed.state_at(columns.stamp_s)).items():
@@ -473,7 +481,7 @@ class _Replay:
 
     def summary(self, error: str | None) -> dict:
         episodes = self.alarms.episodes()
-        covered = (self.alarms.last_s - self.alarms.first_s) if self.assessments else 0.0
+        covered = self.alarms.held_s  # the time with fresh inputs
         at_risk = sum(end - start for start, end in episodes)
         zeros = dict.fromkeys(self.names, 0)
         return {
@@ -534,7 +542,7 @@ def _read_observed(plan: BagPlan, config: ReplayConfig, counter: _Counter) -> tu
     try:
         for batch in iter_sample_batches(plan.info, {"observed": (topic, type_name, field)}):
             active = batch.value != 0 if type_name == "std_msgs/msg/Bool" else batch.value >= threshold
-            observed.add_in_order(sample_stamps_s(batch), active)
+            observed.add_in_order(sample_stamps_s(batch), active, config.values["monitor.stale_timeout_s"])
             counter.advance(len(batch))
     except BagCorruptError as error:
         return observed, str(error)
