@@ -14,7 +14,9 @@ time), subscribes to the outputs and /diagnostics, and prints:
   constant), whose growth rate is unique and known beforehand from an offline Monitor on
   the same values, so an output names its tick;
 * the time from the last input sent to the output reflecting it;
-* the node's CPU over the run (utime + stime from /proc/<pid>/stat per wall second; 1.0 = one core).
+* the node's CPU over the run (utime + stime from /proc/<pid>/stat per wall second; 1.0 = one core);
+
+and first, in-process, the median cost of a subscription callback taking in one sample.
 
     python bench/bench_node.py [--rates 100 500 1000] [--seconds 5] [--domain 11]
 """
@@ -35,6 +37,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))  # this checkout's squeal_ros, in-process as in the node's process
 NAMESPACE = "/bench_node"
 SPEED_M_S, LOAD_N = 5.556, 45000.0
 ALPHA_RAD = (0.001, 0.012)  # stable side of alpha_c (13.2 mrad): one distinct growth rate per tick
@@ -162,6 +165,36 @@ def run(rate_hz: float, seconds: float) -> dict:
     }
 
 
+def intake_cost(repeats: int = 20000) -> dict[str, float]:
+    """Median cost (us) of a subscription callback taking in one serialised sample, per input type, in-process."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.serialization import serialize_message
+
+    from squeal_ros.node import SquealMonitorNode, _message_class
+
+    context = Context()
+    rclpy.init(context=context, args=[])
+    node = SquealMonitorNode(context=context)
+    costs = {}
+    try:
+        callbacks = {sub.topic_name: sub.callback for sub in node.subscriptions}
+        for topic, type_name in (("/angle_of_attack", "std_msgs/msg/Float64"), ("/odom", "nav_msgs/msg/Odometry"),
+                                 ("/wheel_load", "geometry_msgs/msg/WrenchStamped")):
+            data, callback, runs = serialize_message(_message_class(type_name)()), callbacks[topic], []
+            for _ in range(5):
+                start = time.perf_counter()
+                for _ in range(repeats // 5):
+                    callback(data)
+                runs.append((time.perf_counter() - start) / (repeats // 5) * 1e6)
+                node._intake.pending.clear()
+            costs[type_name] = float(np.median(runs))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return costs
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 500.0, 1000.0], help="rates per input (Hz)")
@@ -174,6 +207,7 @@ def main():
 
     print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"{get_rmw_implementation_identifier()}, ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}; {options.seconds:g} s per rate")
+    print("taking in one sample (callback, in-process): " + ", ".join(f"{t.rsplit('/', 1)[1]} {us:.1f} us" for t, us in intake_cost().items()))
     print("rate/input  sent  received assessed coalesced lost late | outputs unmatched | latency median  p99 | last output | node CPU")
     for rate in options.rates:
         r = run(rate, options.seconds)
