@@ -65,7 +65,7 @@ except ImportError:
 
 __all__ = ["DRAIN_PERIOD_S", "LATE_S", "SquealMonitorNode", "field_reader", "main"]
 
-# CDR primitives: struct format (little-endian) and size in bytes, which is also their alignment.
+# CDR primitives: struct format character; the size in bytes is also the alignment.
 _PRIMITIVES = {
     "double": "d", "float": "f", "int8": "b", "uint8": "B", "int16": "h", "uint16": "H",
     "int32": "i", "uint32": "I", "int64": "q", "uint64": "Q", "boolean": "?", "octet": "B", "char": "B", "byte": "B",

@@ -508,10 +508,14 @@ def has_sockets(pid):
         return False
 
 
-@pytest.mark.parametrize("moment", ["at once", "0.3 s", "0.6 s", "DDS up", "spinning"])
-def test_sigterm_at_any_moment_exits_0_without_a_traceback(moment):
-    """SIGTERM before the interpreter runs our first line kills by the default action (-15, no output);
-    from then on exit 0. "DDS up": rclpy.init has opened the middleware's sockets, the node is being built (0.5 s of precompute)."""
+@pytest.mark.parametrize("moment, signum", [
+    ("at once", signal.SIGTERM), ("0.3 s", signal.SIGTERM), ("0.6 s", signal.SIGTERM),
+    ("DDS up", signal.SIGTERM), ("DDS up", signal.SIGINT), ("spinning", signal.SIGTERM),
+])
+def test_a_signal_at_any_moment_exits_0_without_a_traceback(moment, signum):
+    """SIGTERM before the interpreter runs our first line acts by default (-15, no output; SIGINT would be a
+    KeyboardInterrupt there, so it is sent only once our code runs); from then on exit 0. "DDS up": rclpy.init
+    has opened the middleware's sockets, the node is being built (0.5 s of precompute)."""
     process = run_node()
     lines, reader = read_lines(process)
     try:
@@ -521,7 +525,7 @@ def test_sigterm_at_any_moment_exits_0_without_a_traceback(moment):
             assert wait_for(process, lines, lambda: has_sockets(process.pid), timeout_s=60.0)
         elif moment == "spinning":
             assert wait_for(process, lines, lambda: any("8 modes" in line for line in lines))
-        process.send_signal(signal.SIGTERM)
+        process.send_signal(signum)
         process.wait(timeout=30)
     finally:
         process.kill()
