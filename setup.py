@@ -4,6 +4,12 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = "squeal_ros"
+# ROS 2 Jazzy's rclpy and messages are on PyPI as wheels for CPython 3.10-3.13 on x86_64 Linux only;
+# elsewhere the extra installs nothing (source /opt/ros/jazzy instead: its PYTHONPATH comes first anyway).
+ROS_WHEELS = (
+    'platform_system == "Linux" and platform_machine == "x86_64" and platform_python_implementation == "CPython"'
+    ' and python_version >= "3.10" and python_version < "3.14"'
+)
 
 setup(
     name=PACKAGE,
@@ -27,6 +33,7 @@ setup(
         "fleet": ["dask[distributed]>=2024.1"],
         "parquet": ["pyarrow>=14"],
         "fem": ["scikit-fem>=10", "gmsh>=4.11"],
+        "ros": [f"ros-jazzy-rclpy[fastrtps]; {ROS_WHEELS}", f"ros-jazzy-common-interfaces; {ROS_WHEELS}"],
         "test": [
             "pytest>=7",
             "hypothesis>=6.80",
@@ -44,7 +51,7 @@ setup(
     entry_points={
         "console_scripts": [
             "squeal-ros = squeal_ros.cli:main",
-            "squeal_monitor = squeal_ros.node:main",
+            "squeal_monitor = squeal_ros.node_main:main",
         ],
     },
 )
