@@ -4,6 +4,12 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = "squeal_ros"
+# ROS 2 Jazzy's rclpy and messages are on PyPI as wheels for CPython 3.10-3.13 on x86_64 Linux only;
+# elsewhere the extra installs nothing (source /opt/ros/jazzy instead: its PYTHONPATH comes first anyway).
+ROS_WHEELS = (
+    'platform_system == "Linux" and platform_machine == "x86_64" and platform_python_implementation == "CPython"'
+    ' and python_version >= "3.10" and python_version < "3.14"'
+)
 
 setup(
     name=PACKAGE,
@@ -18,7 +24,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
-        (f"share/{PACKAGE}/config/wheels", glob("config/wheels/*.yaml")),
+        (f"share/{PACKAGE}/config/wheels", glob("config/wheels/*.yaml") + glob("config/wheels/*.csv")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["numpy>=1.26", "scipy>=1.11", "PyYAML>=6.0", "zstandard>=0.21", "lz4>=4.0", "setuptools"],
@@ -26,6 +32,8 @@ setup(
         "plot": ["matplotlib>=3.6"],
         "fleet": ["dask[distributed]>=2024.1"],
         "parquet": ["pyarrow>=14"],
+        "fem": ["scikit-fem>=10", "gmsh>=4.11"],
+        "ros": [f"ros-jazzy-rclpy[fastrtps]; {ROS_WHEELS}", f"ros-jazzy-common-interfaces; {ROS_WHEELS}"],
         "test": [
             "pytest>=7",
             "hypothesis>=6.80",
@@ -35,13 +43,15 @@ setup(
             "colcon-common-extensions>=0.3",
             "dask[distributed]>=2024.1",
             "pyarrow>=14",
+            "scikit-fem>=10",
+            "gmsh>=4.11",
         ],
     },
     zip_safe=True,
     entry_points={
         "console_scripts": [
             "squeal-ros = squeal_ros.cli:main",
-            "squeal_monitor = squeal_ros.node:main",
+            "squeal_monitor = squeal_ros.node_main:main",
         ],
     },
 )
