@@ -181,6 +181,7 @@ def plot_replay(path, name: str, start_s: float, assessments: dict, summary: dic
     bottom.set_ylabel("risk")
     bottom.set_xlabel(f"time (s) from {np.datetime64(int(start_s * 1e9), 'ns').astype('datetime64[ms]')} UTC")
     bottom.legend(loc="lower right", fontsize=9, framealpha=0.8)
+    _save(fig, path)
 
 
 def plot_wheel_modes(result, path, columns: int = 6) -> None:
