@@ -18,6 +18,13 @@ replay too):
 dimension labelled with the mode names); and every ``diagnostics.period_s`` one status
 on ``/diagnostics`` (hardware_id = wheel_id, every number as a KeyValue), followed by
 the intake's status: samples received, assessed, coalesced, lost; WARN on overload.
+With ``validation.audio.topic`` set (std_msgs Int16MultiArray or Float32MultiArray), the squeal
+detector (:class:`squeal_ros.acoustic.LiveListener`) runs on the microphone: its callback only
+queues the frame (stamped with the node clock on receipt: the time of its last sample), and every
+``AUDIO_PERIOD_S`` the queued frames are analysed and ``squeal/observed`` (Bool) and
+``squeal/observed_frequency`` (Float64 Hz, 0 when none) published; /diagnostics gets a third
+status, the microphone's (verdict, heard episodes, the audio's faults). The analysis costs well
+under 1 ms per 0.1 s of audio (bench/bench_acoustic.py), run between assessment batches.
 Every parameter of :data:`squeal_ros.parameters.PARAMETERS` is declared with its range;
 the non-read-only ones can change at run time (``ros2 param set``).
 
@@ -50,7 +57,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
+from std_msgs.msg import Bool, Float32MultiArray, Float64, Float64MultiArray, Header, Int16MultiArray, MultiArrayDimension
+
+from .acoustic import DetectorSettings, LiveListener
 
 from .monitor import Assessment, Monitor
 from .monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diagnostic_status, outputs
@@ -63,7 +72,7 @@ try:  # the C++ events executor of newer Jazzy rclpy: far less overhead per mess
 except ImportError:
     from rclpy.executors import SingleThreadedExecutor as _Executor
 
-__all__ = ["DRAIN_PERIOD_S", "LATE_S", "SquealMonitorNode", "field_reader", "main"]
+__all__ = ["AUDIO_PERIOD_S", "DRAIN_PERIOD_S", "LATE_S", "SquealMonitorNode", "field_reader", "main"]
 
 # CDR primitives: struct format character; the size in bytes is also the alignment.
 _PRIMITIVES = {
@@ -83,6 +92,10 @@ DRAIN_PERIOD_S = 0.01
 # A batch whose first sample waited longer than this (s) before it was assessed counts as late:
 # the node is overloaded (the latency goal of bench/bench_node.py).
 LATE_S = 0.02
+# Period (s, steady clock) at which queued microphone frames are analysed and the verdict published.
+AUDIO_PERIOD_S = 0.1
+# Live microphone types: message class and the sample value of full scale.
+_AUDIO_TYPES = {"std_msgs/msg/Int16MultiArray": (Int16MultiArray, 32768.0), "std_msgs/msg/Float32MultiArray": (Float32MultiArray, 1.0)}
 # Exit code for bad configuration (as the squeal-ros command line).
 _BAD_CONFIGURATION = 2
 
@@ -271,6 +284,7 @@ class SquealMonitorNode(Node):
             self._subscribe(index, name, values)
         self._drain_timer = self.create_timer(DRAIN_PERIOD_S, self._drain, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._diagnostics_timer = self.create_timer(values["diagnostics.period_s"], self._publish_diagnostics)
+        self._listener = self._listen(values) if values["validation.audio.topic"] else None
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(
@@ -316,6 +330,43 @@ class SquealMonitorNode(Node):
         except NameValidationException as error:
             reason = str(error).splitlines()[0]
             raise ParameterError(f"{prefix}topic = {values[prefix + 'topic']!r}: {reason}") from None
+
+    def _listen(self, values: dict) -> LiveListener:
+        """The microphone: a subscription that queues frames, a timer that analyses them, the two verdict topics."""
+        type_name = values["validation.audio.type"]
+        if type_name not in _AUDIO_TYPES:
+            raise ParameterError(f"validation.audio.type = {type_name!r}: the node reads {' or '.join(_AUDIO_TYPES)}")
+        try:
+            listener = LiveListener(DetectorSettings.from_parameters(values))
+        except ValueError as error:
+            raise ParameterError(f"validation.audio: {error}") from None
+        message_class, full_scale = _AUDIO_TYPES[type_name]
+        dtype = np.int16 if message_class is Int16MultiArray else np.float32
+        self._audio_pending: list[tuple[np.ndarray, float]] = []
+        clock = self.get_clock()
+
+        def receive(message):
+            received_s = 1e-9 * (clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns())
+            self._audio_pending.append((np.frombuffer(message.data, dtype) / full_scale, received_s))
+
+        try:
+            self.create_subscription(message_class, values["validation.audio.topic"], receive, _INPUT_QOS)
+        except NameValidationException as error:
+            raise ParameterError(f"validation.audio.topic = {values['validation.audio.topic']!r}: {str(error).splitlines()[0]}") from None
+        self._observed = self.create_publisher(Bool, "squeal/observed", _OUTPUT_DEPTH)
+        self._observed_frequency = self.create_publisher(Float64, "squeal/observed_frequency", _OUTPUT_DEPTH)
+        self._audio_timer = self.create_timer(AUDIO_PERIOD_S, self._hear, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        return listener
+
+    def _hear(self):
+        """Analyse the queued microphone frames; publish the verdict of the latest analysed frame."""
+        frames, self._audio_pending = self._audio_pending, []
+        analysed = False
+        for samples, end_s in frames:
+            analysed |= self._listener.on_frame(samples, end_s)
+        if analysed:
+            self._observed.publish(Bool(data=self._listener.observed))
+            self._observed_frequency.publish(Float64(data=self._listener.frequency_hz))
 
     def _count_lost(self, status):
         self._intake.lost += status.total_count_change
@@ -369,7 +420,18 @@ class SquealMonitorNode(Node):
             hardware_id=self._wheel_id,
             values=[KeyValue(key=key, value=str(count)) for key, count in counts],
         )
-        self._diagnostics_publisher.publish(DiagnosticArray(header=Header(stamp=now.to_msg()), status=[squeal, intake]))
+        statuses = [squeal, intake]
+        if self._listener is not None:
+            self._hear()
+            heard = self._listener
+            statuses.append(DiagnosticStatus(
+                level=DiagnosticStatus.OK,
+                name=f"{self.get_fully_qualified_name()}: microphone",
+                message=f"squeal heard at {heard.frequency_hz:.1f} Hz" if heard.observed else "no squeal heard",
+                hardware_id=self._wheel_id,
+                values=[KeyValue(key=key, value=value) for key, value in heard.diagnostics().items()],
+            ))
+        self._diagnostics_publisher.publish(DiagnosticArray(header=Header(stamp=now.to_msg()), status=statuses))
 
     def _validate_parameters(self, parameters) -> SetParametersResult:
         """On-set: accept run-time changes (ros2 param set) only if valid all together; nothing changes here."""

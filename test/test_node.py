@@ -584,3 +584,33 @@ def test_launch_files_with_launch_ros(monkeypatch, tmp_path):
         found[name] = [e for e in description.entities if isinstance(e, launch_ros.actions.Node)]
     assert len(found["squeal_monitor.launch.py"]) == 1 and len(found["bogie.launch.py"]) == 4
     assert {(n.node_package, n.node_executable) for nodes in found.values() for n in nodes} == {("squeal_ros", "squeal_monitor")}
+
+
+def test_microphone_squeal_heard_live_and_in_diagnostics(ros):
+    from std_msgs.msg import Bool, Int16MultiArray
+
+    ros.monitor(**{"validation.audio.topic": "audio"})
+    observed = ros.listen("squeal/observed", Bool)
+    frequency = ros.listen("squeal/observed_frequency", Float64)
+    microphone = ros.probe.create_publisher(Int16MultiArray, "audio", 10)
+    sent = itertools.count()
+    noise = np.random.default_rng(0)
+
+    def send():  # 0.1 s frames of a 1154 Hz tone (0L3) in noise, at about their real pace
+        k = next(sent)
+        t = (np.arange(1600) + 1600 * k) / 16000
+        samples = 0.1 * np.sin(2 * np.pi * 1154.0 * t) + 0.003 * noise.standard_normal(1600)
+        microphone.publish(Int16MultiArray(data=np.round(samples * 32767).astype(np.int16).tolist()))
+
+    assert ros.spin_until(lambda: any(m.data for m in observed) and any(f.data > 0 for f in frequency), timeout_s=20.0,
+                          each=send, period_s=0.1)
+    assert not observed[0].data and frequency[0].data == 0.0  # not before the minimum duration
+    assert all(f.data == pytest.approx(1154.0, rel=0.002) for f in frequency if f.data > 0)
+    assert ros.spin_until(lambda: ros.values("microphone").get("observed_squeal") == "true", each=send, period_s=0.1)
+    values = ros.values("microphone")
+    assert float(values["observed_frequency_hz"]) == pytest.approx(1154.0, rel=0.002) and int(values["audio_frames"]) > 3
+
+
+def test_microphone_of_an_unsupported_type_is_a_startup_error(ros):
+    with pytest.raises(ParameterError, match="validation.audio.type"):
+        ros.monitor(**{"validation.audio.topic": "audio", "validation.audio.type": "audio_common_msgs/msg/AudioData"})
