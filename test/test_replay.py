@@ -164,7 +164,7 @@ def test_summary_contents(curve):
     assert summary["samples"] == {"alpha": 200, "speed": 200, "load": 200}
     assert summary["rejected"] == {"alpha": 1, "speed": 0, "load": 0}  # NaN alpha
     assert summary["out_of_order"] == {"alpha": 0, "speed": 0, "load": 1}
-    assert summary["assessments"] == len(rows) == 600  # one per sample (no rate limit), STALE ones included
+    assert summary["assessments"] == len(rows) == 599  # one per sample in order (no rate limit), STALE ones included
     assert summary["duration_s"] == pytest.approx(19.9, abs=1e-8)
     assert len(repr(summary["duration_s"]).split(".")[1]) <= 9  # from the integer ns: no float-seconds tail
     starts = [round(e["start_s"] - T0 * 1e-9, 2) for e in summary["episodes"]]
@@ -220,7 +220,7 @@ def live_rows(mcap_path, values, wheel):
             stamp = header.stamp.sec + 1e-9 * header.stamp.nanosec if header else 1e-9 * message.log_time
             ns = header.stamp.sec * 10**9 + header.stamp.nanosec if header else message.log_time
             stamps_ns[stamp] = max(ns, stamps_ns.get(stamp, ns))  # stamps a float cannot tell apart: the latest
-            assessment = monitor.update(Sample(stamp, name, values[f"inputs.{name}.scale"] * value))
+            assessment = monitor.update(Sample(stamp, name, values[f"inputs.{name}.scale"] * value), 1e-9 * message.log_time)
             if assessment is not None:
                 texts = {key: csv_text(key, field) for key, field in assessment.flat().items()}
                 stamp_ns = stamps_ns[assessment.stamp_s]  # the monitor's clock is a sample's stamp: written from its ns

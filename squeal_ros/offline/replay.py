@@ -3,7 +3,9 @@
 Each bag is streamed through :class:`~squeal_ros.monitor.Monitor` exactly as the node would see it
 under ``ros2 bag play --clock``, so the assessments are the node's; they are streamed out as a results
 bag, a CSV table and a JSON summary, each written atomically. The README's "Offline replay" section
-states the rules (inputs and topic matching, outputs, episodes, validation, damage and exit codes).
+states the rules (inputs and topic matching, outputs, episodes, validation, damage and exit codes);
+its "Acoustic validation" section those of the audio (``validation.audio.topic`` in the bag or
+``--audio FILE.wav`` beside it, :mod:`.audio_input`), whose heard squeal gives ``validation.acoustic``.
 """
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ import json
 import os
 import sys
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,8 @@ import numpy as np
 from .. import parameters as params
 from ..bag import (NO_STAMP, BagCorruptError, BagEmptyError, BagError, BagInfo, ResultsWriter, SampleBatch, iter_sample_batches,
                    open_bag, validate_field_path)
+from ..acoustic import DetectorSettings, SquealDetector
+from ..bag.audio import AUDIO_MESSAGE_TYPES
 from ..bag.messages import normalize_type
 from ..bag.writer import PayloadChoices, TailPayloads, fixed_payloads
 from ..bag.atomic import AtomicFile
@@ -29,8 +33,9 @@ from ..monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diag
 from ..progress import ProgressBar
 from ..usage import EXIT_INCOMPLETE, UsageError
 from ..wheel_file import WheelFileError
+from .audio_input import HeardSqueal, listen_bag, listen_wav, read_wav, wav_start_s
 from .table_format import Column, boolean, category, format_rows, integer, nanoseconds, real
-from .validation import DEFAULT_TOLERANCE_S, EpisodeTracker, confusion_counts, match_episodes, rates
+from .validation import DEFAULT_TOLERANCE_S, EpisodeTracker, confusion_counts, match_acoustic, match_episodes, rates
 
 __all__ = [
     "OUTPUT_SUFFIXES",
@@ -93,6 +98,12 @@ def load_config(params_file: str | None) -> ReplayConfig:
     if values["validation.topic"]:
         _check_type("validation.type", values["validation.type"], VALIDATION_TYPES)
         _check_field("validation.field", values["validation.type"], values["validation.field"])
+    if values["validation.audio.topic"]:
+        _check_type("validation.audio.type", values["validation.audio.type"], AUDIO_MESSAGE_TYPES)
+        try:
+            SquealDetector(DetectorSettings.from_parameters(values))
+        except ValueError as error:
+            raise UsageError(f"validation.audio: {error}") from None
     return ReplayConfig(values, monitor.wheel, monitor.inputs)
 
 
@@ -139,6 +150,8 @@ class BagPlan:
     selections: dict[str, tuple[str, str, str]] | None  # input -> (bag topic, type, field)
     validation: tuple[str, str, str] | None
     problem: str | None  # damage known before reading (the bag is then incomplete)
+    audio: str | None = None  # the bag's audio topic (validation.audio.topic), None without one
+    wav: tuple[str, float] | None = None  # a WAV file beside the bag and the time of its first sample (s)
 
     def output(self, output_dir: Path, suffix: str) -> Path:
         return output_dir / f"{self.name}{suffix}"
@@ -181,11 +194,27 @@ def _plan(path: str, config: ReplayConfig) -> BagPlan:
     try:
         selections = {input_: _selection(info, f"input {input_!r}", f"inputs.{input_}", values) for input_ in config.inputs}
         validation = _selection(info, "validation", "validation", values, required=False) if values["validation.topic"] else None
+        audio = _audio_topic(info, values)
     except UsageError as error:
         if info.problem is None:
             raise
         return BagPlan(path, name, None, None, None, f"{error}; the bag is damaged: {info.problem}")
-    return BagPlan(path, name, info, selections, validation, info.problem)
+    return BagPlan(path, name, info, selections, validation, info.problem, audio)
+
+
+def _audio_topic(info: BagInfo, values: dict) -> str | None:
+    """The bag topic of ``validation.audio.topic`` (None when unset or absent; UsageError when of another type)."""
+    if not values["validation.audio.topic"]:
+        return None
+    try:
+        topic = match_topic(values["validation.audio.topic"], info.topics)
+    except LookupError as error:
+        raise UsageError(f"{info.path}: audio: {error}") from None
+    wanted = normalize_type(values["validation.audio.type"])
+    if topic is not None and info.topics[topic].type != wanted:
+        raise UsageError(f"{info.path}: audio: topic {topic} has type {info.topics[topic].type} in the bag, "
+                         f"not {wanted} (validation.audio.type)")
+    return topic
 
 
 def _bag_directory(path: Path) -> Path | None:
@@ -256,21 +285,25 @@ def table_columns(columns: AssessmentColumns, log_ns: np.ndarray, stamp_ns: np.n
               real(c.risk), integer(np.full(len(c), c.risk_samples)), category(c.predicted_index, c.mode_names),
               real(c.predicted_frequency_hz), real(c.max_growth_rate_db_s)]
     table += [real(c.growth_rate_db_s[:, mode]) for mode in range(len(c.mode_names))]
-    table += [integer(counts[:, k]) for counts in (c.rejected, c.out_of_order) for k in range(len(c.input_names))]
+    table += [integer(counts[:, k]) for counts in (c.rejected, c.out_of_order, c.future, c.unset) for k in range(len(c.input_names))]
+    table.append(integer(c.resets))
     return table
 
 
 class _Replay:
     """The state of one bag's replay: monitor, output files, episodes and validation counts."""
 
-    def __init__(self, plan: BagPlan, config: ReplayConfig, folder: Path, observed: EpisodeTracker | None):
+    def __init__(self, plan: BagPlan, config: ReplayConfig, folder: Path, observed: EpisodeTracker | None,
+                 heard: HeardSqueal | None = None):
         values = config.values
-        self.plan, self.folder, self.observed = plan, folder, observed
+        self.plan, self.folder, self.observed, self.heard, self.wheel = plan, folder, observed, heard, config.wheel
         self.monitor = Monitor(values, config.wheel)
         self.hardware_id = values["wheel_id"]
         self.names = tuple(plan.selections or config.inputs)
         self.scales = np.array([values[f"inputs.{name}.scale"] for name in self.names], dtype=float)
         self.period_ns = max(1, round(values["diagnostics.period_s"] * 1e9))
+        # after this long without a message (ns) every input is stale: ticks stop until the next message
+        self.quiet_ns = round((values["monitor.max_future_s"] + values["monitor.stale_timeout_s"]) * 1e9) + self.period_ns
         self.next_tick_ns: int | None = None
         self.samples = dict.fromkeys(self.names, 0)
         self.first_log_ns: int | None = None
@@ -311,14 +344,18 @@ class _Replay:
         if self.first_log_ns is None:
             self.first_log_ns = int(log_ns[0])
             self.next_tick_ns = self.first_log_ns + self.period_ns
-        self.last_log_ns = int(log_ns[-1])
+        previous_ns, self.last_log_ns = self.last_log_ns, int(log_ns[-1])
         stamps = sample_stamps_s(batch)
         values = self.scales[batch.input_index] * batch.value
         ticks = []  # (samples logged up to the tick, tick ns): the ticks this batch passes
         while (cut := int(np.searchsorted(log_ns, self.next_tick_ns, side="right"))) < len(log_ns):
+            quiet_since_ns = int(log_ns[cut - 1]) if cut else previous_ns
+            if self.next_tick_ns > quiet_since_ns + self.quiet_ns:  # in a gap, every input stale since a period:
+                self.next_tick_ns += (int(log_ns[cut]) - self.next_tick_ns) // self.period_ns * self.period_ns  # the tick before the next message
             ticks.append((cut, self.next_tick_ns))
             self.next_tick_ns += self.period_ns
-        columns, states = self.monitor.process_arrays(stamps, batch.input_index, values, [(cut, 1e-9 * tick) for cut, tick in ticks])
+        columns, states = self.monitor.process_arrays(stamps, batch.input_index, values, [(cut, 1e-9 * tick) for cut, tick in ticks],
+                                                      reference_s=1e-9 * log_ns.astype(np.float64))
         assessed = log_ns[columns.trigger]
         self._publish(columns, assessed, [(int(np.searchsorted(columns.trigger, cut)), tick, state) for (cut, tick), state in zip(ticks, states)])
         stamp_ns, self.clock = _stamps_ns(batch, stamps, columns, self.clock)
@@ -332,7 +369,8 @@ class _Replay:
     def _record(self, columns: AssessmentColumns, log_ns: np.ndarray, stamp_ns: np.ndarray) -> None:
         self._tabulate(table_columns(columns, log_ns, stamp_ns))
         alarm = ~np.isnan(columns.risk) & np.isin(columns.status, _ALARM)
-        episodes = self.alarms.add(columns.stamp_s, alarm)
+        fresh_until = columns.stamp_s + columns.stale_timeout_s - columns.age_s.max(axis=1)  # when the inputs go stale
+        episodes = self.alarms.add(columns.stamp_s, alarm, fresh_until)
         self._note(columns, episodes)
         if self.observed is not None:
             for key, count in confusion_counts(alarm, self.observed.state_at(columns.stamp_s)).items():
@@ -406,45 +444,57 @@ class _Replay:
 
     def summary(self, error: str | None) -> dict:
         episodes = self.alarms.episodes()
-        covered = (self.alarms.last_s - self.alarms.first_s) if self.assessments else 0.0
+        covered = self.alarms.held_s  # the time with fresh inputs
         at_risk = sum(end - start for start, end in episodes)
         zeros = dict.fromkeys(self.names, 0)
+        rows = [
+            {
+                "start_s": start,
+                "end_s": end,
+                "peak_risk": peak_risk,
+                "predicted_mode": mode,
+                "predicted_frequency_hz": frequency_hz,
+                "max_growth_rate_db_s": growth_db_s,
+            }
+            for (start, end), (peak_risk, (growth_db_s, mode, frequency_hz)) in zip(episodes, self.details)
+        ]
         return {
             "bag": self.plan.path,
             "complete": error is None,
             "error": error,
             "duration_s": None if self.first_log_ns is None else (self.last_log_ns - self.first_log_ns) / 1e9,  # 16.74, not 16.740000000000002
             "samples": self.samples,
-            "rejected": self._last_counts(self.last.rejected) if self.last else zeros,
-            "out_of_order": self._last_counts(self.last.out_of_order) if self.last else zeros,
+            **{kind: self._last_counts(getattr(self.last, kind)) if self.last else zeros for kind in ("rejected", "out_of_order", "future", "unset")},
+            "resets": self.monitor.resets,
             "assessments": self.assessments,
             "time_at_risk_fraction": at_risk / covered if covered > 0 else None,
-            "episodes": [
-                {
-                    "start_s": start,
-                    "end_s": end,
-                    "peak_risk": peak_risk,
-                    "predicted_mode": mode,
-                    "predicted_frequency_hz": frequency_hz,
-                    "max_growth_rate_db_s": growth_db_s,
-                }
-                for (start, end), (peak_risk, (growth_db_s, mode, frequency_hz)) in zip(episodes, self.details)
-            ],
-            "validation": None if self.observed is None else self._validation(episodes),
+            "episodes": rows,
+            "validation": None if self.observed is None else self._validation(episodes, rows),
         }
 
     def _last_counts(self, counts: np.ndarray) -> dict[str, int]:
         return dict(zip(self.last.input_names, map(int, counts[-1])))
 
-    def _validation(self, predicted) -> dict:
+    def _validation(self, predicted, rows: list[dict]) -> dict:
         observed = self.observed
         record = None if observed.first_s is None else (observed.first_s, observed.last_s)
         return {
-            "topic": self.plan.validation[0],
+            "topic": self.plan.validation[0] if self.plan.validation else self.heard.source,
+            "reference": "topic" if self.plan.validation else "audio",
             **self.counts,
             **rates(self.counts),
             **match_episodes(predicted, observed.episodes(), record, DEFAULT_TOLERANCE_S),
             "tolerance_s": DEFAULT_TOLERANCE_S,
+            "acoustic": None if self.heard is None else self._acoustic(rows),
+        }
+
+    def _acoustic(self, rows: list[dict]) -> dict:
+        """``validation.acoustic``: mode and frequency against the heard squeal, and the audio's account."""
+        heard = self.heard
+        return {
+            **match_acoustic(rows, [e.to_dict() for e in heard.episodes], heard.record(), self.wheel.names,
+                             self.wheel.natural_frequency_hz, DEFAULT_TOLERANCE_S),
+            "audio": heard.summary(),
         }
 
 
@@ -467,11 +517,20 @@ def _read_observed(plan: BagPlan, config: ReplayConfig, counter: _Counter) -> tu
     try:
         for batch in iter_sample_batches(plan.info, {"observed": (topic, type_name, field)}):
             active = batch.value != 0 if type_name == "std_msgs/msg/Bool" else batch.value >= threshold
-            observed.add_in_order(sample_stamps_s(batch), active)
+            observed.add_in_order(sample_stamps_s(batch), active, config.values["monitor.stale_timeout_s"])
             counter.advance(len(batch))
     except BagCorruptError as error:
         return observed, str(error)
     return observed, None
+
+
+def heard_squeal(plan: BagPlan, config: ReplayConfig) -> HeardSqueal | None:
+    """The squeal heard in the bag's audio topic or the WAV file beside it (the WAV wins), None without audio."""
+    if plan.wav is not None:
+        return listen_wav(*plan.wav, config.values)
+    if plan.audio is not None and plan.info is not None:
+        return listen_bag(plan.info, plan.audio, config.values)
+    return None
 
 
 def replay_bag(plan: BagPlan, config: ReplayConfig, folder: Path, progress=None) -> dict:
@@ -485,7 +544,11 @@ def replay_bag(plan: BagPlan, config: ReplayConfig, folder: Path, progress=None)
     observed, error = None, plan.problem
     if plan.validation and info:
         observed, error = _read_observed(plan, config, counter)
-    replay = _Replay(plan, config, folder, observed)
+    heard = heard_squeal(plan, config)
+    if heard is not None:
+        error = error or heard.error
+        observed = observed or heard.track()
+    replay = _Replay(plan, config, folder, observed, heard)
     if info is not None:
         try:
             for batch in iter_sample_batches(info, plan.selections):
@@ -509,6 +572,11 @@ def configure_replay_parser(parser) -> None:
     parser.add_argument("--output-dir", metavar="DIR", default=".", help="folder for <bag>.results.mcap/.assessments.csv/.summary.json (default: .)")
     parser.add_argument("--json", action="store_true", help="print each bag's summary as one JSON line on stdout")
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no per-bag line")
+    parser.add_argument("--audio", metavar="FILE.wav", help="microphone recording beside the (one) bag: squeal heard in it validates the prediction")
+    start = parser.add_mutually_exclusive_group()
+    start.add_argument("--audio-start", metavar="ISO8601", help="UTC time of the WAV's first sample (e.g. 2026-06-01T08:00:00Z)")
+    start.add_argument("--audio-offset", type=float, metavar="S", help="the WAV's first sample this many s after the bag's first message (default 0)")
+    parser.add_argument("--plot", metavar="FILE.png", help="spectrogram of the audio with the detections, the predicted frequency and the risk (one bag; needs matplotlib)")
     parser.set_defaults(handler=run_replay_cli)
 
 
@@ -536,6 +604,24 @@ def summary_line(summary: dict) -> str:
     )
 
 
+def _with_wav(plans: list[BagPlan], config: ReplayConfig, args) -> list[BagPlan]:
+    """The plans with ``--audio`` attached (one bag only), the WAV checked before anything is replayed."""
+    if args.audio is None:
+        if args.audio_start is not None or args.audio_offset is not None:
+            raise UsageError("--audio-start and --audio-offset need --audio FILE.wav")
+        return plans
+    if len(plans) != 1:
+        raise UsageError(f"--audio goes with one bag; {len(plans)} were given")
+    (plan,) = plans
+    try:
+        rate, _samples = read_wav(args.audio)
+        SquealDetector(DetectorSettings.from_parameters(config.values, sample_rate_hz=rate))
+        start_s = wav_start_s(args.audio_start, args.audio_offset, plan.info.start_ns if plan.info else None)
+    except ValueError as error:
+        raise UsageError(f"--audio {args.audio}: {error}") from None
+    return [replace(plan, wav=(args.audio, start_s))]
+
+
 def skip_own_outputs(paths: Sequence[str]) -> list[str]:
     """``paths`` without our own results bags (``*.results.mcap``), with one line on stderr naming those skipped."""
     ours = [path for path in map(str, paths) if path.endswith(RESULTS)]
@@ -556,6 +642,9 @@ def run_replay_cli(args) -> int:
     bags = skip_own_outputs(args.bags)
     config = load_config(args.params_file)
     folder, plans = plan_bags(bags, config, args.output_dir)
+    plans = _with_wav(plans, config, args)
+    if args.plot and len(plans) != 1:
+        raise UsageError(f"--plot draws one bag; {len(plans)} were given")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
@@ -573,6 +662,10 @@ def run_replay_cli(args) -> int:
             print(json.dumps(summary, allow_nan=False), flush=True)
         elif not args.quiet:
             print(f"{plan.path}: {summary_line(summary)} -> {plan.output(folder, '.*')}", flush=True)
+        if args.plot:
+            from .replay_plot import plot_replay_bag
+
+            plot_replay_bag(plan, config, folder, args.plot)
         if not summary["complete"]:
             incomplete += 1
             print(f"squeal-ros: warning: {plan.path} is incomplete: {summary['error']}", file=sys.stderr)
