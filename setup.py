@@ -1,4 +1,5 @@
 """squeal_ros: an ament_python package that is also an ordinary pip package."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -24,16 +25,29 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
-        (f"share/{PACKAGE}/config/wheels", glob("config/wheels/*.yaml") + glob("config/wheels/*.csv")),
+        (
+            f"share/{PACKAGE}/config/wheels",
+            glob("config/wheels/*.yaml") + glob("config/wheels/*.csv"),
+        ),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
-    install_requires=["numpy>=1.26", "scipy>=1.11", "PyYAML>=6.0", "zstandard>=0.21", "lz4>=4.0", "setuptools"],
+    install_requires=[
+        "numpy>=1.26",
+        "scipy>=1.11",
+        "PyYAML>=6.0",
+        "zstandard>=0.21",
+        "lz4>=4.0",
+        "setuptools",
+    ],
     extras_require={
         "plot": ["matplotlib>=3.6"],
         "fleet": ["dask[distributed]>=2024.1"],
         "parquet": ["pyarrow>=14,<26"],  # 26 refuses numpy 1.26 (ROS 2 Jazzy's)
         "fem": ["scikit-fem>=10", "gmsh>=4.11"],
-        "ros": [f"ros-jazzy-rclpy[fastrtps]; {ROS_WHEELS}", f"ros-jazzy-common-interfaces; {ROS_WHEELS}"],
+        "ros": [
+            f"ros-jazzy-rclpy[fastrtps]; {ROS_WHEELS}",
+            f"ros-jazzy-common-interfaces; {ROS_WHEELS}",
+        ],
         "test": [
             "pytest>=7",
             "hypothesis>=6.80",

@@ -26,7 +26,13 @@ import tracemalloc
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from squeal_ros.bag import ResultsWriter, iter_messages, iter_sample_batches, iter_samples, open_bag  # noqa: E402
+from squeal_ros.bag import (
+    ResultsWriter,
+    iter_messages,
+    iter_sample_batches,
+    iter_samples,
+    open_bag,
+)  # noqa: E402
 
 TOPICS = ("/wheel/speed", "/rail/lateral_force", "/curve/radius")
 SEL = {t.split("/")[-1]: (t, "std_msgs/msg/Float64", "data") for t in TOPICS}
@@ -36,8 +42,15 @@ def timeline(seconds: float):
     """Merged (log_time, topic index, value) of three 100 Hz topics with phase and jitter."""
     n = int(seconds * 100)
     rng = np.random.default_rng(1)
-    t = np.concatenate([1_700_000_000_000_000_000 + np.arange(n) * 10_000_000 + i * 3_300_000
-                        + rng.integers(0, 500_000, n) for i in range(3)])
+    t = np.concatenate(
+        [
+            1_700_000_000_000_000_000
+            + np.arange(n) * 10_000_000
+            + i * 3_300_000
+            + rng.integers(0, 500_000, n)
+            for i in range(3)
+        ]
+    )
     idx = np.repeat(np.arange(3), n)
     order = np.argsort(t, kind="stable")
     return t[order], idx[order], rng.standard_normal(3 * n)
@@ -45,8 +58,9 @@ def timeline(seconds: float):
 
 def write_bag(path, seconds, compression="", chunk_size=768 * 1024, chunk_crc=False):
     t, idx, v = timeline(seconds)
-    with ResultsWriter(path, compression=compression, chunk_size=chunk_size, chunk_crc=chunk_crc,
-                       fsync=False) as w:
+    with ResultsWriter(
+        path, compression=compression, chunk_size=chunk_size, chunk_crc=chunk_crc, fsync=False
+    ) as w:
         for topic in TOPICS:
             w.add_topic(topic, "std_msgs/msg/Float64")
         names = [TOPICS[i] for i in idx.tolist()]
@@ -70,6 +84,7 @@ def report(label, n, secs):
 
 def read_ros2(path):
     from mcap_ros2.reader import read_ros2_messages
+
     n = 0
     for m in read_ros2_messages(path):
         _ = m.ros_msg.data
@@ -79,6 +94,7 @@ def read_ros2(path):
 
 def read_raw(path):
     from mcap.reader import make_reader
+
     n = 0
     with open(path, "rb") as f:
         for _s, _c, m in make_reader(f).iter_messages(log_time_order=False):
@@ -122,7 +138,7 @@ def write_batched(path, t, idx, v, block=3000):
         for topic in TOPICS:
             w.add_topic(topic, "std_msgs/msg/Float64")
         for s in range(0, len(t), block):
-            ts, ids, vs = t[s:s + block], idx[s:s + block], v[s:s + block]
+            ts, ids, vs = t[s : s + block], idx[s : s + block], v[s : s + block]
             for i, topic in enumerate(TOPICS):
                 m = ids == i
                 w.write_batch(topic, ts[m], vs[m])
@@ -141,12 +157,25 @@ def write_mix(path, t, idx, v):
             w.write(TOPICS[i], lt, val)
             n += 1
             if k % diag_every == 0:
-                w.write("/squeal/diagnostics", lt, {
-                    "header": {"stamp": lt, "frame_id": "squeal"},
-                    "status": [{"level": 0, "name": "squeal_ros/predictor", "message": "ok",
+                w.write(
+                    "/squeal/diagnostics",
+                    lt,
+                    {
+                        "header": {"stamp": lt, "frame_id": "squeal"},
+                        "status": [
+                            {
+                                "level": 0,
+                                "name": "squeal_ros/predictor",
+                                "message": "ok",
                                 "hardware_id": "bogie1",
-                                "values": [{"key": "level_db", "value": f"{val:.2f}"},
-                                           {"key": "samples", "value": str(k)}]}]})
+                                "values": [
+                                    {"key": "level_db", "value": f"{val:.2f}"},
+                                    {"key": "samples", "value": str(k)},
+                                ],
+                            }
+                        ],
+                    },
+                )
                 w.write("/squeal/state", lt, "NO_SQUEAL" if val < 1 else "SQUEAL")
                 n += 2
     return n
@@ -190,12 +219,15 @@ def peak_memory(path):
 
 def max_rss_mb(path):
     """Peak RSS (VmHWM; ru_maxrss would survive exec) of a fresh interpreter reading ``path``."""
-    code = ("import sys; sys.path.insert(0, sys.argv[2]); import bench_bag_io as b; "
-            "b.read_squeal(sys.argv[1]); "
-            "print([l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')][0])")
+    code = (
+        "import sys; sys.path.insert(0, sys.argv[2]); import bench_bag_io as b; "
+        "b.read_squeal(sys.argv[1]); "
+        "print([l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')][0])"
+    )
     here = os.path.dirname(os.path.abspath(__file__))
-    out = subprocess.run([sys.executable, "-c", code, path, here], check=True, capture_output=True,
-                         text=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", code, path, here], check=True, capture_output=True, text=True
+    ).stdout
     return int(out) / 1024
 
 
@@ -210,30 +242,65 @@ def main() -> None:
         n = write_bag(bag, args.seconds)
         write_bag(zbag, args.seconds, compression="zstd", chunk_size=1 << 20, chunk_crc=True)
         info = open_bag(bag)
-        print(f"bag: {n:,} Float64 messages on {len(info.topics)} topics, "
-              f"{os.path.getsize(bag) / 1e6:.1f} MB raw, {os.path.getsize(zbag) / 1e6:.1f} MB zstd")
+        print(
+            f"bag: {n:,} Float64 messages on {len(info.topics)} topics, "
+            f"{os.path.getsize(bag) / 1e6:.1f} MB raw, {os.path.getsize(zbag) / 1e6:.1f} MB zstd"
+        )
         for label, path in (("rosbag2 default (uncompressed)", bag), ("zstd + CRC", zbag)):
             print(f"read, {label}:")
-            report("mcap_ros2 read_ros2_messages (log-time order)", *timed(lambda: read_ros2(path), args.runs))
-            report("mcap iter_messages raw (file order)", *timed(lambda: read_raw(path), args.runs))
-            report("squeal iter_messages raw (file order)", *timed(lambda: read_squeal_raw(path), args.runs))
-            report("squeal iter_samples (log-time order)", *timed(lambda: read_squeal(path), args.runs))
-            report("squeal iter_sample_batches", *timed(lambda: read_squeal_batches(path), args.runs))
+            report(
+                "mcap_ros2 read_ros2_messages (log-time order)",
+                *timed(lambda: read_ros2(path), args.runs),
+            )
+            report(
+                "mcap iter_messages raw (file order)", *timed(lambda: read_raw(path), args.runs)
+            )
+            report(
+                "squeal iter_messages raw (file order)",
+                *timed(lambda: read_squeal_raw(path), args.runs),
+            )
+            report(
+                "squeal iter_samples (log-time order)",
+                *timed(lambda: read_squeal(path), args.runs),
+            )
+            report(
+                "squeal iter_sample_batches", *timed(lambda: read_squeal_batches(path), args.runs)
+            )
         t, idx, v = timeline(args.seconds)
         out = os.path.join(tmp, "out.mcap")
         print("write (zstd, CRC):")
-        report("Float64 write() per message", *timed(lambda: write_per_message(out, t, idx, v), args.runs))
-        report("Float64 write_batch() (3000 msgs/call)", *timed(lambda: write_batched(out, t, idx, v), args.runs))
-        report("mix: Float64 + DiagnosticArray + String at 1 Hz", *timed(lambda: write_mix(out, t, idx, v), args.runs))
+        report(
+            "Float64 write() per message",
+            *timed(lambda: write_per_message(out, t, idx, v), args.runs),
+        )
+        report(
+            "Float64 write_batch() (3000 msgs/call)",
+            *timed(lambda: write_batched(out, t, idx, v), args.runs),
+        )
+        report(
+            "mix: Float64 + DiagnosticArray + String at 1 Hz",
+            *timed(lambda: write_mix(out, t, idx, v), args.runs),
+        )
         print("replay (read + 6 Float64 results per input sample; msgs = input samples):")
-        report("per message: iter_samples + 6x write()", *timed(lambda: replay_per_message(bag, out), args.runs))
-        report("batched: iter_sample_batches + write_batches()", *timed(lambda: replay_batched(bag, out), args.runs))
+        report(
+            "per message: iter_samples + 6x write()",
+            *timed(lambda: replay_per_message(bag, out), args.runs),
+        )
+        report(
+            "batched: iter_sample_batches + write_batches()",
+            *timed(lambda: replay_batched(bag, out), args.runs),
+        )
         short = os.path.join(tmp, "short.mcap")
         write_bag(short, args.seconds / 10)
         print("memory while reading with iter_samples:")
-        for label, path in ((f"{args.seconds / 10:g} s bag", short), (f"{args.seconds:g} s bag", bag)):
-            print(f"  {label:<12} tracemalloc peak {peak_memory(path) / 1e6:6.2f} MB, "
-                  f"max RSS of a fresh process {max_rss_mb(path):6.1f} MB")
+        for label, path in (
+            (f"{args.seconds / 10:g} s bag", short),
+            (f"{args.seconds:g} s bag", bag),
+        ):
+            print(
+                f"  {label:<12} tracemalloc peak {peak_memory(path) / 1e6:6.2f} MB, "
+                f"max RSS of a fresh process {max_rss_mb(path):6.1f} MB"
+            )
 
 
 if __name__ == "__main__":

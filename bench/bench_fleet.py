@@ -15,6 +15,7 @@ position pass and the fleet record) and the peak RSS of each worker process (ru_
 
     python bench/bench_fleet.py [--bags 200] [--rate 20]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -44,9 +45,22 @@ def make_bags(folder: Path, count: int, rate_hz: float) -> Path:
     originals = folder / "originals"
     originals.mkdir()
     for k in range(DISTINCT_BAGS):
-        run = CurveRun(radius_m=40 + 6 * (k % 4), curve_length_m=10, transition_length_m=4, straight_length_m=4)
-        write_run_bag(originals / f"run{k}", run, values, config.wheel, params.contact_law(values), seed=k,
-                      check_period_s=0.5, max_growth_s=0.3)
+        run = CurveRun(
+            radius_m=40 + 6 * (k % 4),
+            curve_length_m=10,
+            transition_length_m=4,
+            straight_length_m=4,
+        )
+        write_run_bag(
+            originals / f"run{k}",
+            run,
+            values,
+            config.wheel,
+            params.contact_law(values),
+            seed=k,
+            check_period_s=0.5,
+            max_growth_s=0.3,
+        )
     for k in range(count):
         shutil.copytree(originals / f"run{k % DISTINCT_BAGS}", folder / "bags" / f"bag{k:04d}")
     parameter_file = folder / "params.yaml"
@@ -83,40 +97,62 @@ def fleet_run(workers: int, paths, config, folder: Path) -> dict:
         records = list(fleet.iter_fleet(bags, config, scheduler=cluster.scheduler_address))
         elapsed, client_cpu = time.perf_counter() - start, time.process_time() - client_cpu
         after = client.run(usage)
-        assert len(records) == len(bags) and all(record["run"]["complete"] for _bag, record, _resumed in records)
-        return {"start-up": started, "run": elapsed, "client cpu": client_cpu,
-                "worker cpu": [after[w][0] - before[w][0] for w in sorted(after)], "worker rss": [after[w][1] for w in sorted(after)]}
+        assert len(records) == len(bags) and all(
+            record["run"]["complete"] for _bag, record, _resumed in records
+        )
+        return {
+            "start-up": started,
+            "run": elapsed,
+            "client cpu": client_cpu,
+            "worker cpu": [after[w][0] - before[w][0] for w in sorted(after)],
+            "worker rss": [after[w][1] for w in sorted(after)],
+        }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bags", type=int, default=200, help="number of bags (default 200)")
-    parser.add_argument("--rate", type=float, default=20.0, help="monitor.max_rate_hz in assessments/s (default 20; 0: every sample)")
+    parser.add_argument(
+        "--rate",
+        type=float,
+        default=20.0,
+        help="monitor.max_rate_hz in assessments/s (default 20; 0: every sample)",
+    )
     args = parser.parse_args()
     load = os.getloadavg()[0]  # others' work on this machine skews the speed-up
-    print(f"{platform.processor() or platform.machine()}, {len(os.sched_getaffinity(0))} cores, Python {platform.python_version()}, "
-          f"load average {load:.2f} at the start")
+    print(
+        f"{platform.processor() or platform.machine()}, {len(os.sched_getaffinity(0))} cores, Python {platform.python_version()}, "
+        f"load average {load:.2f} at the start"
+    )
     with tempfile.TemporaryDirectory() as temporary:
         folder = Path(temporary)
         start = time.perf_counter()
         config = load_config(str(make_bags(folder, args.bags, args.rate)))
         paths = [str(path) for path in sorted((folder / "bags").iterdir())]
-        print(f"{args.bags} bags of 4 s ({DISTINCT_BAGS} distinct), monitor at {args.rate:g} assessments/s: made in {time.perf_counter() - start:.1f} s")
+        print(
+            f"{args.bags} bags of 4 s ({DISTINCT_BAGS} distinct), monitor at {args.rate:g} assessments/s: made in {time.perf_counter() - start:.1f} s"
+        )
         plain_loop(paths[:2], config, folder / "warm-up")
         loop_cpu = time.process_time()
         loop_s = plain_loop(paths, config, folder / "loop")
         loop_cpu = time.process_time() - loop_cpu
-        print(f"plain in-process loop: {loop_s:6.2f} s, {args.bags / loop_s:6.1f} bags/s, {1e3 * loop_s / args.bags:.1f} ms per bag ({loop_cpu:.1f} CPU s)")
+        print(
+            f"plain in-process loop: {loop_s:6.2f} s, {args.bags / loop_s:6.1f} bags/s, {1e3 * loop_s / args.bags:.1f} ms per bag ({loop_cpu:.1f} CPU s)"
+        )
         runs = {}
         for workers in (1, 2):
             run = runs[workers] = fleet_run(workers, paths, config, folder)
-            print(f"fleet, {workers} worker{'s' if workers > 1 else ' '}:     {run['run']:6.2f} s, {args.bags / run['run']:6.1f} bags/s "
-                  f"(cluster start-up and warm-up {run['start-up']:.1f} s); CPU s: client {run['client cpu']:.1f}, workers "
-                  f"{', '.join(f'{c:.1f}' for c in run['worker cpu'])}; peak RSS per worker {', '.join(f'{m:.0f}' for m in run['worker rss'])} MiB")
+            print(
+                f"fleet, {workers} worker{'s' if workers > 1 else ' '}:     {run['run']:6.2f} s, {args.bags / run['run']:6.1f} bags/s "
+                f"(cluster start-up and warm-up {run['start-up']:.1f} s); CPU s: client {run['client cpu']:.1f}, workers "
+                f"{', '.join(f'{c:.1f}' for c in run['worker cpu'])}; peak RSS per worker {', '.join(f'{m:.0f}' for m in run['worker rss'])} MiB"
+            )
         one, two = runs[1]["run"], runs[2]["run"]
         print(f"speed-up, 2 workers over 1: {one / two:.2f}x (goal >= 1.8)")
-        print(f"fleet overhead per bag, 1 worker over the plain loop: {1e3 * (one - loop_s) / args.bags:.1f} ms wall, "
-              f"{1e3 * (sum(runs[1]['worker cpu']) + runs[1]['client cpu'] - loop_cpu) / args.bags:.1f} ms CPU (goal <= 50 ms)")
+        print(
+            f"fleet overhead per bag, 1 worker over the plain loop: {1e3 * (one - loop_s) / args.bags:.1f} ms wall, "
+            f"{1e3 * (sum(runs[1]['worker cpu']) + runs[1]['client cpu'] - loop_cpu) / args.bags:.1f} ms CPU (goal <= 50 ms)"
+        )
         print(f"peak RSS of this process (client and scheduler): {usage()[1]:.0f} MiB")
 
 

@@ -14,6 +14,7 @@
 
     python bench/bench_monitor.py [--updates 4000] [--cpu 1]
 """
+
 import os
 
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -61,9 +62,14 @@ class TimedModel(Monitor):
 
 
 def bench_updates(wheel, updates):
-    print(f"\n1. Monitor.update, 8-mode wheel, {updates} alpha samples at 1 kHz (+ speed, load at 100 Hz)")
+    print(
+        f"\n1. Monitor.update, 8-mode wheel, {updates} alpha samples at 1 kHz (+ speed, load at 100 Hz)"
+    )
     samples = sample_stream(updates)
-    cases = [({"risk.samples": count}, f"{count:4d} approximate risk samples") for count in (0, 64, 256, 1024)]
+    cases = [
+        ({"risk.samples": count}, f"{count:4d} approximate risk samples")
+        for count in (0, 64, 256, 1024)
+    ]
     cases.append(({"risk.samples": 16, "risk.method": "coupled"}, "  16 coupled risk samples"))
     for values, label in cases:
         monitor = Monitor(values, wheel)
@@ -89,8 +95,10 @@ def bench_updates(wheel, updates):
         timed.update(sample, sample.stamp_s)
         times.append(time.perf_counter() - start)
     whole, model = np.median(times), np.median(timed.model_s)
-    print(f"   defaults, with reference times: median {1e6 * whole:5.0f} us = model {1e6 * model:5.0f} us"
-          f" (nominal coupled analysis, 256-draw risk, alpha_c) + monitor {1e6 * (whole - model):4.0f} us")
+    print(
+        f"   defaults, with reference times: median {1e6 * whole:5.0f} us = model {1e6 * model:5.0f} us"
+        f" (nominal coupled analysis, 256-draw risk, alpha_c) + monitor {1e6 * (whole - model):4.0f} us"
+    )
     limited = Monitor({"monitor.max_rate_hz": 1.0}, wheel)
     times = []
     for sample in samples:
@@ -98,13 +106,17 @@ def bench_updates(wheel, updates):
         assessment = limited.update(sample, sample.stamp_s)
         if assessment is None:
             times.append(time.perf_counter() - start)
-    print(f"   a sample that brings no assessment (monitor.max_rate_hz 1): median {1e6 * np.median(times):4.1f} us,"
-          f" p99 {1e6 * np.percentile(times, 99):4.1f} us")
+    print(
+        f"   a sample that brings no assessment (monitor.max_rate_hz 1): median {1e6 * np.median(times):4.1f} us,"
+        f" p99 {1e6 * np.percentile(times, 99):4.1f} us"
+    )
     monitor = Monitor({}, wheel)
     start = time.perf_counter()
     offline = monitor.process(samples)
     elapsed = time.perf_counter() - start
-    print(f"   Monitor.process, 256 risk samples: {len(offline) / elapsed:.0f} assessments/s (same results as update)")
+    print(
+        f"   Monitor.process, 256 risk samples: {len(offline) / elapsed:.0f} assessments/s (same results as update)"
+    )
 
 
 def onset_angles(wheel, contact, points, method, iterations=40):
@@ -118,12 +130,18 @@ def onset_angles(wheel, contact, points, method, iterations=40):
 
 
 def bench_criteria(wheel, contact):
-    print("\n2. approximate criterion (eq. 14) against the coupled analysis (eq. 10): stable or unstable")
+    print(
+        "\n2. approximate criterion (eq. 14) against the coupled analysis (eq. 10): stable or unstable"
+    )
     corners = np.array(
-        list(itertools.product(
-            np.array([10.0, 20.0, 30.0, 40.0]) * KMH, TABLE1_RANGES["load_n"], TABLE1_RANGES["mu_s"],
-            (-0.05, -0.1, -0.25, -0.5),
-        ))
+        list(
+            itertools.product(
+                np.array([10.0, 20.0, 30.0, 40.0]) * KMH,
+                TABLE1_RANGES["load_n"],
+                TABLE1_RANGES["mu_s"],
+                (-0.05, -0.1, -0.25, -0.5),
+            )
+        )
     )
     alphas = np.linspace(0.0, 0.03, 121)
     grid = np.array([(a, *c) for a in alphas for c in corners])
@@ -142,7 +160,9 @@ def bench_criteria(wheel, contact):
         rows = np.concatenate([corners, corners])
         a = analyse_batch(wheel, contact, near, *rows.T, method="approximate").unstable
         c = analyse_batch(wheel, contact, near, *rows.T, method="coupled").unstable
-        print(f"   at alpha_c (1 +- {epsilon:g}): {len(near)} points, disagree at {np.sum(a != c)}")
+        print(
+            f"   at alpha_c (1 +- {epsilon:g}): {len(near)} points, disagree at {np.sum(a != c)}"
+        )
     onset_a = onset_angles(wheel, contact, corners, "approximate")
     onset_c = onset_angles(wheel, contact, corners, "coupled")
     shift = onset_c - onset_a
@@ -151,7 +171,11 @@ def bench_criteria(wheel, contact):
         f" within [{1e9 * shift.min():.1f}, {1e9 * shift.max():.1f}] nrad; onset - alpha_c"
         f" {1e6 * (onset_c - alpha_c).min():.1f} to {1e6 * (onset_c - alpha_c).max():.1f} urad"
     )
-    for speed, load in ((REFERENCE.speed_m_s, REFERENCE.load_n), (40 * KMH, 62.5e3), (10 * KMH, 25e3)):
+    for speed, load in (
+        (REFERENCE.speed_m_s, REFERENCE.load_n),
+        (40 * KMH, 62.5e3),
+        (10 * KMH, 25e3),
+    ):
         curve = np.linspace(0.0, 0.03, 301)
         risks = {}
         for method in ("approximate", "coupled"):
@@ -169,7 +193,9 @@ def bench_criteria(wheel, contact):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=int, default=4000, help="alpha samples per case")
-    parser.add_argument("--cpu", type=int, default=None, help="pin to this core (default: the last one)")
+    parser.add_argument(
+        "--cpu", type=int, default=None, help="pin to this core (default: the last one)"
+    )
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {max(os.sched_getaffinity(0)) if args.cpu is None else args.cpu})

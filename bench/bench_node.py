@@ -20,6 +20,7 @@ and first, in-process, the median cost of a subscription callback taking in one 
 
     python bench/bench_node.py [--rates 100 500 1000] [--seconds 5] [--domain 11]
 """
+
 import os
 
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -53,12 +54,18 @@ def growth_rate_table(ticks: int) -> dict[float, int]:
 
     alpha = alphas(ticks)
     index = np.tile([0, 1, 2], ticks)
-    values = np.column_stack([alpha, np.full(ticks, SPEED_M_S), np.full(ticks, LOAD_N)]).reshape(-1)
+    values = np.column_stack([alpha, np.full(ticks, SPEED_M_S), np.full(ticks, LOAD_N)]).reshape(
+        -1
+    )
     columns, _ = Monitor().process_arrays(1.0 + 1e-4 * np.arange(3 * ticks), index, values)
-    rates = columns.max_growth_rate_db_s[columns.trigger % 3 == 2]  # after each tick's load: its alpha, speed and load
+    rates = columns.max_growth_rate_db_s[
+        columns.trigger % 3 == 2
+    ]  # after each tick's load: its alpha, speed and load
     table = {float(rate): tick for tick, rate in enumerate(rates[-ticks:])}
     if len(table) != ticks:
-        raise SystemExit(f"growth rates not distinct over {ALPHA_RAD} rad: {ticks - len(table)} repeated; change ALPHA_RAD")
+        raise SystemExit(
+            f"growth rates not distinct over {ALPHA_RAD} rad: {ticks - len(table)} repeated; change ALPHA_RAD"
+        )
     return table
 
 
@@ -68,10 +75,25 @@ def cpu_seconds(pid: int) -> float:
 
 
 def start_node() -> subprocess.Popen:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
-    command = [sys.executable, "-m", "squeal_ros.node_main", "--ros-args", "-r", f"__ns:={NAMESPACE}",
-               "-p", "wheel_id:=bench", "-p", "diagnostics.period_s:=0.25"]
-    return subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
+    }
+    command = [
+        sys.executable,
+        "-m",
+        "squeal_ros.node_main",
+        "--ros-args",
+        "-r",
+        f"__ns:={NAMESPACE}",
+        "-p",
+        "wheel_id:=bench",
+        "-p",
+        "diagnostics.period_s:=0.25",
+    ]
+    return subprocess.Popen(
+        command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
 
 
 def run(rate_hz: float, seconds: float) -> dict:
@@ -94,7 +116,12 @@ def run(rate_hz: float, seconds: float) -> dict:
     executor.add_node(client)
     received: list[tuple[float, float]] = []  # (monotonic receipt s, max growth rate)
     intake: dict[str, str] = {}
-    client.create_subscription(Float64, "squeal/max_growth_rate", lambda m: received.append((time.monotonic(), m.data)), 1000)
+    client.create_subscription(
+        Float64,
+        "squeal/max_growth_rate",
+        lambda m: received.append((time.monotonic(), m.data)),
+        1000,
+    )
 
     def diagnostics(array):
         for status in array.status:
@@ -108,10 +135,14 @@ def run(rate_hz: float, seconds: float) -> dict:
     load_pub = client.create_publisher(WrenchStamped, "wheel_load", 1000)
     try:
         deadline = time.monotonic() + 60
-        while not intake or any(p.get_subscription_count() == 0 for p in (alpha_pub, speed_pub, load_pub)):
+        while not intake or any(
+            p.get_subscription_count() == 0 for p in (alpha_pub, speed_pub, load_pub)
+        ):
             executor.spin_once(timeout_sec=0.05)  # the node is up, its subscriptions matched
             if time.monotonic() > deadline or node_process.poll() is not None:
-                raise SystemExit(f"the node did not come up: {node_process.stderr.read() if node_process.poll() is not None else ''}")
+                raise SystemExit(
+                    f"the node did not come up: {node_process.stderr.read() if node_process.poll() is not None else ''}"
+                )
         sent = np.zeros(ticks)
         speed, load = Odometry(), WrenchStamped()
         speed.twist.twist.linear.x, load.wrench.force.z = SPEED_M_S, LOAD_N
@@ -142,7 +173,9 @@ def run(rate_hz: float, seconds: float) -> dict:
         cpu = (cpu_seconds(node_process.pid) - cpu_before) / (time.monotonic() - wall_before - 1.0)
         intake.clear()
         deadline = time.monotonic() + 5
-        while not intake and time.monotonic() < deadline:  # a fresh intake status after the last sample
+        while (
+            not intake and time.monotonic() < deadline
+        ):  # a fresh intake status after the last sample
             executor.spin_once(timeout_sec=0.05)
     finally:
         executor.shutdown()
@@ -159,7 +192,9 @@ def run(rate_hz: float, seconds: float) -> dict:
         "intake": intake,
         "outputs": len(received),
         "unmatched": len(received) - len(matched),
-        "latency_ms": (1e3 * np.median(latency), 1e3 * np.percentile(latency, 99)) if len(latency) else (np.nan, np.nan),
+        "latency_ms": (1e3 * np.median(latency), 1e3 * np.percentile(latency, 99))
+        if len(latency)
+        else (np.nan, np.nan),
         "last_output_ms": 1e3 * (last[0] - sent[-1]) if last else np.nan,
         "cpu_cores": cpu,
     }
@@ -179,9 +214,16 @@ def intake_cost(repeats: int = 20000) -> dict[str, float]:
     costs = {}
     try:
         callbacks = {sub.topic_name: sub.callback for sub in node.subscriptions}
-        for topic, type_name in (("/angle_of_attack", "std_msgs/msg/Float64"), ("/odom", "nav_msgs/msg/Odometry"),
-                                 ("/wheel_load", "geometry_msgs/msg/WrenchStamped")):
-            data, callback, runs = serialize_message(_message_class(type_name)()), callbacks[topic], []
+        for topic, type_name in (
+            ("/angle_of_attack", "std_msgs/msg/Float64"),
+            ("/odom", "nav_msgs/msg/Odometry"),
+            ("/wheel_load", "geometry_msgs/msg/WrenchStamped"),
+        ):
+            data, callback, runs = (
+                serialize_message(_message_class(type_name)()),
+                callbacks[topic],
+                [],
+            )
             for _ in range(5):
                 start = time.perf_counter()
                 for _ in range(repeats // 5):
@@ -197,25 +239,47 @@ def intake_cost(repeats: int = 20000) -> dict[str, float]:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 500.0, 1000.0], help="rates per input (Hz)")
+    parser.add_argument(
+        "--rates",
+        type=float,
+        nargs="+",
+        default=[100.0, 500.0, 1000.0],
+        help="rates per input (Hz)",
+    )
     parser.add_argument("--seconds", type=float, default=5.0, help="duration per rate (s)")
-    parser.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's, else 11)")
+    parser.add_argument(
+        "--domain",
+        type=int,
+        default=None,
+        help="ROS_DOMAIN_ID (default: the environment's, else 11)",
+    )
     options = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ["ROS_DOMAIN_ID"] = str(options.domain if options.domain is not None else os.environ.get("ROS_DOMAIN_ID", "11"))
+    os.environ["ROS_DOMAIN_ID"] = str(
+        options.domain if options.domain is not None else os.environ.get("ROS_DOMAIN_ID", "11")
+    )
     from rclpy.utilities import get_rmw_implementation_identifier
 
-    print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-          f"{get_rmw_implementation_identifier()}, ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}; {options.seconds:g} s per rate")
-    print("taking in one sample (callback, in-process): " + ", ".join(f"{t.rsplit('/', 1)[1]} {us:.1f} us" for t, us in intake_cost().items()))
-    print("rate/input  sent  received assessed coalesced lost late | outputs unmatched | latency median  p99 | last output | node CPU")
+    print(
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"{get_rmw_implementation_identifier()}, ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}; {options.seconds:g} s per rate"
+    )
+    print(
+        "taking in one sample (callback, in-process): "
+        + ", ".join(f"{t.rsplit('/', 1)[1]} {us:.1f} us" for t, us in intake_cost().items())
+    )
+    print(
+        "rate/input  sent  received assessed coalesced lost late | outputs unmatched | latency median  p99 | last output | node CPU"
+    )
     for rate in options.rates:
         r = run(rate, options.seconds)
         i = r["intake"]
-        print(f"{r['rate_hz']:7.0f} Hz {r['sent']:6d} {i.get('samples.received', '?'):>8} {i.get('samples.assessed', '?'):>8} "
-              f"{i.get('samples.coalesced', '?'):>9} {i.get('samples.lost', '?'):>4} {i.get('samples.late', '?'):>4} | "
-              f"{r['outputs']:7d} {r['unmatched']:9d} | {r['latency_ms'][0]:9.1f} ms {r['latency_ms'][1]:5.1f} ms | "
-              f"{r['last_output_ms']:8.1f} ms | {r['cpu_cores']:.2f} cores")
+        print(
+            f"{r['rate_hz']:7.0f} Hz {r['sent']:6d} {i.get('samples.received', '?'):>8} {i.get('samples.assessed', '?'):>8} "
+            f"{i.get('samples.coalesced', '?'):>9} {i.get('samples.lost', '?'):>4} {i.get('samples.late', '?'):>4} | "
+            f"{r['outputs']:7d} {r['unmatched']:9d} | {r['latency_ms'][0]:9.1f} ms {r['latency_ms'][1]:5.1f} ms | "
+            f"{r['last_output_ms']:8.1f} ms | {r['cpu_cores']:.2f} cores"
+        )
         if i.get("message", "").startswith("overload"):
             print(f"           /diagnostics: {i['message']}")
 

@@ -18,6 +18,7 @@ wrappers put around the stages in this process (a few tenths of a us per wrapped
 
     python bench/bench_replay.py [--seconds 1000] [--short 100] [--breakdown 60]
 """
+
 from __future__ import annotations
 
 import os
@@ -46,7 +47,7 @@ from squeal_ros.model.reference import REFERENCE  # noqa: E402
 RATE_HZ = 100
 TOPICS = {"alpha": "/angle_of_attack", "speed": "/speed", "load": "/load"}
 PARAMS = "/**:\n  ros__parameters:\n    inputs:\n" + "".join(
-    f"      {name}:\n        topic: \"{topic.lstrip('/')}\"\n        type: \"std_msgs/msg/Float64\"\n        field: \"data\"\n"
+    f'      {name}:\n        topic: "{topic.lstrip("/")}"\n        type: "std_msgs/msg/Float64"\n        field: "data"\n'
     for name, topic in TOPICS.items()
 )
 
@@ -74,7 +75,12 @@ def make_bag(path: Path, seconds: float) -> int:
 
 
 def peak_rss_mb() -> float:
-    return int(next(line.split()[1] for line in open("/proc/self/status") if line.startswith("VmHWM"))) / 1024
+    return (
+        int(
+            next(line.split()[1] for line in open("/proc/self/status") if line.startswith("VmHWM"))
+        )
+        / 1024
+    )
 
 
 def bare_loop(bag: Path) -> int:
@@ -103,10 +109,14 @@ def full_replay(bag: Path, params: Path, out: Path) -> int:
 
 def measured(task: str, *args: str) -> dict:
     """Run ``task`` in a fresh interpreter: messages, seconds, peak RSS (MB)."""
-    code = (f"import sys, time; sys.path.insert(0, {str(ROOT / 'bench')!r}); import bench_replay as b; from pathlib import Path; "
-            f"start = time.perf_counter(); n = b.{task}(*map(Path, sys.argv[1:])); elapsed = time.perf_counter() - start; "
-            "import json; print(json.dumps({'messages': n, 'seconds': elapsed, 'rss_mb': b.peak_rss_mb()}))")
-    result = subprocess.run([sys.executable, "-c", code, *args], check=True, capture_output=True, text=True)
+    code = (
+        f"import sys, time; sys.path.insert(0, {str(ROOT / 'bench')!r}); import bench_replay as b; from pathlib import Path; "
+        f"start = time.perf_counter(); n = b.{task}(*map(Path, sys.argv[1:])); elapsed = time.perf_counter() - start; "
+        "import json; print(json.dumps({'messages': n, 'seconds': elapsed, 'rss_mb': b.peak_rss_mb()}))"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code, *args], check=True, capture_output=True, text=True
+    )
     return json.loads(result.stdout.strip().splitlines()[-1])
 
 
@@ -188,19 +198,39 @@ class Stopwatch:
 
 
 STAGES = (  # label, owner path, attribute, description (exclusive time)
-    ("read", "replay", "iter_sample_batches", "read: iter_sample_batches (decode, log-time merge)"),
+    (
+        "read",
+        "replay",
+        "iter_sample_batches",
+        "read: iter_sample_batches (decode, log-time merge)",
+    ),
     ("feed", "replay._Replay", "feed", "replay: stamps, scale factors, diagnostics ticks"),
     ("ingest", "monitor.Monitor", "_ingest", "monitor: ingest (validate per input, clock)"),
     ("due", "monitor.Monitor", "_due", "monitor: rate limit"),
     ("assess", "monitor.Monitor", "_assess", "monitor: snapshot, status latch, columns"),
-    ("nominal", "monitor", "analyse_batch", "model: analyse_batch (nominal, coupled, secular solver)"),
+    (
+        "nominal",
+        "monitor",
+        "analyse_batch",
+        "model: analyse_batch (nominal, coupled, secular solver)",
+    ),
     ("risk", "monitor", "unstable_share", "model: unstable_share (risk, 256 draws, eq. 14)"),
-    ("publish", "replay._Replay", "_publish", "replay: output topics (output_columns, CDR payloads)"),
+    (
+        "publish",
+        "replay._Replay",
+        "_publish",
+        "replay: output topics (output_columns, CDR payloads)",
+    ),
     ("write", "ResultsWriter", "write_rows", "bag writer: message records in bulk (write_rows)"),
     ("flush", "ResultsWriter", "_flush_chunk", "bag writer: chunk sort, compression, indexes"),
     ("table", "replay", "format_rows", "replay: CSV rows (vectorised formatting)"),
     ("record", "replay._Replay", "_record", "replay: episodes, validation, bookkeeping"),
-    ("diagnostics", "replay", "diagnostic_array", "replay: 1 Hz diagnostics contents (encoded in write_rows)"),
+    (
+        "diagnostics",
+        "replay",
+        "diagnostic_array",
+        "replay: 1 Hz diagnostics contents (encoded in write_rows)",
+    ),
 )
 
 
@@ -210,7 +240,12 @@ def breakdown(bag: Path, params: Path, out: Path) -> None:
     from squeal_ros.monitor import monitor
     from squeal_ros.offline import replay, validation
 
-    owners = {"replay": replay, "monitor": monitor, "validation": validation, "ResultsWriter": ResultsWriter}
+    owners = {
+        "replay": replay,
+        "monitor": monitor,
+        "validation": validation,
+        "ResultsWriter": ResultsWriter,
+    }
     watch = Stopwatch()
     overhead = watch.overhead_s()
     for label, path, attribute, _description in STAGES:
@@ -224,26 +259,51 @@ def breakdown(bag: Path, params: Path, out: Path) -> None:
         watch.restore()
     total = time.perf_counter() - start
     calls = sum(watch.calls.values())
-    print(f"\n3. where the time goes: {samples:,} input samples in {total:.1f} s = {1e6 * total / samples:.1f} us per sample;"
-          f" exclusive times, {calls / samples:.1f} wrapped calls per sample at {1e6 * overhead:.2f} us each (included)")
+    print(
+        f"\n3. where the time goes: {samples:,} input samples in {total:.1f} s = {1e6 * total / samples:.1f} us per sample;"
+        f" exclusive times, {calls / samples:.1f} wrapped calls per sample at {1e6 * overhead:.2f} us each (included)"
+    )
     for label, _path, _attribute, description in STAGES:
         seconds = watch.seconds[label]
-        print(f"   {description:<56} {1e6 * seconds / samples:8.2f} us/sample {seconds / total:6.1%}")
+        print(
+            f"   {description:<56} {1e6 * seconds / samples:8.2f} us/sample {seconds / total:6.1%}"
+        )
     rest = total - sum(watch.seconds.values())
-    print(f"   {'open, plan, summary, close, rename':<56} {1e6 * rest / samples:8.2f} us/sample {rest / total:6.1%}")
+    print(
+        f"   {'open, plan, summary, close, rename':<56} {1e6 * rest / samples:8.2f} us/sample {rest / total:6.1%}"
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=1000.0, help="long bag (s of recording; default 1000)")
-    parser.add_argument("--short", type=float, default=100.0, help="short bag for the memory comparison (default 100)")
-    parser.add_argument("--breakdown", type=float, default=60.0, help="bag length for the per-stage breakdown (default 60)")
-    parser.add_argument("--runs", type=int, default=3, help="bare-loop runs per bag, the fastest counts (default 3; one replay)")
+    parser.add_argument(
+        "--seconds", type=float, default=1000.0, help="long bag (s of recording; default 1000)"
+    )
+    parser.add_argument(
+        "--short",
+        type=float,
+        default=100.0,
+        help="short bag for the memory comparison (default 100)",
+    )
+    parser.add_argument(
+        "--breakdown",
+        type=float,
+        default=60.0,
+        help="bag length for the per-stage breakdown (default 60)",
+    )
+    parser.add_argument(
+        "--runs",
+        type=int,
+        default=3,
+        help="bare-loop runs per bag, the fastest counts (default 3; one replay)",
+    )
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    print(f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, numpy {np.__version__},"
-          f" load average {os.getloadavg()[0]:.2f}, one core")
+    print(
+        f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, numpy {np.__version__},"
+        f" load average {os.getloadavg()[0]:.2f}, one core"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         params = tmp / "params.yaml"
@@ -254,17 +314,29 @@ def main() -> None:
             if bag not in bags.values():
                 count = make_bag(bag, seconds)
                 bags[seconds] = bag
-                print(f"bag {seconds:g} s: {count:,} messages, {sum(f.stat().st_size for f in bag.iterdir()) / 1e6:.1f} MB")
+                print(
+                    f"bag {seconds:g} s: {count:,} messages, {sum(f.stat().st_size for f in bag.iterdir()) / 1e6:.1f} MB"
+                )
         results = {}
         for seconds in (args.short, args.seconds):
-            bare = min((measured("bare_loop", str(bags[seconds])) for _ in range(args.runs)), key=lambda run: run["seconds"])
-            replay = measured("full_replay", str(bags[seconds]), str(params), str(tmp / f"out{seconds:g}"))
+            bare = min(
+                (measured("bare_loop", str(bags[seconds])) for _ in range(args.runs)),
+                key=lambda run: run["seconds"],
+            )
+            replay = measured(
+                "full_replay", str(bags[seconds]), str(params), str(tmp / f"out{seconds:g}")
+            )
             results[seconds] = bare, replay
         print("\n1./2. rates and memory (fresh process each)")
         for seconds, (bare, replay) in results.items():
-            bare_rate, replay_rate = bare["messages"] / bare["seconds"], replay["messages"] / replay["seconds"]
-            print(f"   {seconds:6g} s bag: bare loop {bare_rate:10,.0f} msgs/s ({bare['rss_mb']:6.1f} MB peak RSS); "
-                  f"full replay {replay_rate:8,.0f} msgs/s ({replay['rss_mb']:6.1f} MB peak RSS); ratio {replay_rate / bare_rate:.4f}")
+            bare_rate, replay_rate = (
+                bare["messages"] / bare["seconds"],
+                replay["messages"] / replay["seconds"],
+            )
+            print(
+                f"   {seconds:6g} s bag: bare loop {bare_rate:10,.0f} msgs/s ({bare['rss_mb']:6.1f} MB peak RSS); "
+                f"full replay {replay_rate:8,.0f} msgs/s ({replay['rss_mb']:6.1f} MB peak RSS); ratio {replay_rate / bare_rate:.4f}"
+            )
         breakdown(bags[args.breakdown], params, tmp / "breakdown")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
 

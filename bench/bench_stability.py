@@ -10,6 +10,7 @@ it, dense eig of the state matrix alone, which it cannot do without), and
 
     python bench/bench_stability.py
 """
+
 import platform
 import time
 
@@ -19,7 +20,12 @@ from squeal_ros.model import stability
 from squeal_ros.model.contact import ContactGeometry, ContactLaw
 from squeal_ros.model.creep import ContactLinearisation, linearise
 from squeal_ros.model.reference import KMH, REFERENCE, OperatingPoint
-from squeal_ros.model.stability import analyse, analyse_batch, batch_eigenvalues, coupled_eigenvalues
+from squeal_ros.model.stability import (
+    analyse,
+    analyse_batch,
+    batch_eigenvalues,
+    coupled_eigenvalues,
+)
 from squeal_ros.model.wheel import ModalBasis
 from squeal_ros.wheel_file import load_wheel
 
@@ -28,8 +34,12 @@ def synthetic_wheel(count, seed=3):
     rng = np.random.default_rng(seed)
     frequencies = np.sort(rng.uniform(200, 6000, count))
     return ModalBasis(
-        tuple(f"M{i}" for i in range(count)), frequencies, np.full(count, 1e-4), [0.0],
-        [rng.uniform(0.02, 0.12, count)], [rng.uniform(-0.03, 0.03, count)],
+        tuple(f"M{i}" for i in range(count)),
+        frequencies,
+        np.full(count, 1e-4),
+        [0.0],
+        [rng.uniform(0.02, 0.12, count)],
+        [rng.uniform(-0.03, 0.03, count)],
     )
 
 
@@ -44,16 +54,28 @@ def latency(function, repeats):
 
 def random_points(count, seed=0):
     rng = np.random.default_rng(seed)
-    return (rng.uniform(0.0, 0.03, count), rng.uniform(2.0, 12.0, count), rng.uniform(25e3, 62.5e3, count),
-            rng.uniform(0.3, 0.5, count), rng.uniform(-0.5, -0.05, count))
+    return (
+        rng.uniform(0.0, 0.03, count),
+        rng.uniform(2.0, 12.0, count),
+        rng.uniform(25e3, 62.5e3, count),
+        rng.uniform(0.3, 0.5, count),
+        rng.uniform(-0.5, -0.05, count),
+    )
 
 
 def regime_mix(count, seed=4):
     """Half creep (alpha 0-10 mrad), half slip (15-30 mrad); other parameters over Table 1."""
     rng = np.random.default_rng(seed)
-    alpha = np.concatenate([rng.uniform(0.0, 0.010, count // 2), rng.uniform(0.015, 0.030, count - count // 2)])
-    return (alpha, rng.uniform(10 * KMH, 40 * KMH, count), rng.uniform(25e3, 62.5e3, count),
-            rng.uniform(0.3, 0.5, count), rng.uniform(-0.5, -0.05, count))
+    alpha = np.concatenate(
+        [rng.uniform(0.0, 0.010, count // 2), rng.uniform(0.015, 0.030, count - count // 2)]
+    )
+    return (
+        alpha,
+        rng.uniform(10 * KMH, 40 * KMH, count),
+        rng.uniform(25e3, 62.5e3, count),
+        rng.uniform(0.3, 0.5, count),
+        rng.uniform(-0.5, -0.05, count),
+    )
 
 
 def eigenvalue_benchmark(wheel, contact, count=10_000, runs=7, singles=300, rounds=7):
@@ -63,11 +85,20 @@ def eigenvalue_benchmark(wheel, contact, count=10_000, runs=7, singles=300, roun
     start = time.perf_counter()
     locus = stability._root_locus(wheel, 0)
     locus.table(locus.nodes)
-    print(f"root locus of the 8-mode wheel, all {locus.built.size} segments (built where points need them): "
-          f"{time.perf_counter() - start:.2f} s")
-    solvers = {"batch_eigenvalues": batch_eigenvalues, "coupled_eigenvalues (dense)": coupled_eigenvalues}
-    one = [ContactLinearisation(*(np.asarray(v)[i : i + 1] for v in (lin.k_zz, lin.c_yy, lin.k_yz, lin.creep_force)))
-           for i in np.linspace(0, count - 1, singles).astype(int)]
+    print(
+        f"root locus of the 8-mode wheel, all {locus.built.size} segments (built where points need them): "
+        f"{time.perf_counter() - start:.2f} s"
+    )
+    solvers = {
+        "batch_eigenvalues": batch_eigenvalues,
+        "coupled_eigenvalues (dense)": coupled_eigenvalues,
+    }
+    one = [
+        ContactLinearisation(
+            *(np.asarray(v)[i : i + 1] for v in (lin.k_zz, lin.c_yy, lin.k_yz, lin.creep_force))
+        )
+        for i in np.linspace(0, count - 1, singles).astype(int)
+    ]
     batch = {name: [] for name in solvers}
     single = {name: [] for name in solvers}
     for _ in range(max(runs, rounds)):  # interleaved, so that both see the same machine load
@@ -80,16 +111,23 @@ def eigenvalue_benchmark(wheel, contact, count=10_000, runs=7, singles=300, roun
                 solver(wheel, point, phi_y[:1], phi_z[:1])
                 single[name].append(time.perf_counter() - start)
     for name in solvers:
-        print(f"{name}: batch of {count} points (half creep, half slip) {1e6 * np.median(batch[name]):.2f} us/point; "
-              f"one point per call {1e6 * np.median(single[name]):.0f} us (p99 {1e6 * np.percentile(single[name], 99):.0f} us)")
+        print(
+            f"{name}: batch of {count} points (half creep, half slip) {1e6 * np.median(batch[name]):.2f} us/point; "
+            f"one point per call {1e6 * np.median(single[name]):.0f} us (p99 {1e6 * np.percentile(single[name], 99):.0f} us)"
+        )
     fast, dense = (np.median(batch[name]) for name in solvers)
     print(f"batch speed-up over dense eig: {dense / fast:.1f}x")
 
 
 def main():
-    print(f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, numpy {np.__version__}")
+    print(
+        f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, numpy {np.__version__}"
+    )
     contact = ContactLaw.from_geometry(ContactGeometry())
-    wheels = {"8-mode reference": load_wheel("metro_0p85.yaml"), "40-mode synthetic": synthetic_wheel(40)}
+    wheels = {
+        "8-mode reference": load_wheel("metro_0p85.yaml"),
+        "40-mode synthetic": synthetic_wheel(40),
+    }
     eigenvalue_benchmark(wheels["8-mode reference"], contact)
     for label, wheel in wheels.items():
         p = REFERENCE
@@ -99,14 +137,24 @@ def main():
         for method in ("coupled", "approximate"):
             analyse(wheel, contact, REFERENCE, method)
             median, p99 = latency(lambda: analyse(wheel, contact, REFERENCE, method), 3000)
-            print(f"single point, {label}, {method}: median {1e6 * median:.0f} us, p99 {1e6 * p99:.0f} us"
-                  + (f" (dense eig of the {matrix.shape[0]}x{matrix.shape[0]} state matrix alone: median {1e6 * eig:.0f} us)"
-                     if method == "coupled" else ""))
+            print(
+                f"single point, {label}, {method}: median {1e6 * median:.0f} us, p99 {1e6 * p99:.0f} us"
+                + (
+                    f" (dense eig of the {matrix.shape[0]}x{matrix.shape[0]} state matrix alone: median {1e6 * eig:.0f} us)"
+                    if method == "coupled"
+                    else ""
+                )
+            )
     wheel = wheels["8-mode reference"]
     count, loop_count = 10_000, 2_000
     mixed = random_points(count)
-    past = (np.random.default_rng(1).uniform(0.018, 0.03, count),) + random_points(count, seed=2)[1:]
-    for label, points in (("mixed (alpha 0-30 mrad)", mixed), ("past alpha_c (alpha 18-30 mrad)", past)):
+    past = (np.random.default_rng(1).uniform(0.018, 0.03, count),) + random_points(count, seed=2)[
+        1:
+    ]
+    for label, points in (
+        ("mixed (alpha 0-30 mrad)", mixed),
+        ("past alpha_c (alpha 18-30 mrad)", past),
+    ):
         start = time.perf_counter()
         for i in range(loop_count):
             analyse(wheel, contact, OperatingPoint(*(float(p[i]) for p in points)))
@@ -118,8 +166,14 @@ def main():
                 analyse_batch(wheel, contact, *points, method=method)
                 runs.append(time.perf_counter() - start)
             per_batch = np.median(runs) / count
-            print(f"batch of {count} points, {label}, {method}: {1 / per_batch:,.0f} points/s ({1e6 * per_batch:.1f} us/point)"
-                  + (f"; loop of single coupled calls {1e6 * per_single:.0f} us/point, ratio {per_single / per_batch:.1f}x" if method == "coupled" else ""))
+            print(
+                f"batch of {count} points, {label}, {method}: {1 / per_batch:,.0f} points/s ({1e6 * per_batch:.1f} us/point)"
+                + (
+                    f"; loop of single coupled calls {1e6 * per_single:.0f} us/point, ratio {per_single / per_batch:.1f}x"
+                    if method == "coupled"
+                    else ""
+                )
+            )
 
 
 if __name__ == "__main__":

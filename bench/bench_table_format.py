@@ -19,6 +19,7 @@ replay) its dynamic mmap threshold has risen and they are reused.
 
     taskset -c 1 python bench/bench_table_format.py [--against OLD.py] [--rows 16384]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,6 +36,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 import bench_replay  # noqa: E402
+
 from squeal_ros.offline import replay, table_format  # noqa: E402
 
 
@@ -88,7 +90,11 @@ def pyarrow_us_per_row(columns: list[table_format.Column]) -> float:
         if col.kind == "category":
             index = col.values
             labels = pa.array(col.options["labels"])
-            arrays.append(pa.DictionaryArray.from_arrays(pa.array(index, mask=index < 0, type=pa.int32()), labels))
+            arrays.append(
+                pa.DictionaryArray.from_arrays(
+                    pa.array(index, mask=index < 0, type=pa.int32()), labels
+                )
+            )
         elif col.kind in ("real", "fixed"):
             arrays.append(pa.array(col.values, from_pandas=True))  # NaN -> null (empty field)
         else:
@@ -101,38 +107,62 @@ def pyarrow_us_per_row(columns: list[table_format.Column]) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=300.0, help="length of the generated bag replayed for the tables")
+    parser.add_argument(
+        "--seconds",
+        type=float,
+        default=300.0,
+        help="length of the generated bag replayed for the tables",
+    )
     parser.add_argument("--rows", type=int, default=16384, help="rows per format_rows call")
     parser.add_argument("--repeats", type=int, default=15)
-    parser.add_argument("--against", metavar="PATH", help="another table_format.py to time side by side")
+    parser.add_argument(
+        "--against", metavar="PATH", help="another table_format.py to time side by side"
+    )
     args = parser.parse_args()
     modules = {"this": table_format}
     if args.against:
         modules["against"] = load_module(args.against)
-    tables = [[table_format.Column(col.kind, col.values[:args.rows], col.name, **col.options) for col in table]
-              for table in replay_tables(args.seconds) if len(table[0]) >= args.rows]
+    tables = [
+        [
+            table_format.Column(col.kind, col.values[: args.rows], col.name, **col.options)
+            for col in table
+        ]
+        for table in replay_tables(args.seconds)
+        if len(table[0]) >= args.rows
+    ]
     distinct = [table_format.real(np.random.default_rng(0).standard_normal(args.rows) * 1e3)]
-    print(f"{len(tables)} replay tables of {len(tables[0])} columns, {args.rows} rows per call, {args.repeats} calls each")
+    print(
+        f"{len(tables)} replay tables of {len(tables[0])} columns, {args.rows} rows per call, {args.repeats} calls each"
+    )
     for label, cases in (("replay table", tables), ("all-distinct reals", [distinct])):
         seconds = {name: [] for name in modules}
         for k in range(args.repeats):
             columns = cases[k % len(cases)]
             texts = {}
-            for name in (list(modules) if k % 2 else list(modules)[::-1]):
+            for name in list(modules) if k % 2 else list(modules)[::-1]:
                 elapsed, texts[name] = us_per_row(modules[name], columns)
                 seconds[name].append(elapsed)
             if len(set(texts.values())) != 1:
                 raise SystemExit(f"{label}: the outputs differ")
-        print(f"  {label:18s}  " + "   ".join(f"{name}: median {np.median(v):.3f} us/row (fastest {min(v):.3f})"
-                                             for name, v in seconds.items()))
+        print(
+            f"  {label:18s}  "
+            + "   ".join(
+                f"{name}: median {np.median(v):.3f} us/row (fastest {min(v):.3f})"
+                for name, v in seconds.items()
+            )
+        )
         arrow = [pyarrow_us_per_row(cases[k % len(cases)]) for k in range(args.repeats)]
-        print(f"  {label:18s}  pyarrow.csv.write_csv: median {np.median(arrow):.3f} us/row (fastest {min(arrow):.3f})")
+        print(
+            f"  {label:18s}  pyarrow.csv.write_csv: median {np.median(arrow):.3f} us/row (fastest {min(arrow):.3f})"
+        )
     values = distinct[0].values
     start = time.perf_counter()
     for _ in range(args.repeats):
         bits = values.view(np.int64)
         np.count_nonzero(bits[1:] != bits[:-1])
-    print(f"  looking for runs in one column: {(time.perf_counter() - start) / args.repeats / args.rows * 1e9:.2f} ns/row")
+    print(
+        f"  looking for runs in one column: {(time.perf_counter() - start) / args.repeats / args.rows * 1e9:.2f} ns/row"
+    )
 
 
 if __name__ == "__main__":

@@ -38,24 +38,34 @@ def main() -> None:
     times = []
     for _ in range(args.runs):
         start = time.perf_counter()
-        default = compute_wheel_modes(profile, max_frequency_hz=6000, lateral_offsets_m=OFFSETS, mesh_size_m=0.01)
+        default = compute_wheel_modes(
+            profile, max_frequency_hz=6000, lateral_offsets_m=OFFSETS, mesh_size_m=0.01
+        )
         times.append(time.perf_counter() - start)
-    print(f"generic_metro_0p85, modes to 6 kHz, one core: {statistics.median(times):.1f} s median of {args.runs} "
-          f"({', '.join(f'{t:.1f}' for t in times)}); {default.dof_count} dofs, harmonics n = 0..{default.harmonics[-1]}, "
-          f"{len(default.modes)} modes, {default.mass_kg:.1f} kg")
+    print(
+        f"generic_metro_0p85, modes to 6 kHz, one core: {statistics.median(times):.1f} s median of {args.runs} "
+        f"({', '.join(f'{t:.1f}' for t in times)}); {default.dof_count} dofs, harmonics n = 0..{default.harmonics[-1]}, "
+        f"{len(default.modes)} modes, {default.mass_kg:.1f} kg"
+    )
     start = time.perf_counter()
-    fine = compute_wheel_modes(profile, max_frequency_hz=6000, lateral_offsets_m=OFFSETS, mesh_size_m=0.005)
+    fine = compute_wheel_modes(
+        profile, max_frequency_hz=6000, lateral_offsets_m=OFFSETS, mesh_size_m=0.005
+    )
     elapsed = time.perf_counter() - start
     coarse = {m.name: m for m in default.modes}
     frequency_change, amplitude_change = 0.0, 0.0
     for mode in fine.modes:
         other = coarse[mode.name]
-        frequency_change = max(frequency_change, abs(mode.natural_frequency_hz / other.natural_frequency_hz - 1))
+        frequency_change = max(
+            frequency_change, abs(mode.natural_frequency_hz / other.natural_frequency_hz - 1)
+        )
         a, b = np.concatenate([other.phi_y, other.phi_z]), np.concatenate([mode.phi_y, mode.phi_z])
         if np.abs(a).max() > 1e-6:  # not torsion
             amplitude_change = max(amplitude_change, np.abs(b - a).max() / np.abs(a).max())
-    print(f"halved to 5 mm ({fine.dof_count} dofs, {elapsed:.1f} s): largest change of a frequency {100 * frequency_change:.3f} %, "
-          f"of a contact amplitude {100 * amplitude_change:.3f} % of the mode's largest")
+    print(
+        f"halved to 5 mm ({fine.dof_count} dofs, {elapsed:.1f} s): largest change of a frequency {100 * frequency_change:.3f} %, "
+        f"of a contact amplitude {100 * amplitude_change:.3f} % of the mode's largest"
+    )
 
 
 if __name__ == "__main__":

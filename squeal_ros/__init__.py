@@ -4,4 +4,5 @@ Subpackages: ``model`` (pure physics, no I/O), ``monitor`` (streaming assessment
 ``bag`` (MCAP recordings), ``offline`` (replay, sample bags, fleet); edges: ``node``
 (rclpy) and ``cli``. Importing this package never imports rclpy.
 """
+
 __version__ = "0.1.0"

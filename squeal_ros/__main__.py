@@ -1,4 +1,5 @@
 """``python -m squeal_ros`` runs the ``squeal-ros`` command line."""
+
 import sys
 
 from .cli import main

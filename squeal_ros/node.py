@@ -30,6 +30,7 @@ the non-read-only ones can change at run time (``ros2 param set``).
 
 This is the only module of squeal_ros that imports rclpy.
 """
+
 from __future__ import annotations
 
 import array
@@ -48,21 +49,43 @@ import time
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, NameValidationException
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    NameValidationException,
+)
 from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Bool, Float32MultiArray, Float64, Float64MultiArray, Header, Int16MultiArray, MultiArrayDimension
+from std_msgs.msg import (
+    Bool,
+    Float32MultiArray,
+    Float64,
+    Float64MultiArray,
+    Header,
+    Int16MultiArray,
+    MultiArrayDimension,
+)
 
 from .acoustic import DetectorSettings, LiveListener
-
 from .monitor import Assessment, Monitor
-from .monitor.outputs import DIAGNOSTICS_TOPIC, INPUT_TYPES, OUTPUT_TYPES, diagnostic_status, outputs
+from .monitor.outputs import (
+    DIAGNOSTICS_TOPIC,
+    INPUT_TYPES,
+    OUTPUT_TYPES,
+    diagnostic_status,
+    outputs,
+)
 from .node_main import handle_signals_quietly
 from .parameters import PARAMETERS, ParameterError, ParameterSpec
 from .wheel_file import WheelFileError
@@ -72,18 +95,50 @@ try:  # the C++ events executor of newer Jazzy rclpy: far less overhead per mess
 except ImportError:
     from rclpy.executors import SingleThreadedExecutor as _Executor
 
-__all__ = ["AUDIO_PERIOD_S", "DRAIN_PERIOD_S", "LATE_S", "SquealMonitorNode", "field_reader", "main"]
+__all__ = [
+    "AUDIO_PERIOD_S",
+    "DRAIN_PERIOD_S",
+    "LATE_S",
+    "SquealMonitorNode",
+    "field_reader",
+    "main",
+]
 
 # CDR primitives: struct format character; the size in bytes is also the alignment.
 _PRIMITIVES = {
-    "double": "d", "float": "f", "int8": "b", "uint8": "B", "int16": "h", "uint16": "H",
-    "int32": "i", "uint32": "I", "int64": "q", "uint64": "Q", "boolean": "?", "octet": "B", "char": "B", "byte": "B",
+    "double": "d",
+    "float": "f",
+    "int8": "b",
+    "uint8": "B",
+    "int16": "h",
+    "uint16": "H",
+    "int32": "i",
+    "uint32": "I",
+    "int64": "q",
+    "uint64": "Q",
+    "boolean": "?",
+    "octet": "B",
+    "char": "B",
+    "byte": "B",
 }
-_NUMERIC_FIELDS = {"double", "float", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64"}
+_NUMERIC_FIELDS = {
+    "double",
+    "float",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+}
 _STRING = None  # a step of a CDR reading plan: skip a string (its length is in the message)
 # Best effort is compatible with reliable and best-effort publishers (sensor drivers, bag play);
 # 1000 samples queue 1 s of a 1 kHz input while the node is held up (another process on its core).
-_INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+_INPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT
+)
 _OUTPUT_DEPTH = 10
 _PARAMETER_NAMES = {spec.name for spec in PARAMETERS}
 # Period (s, steady clock) at which the intake is assessed: a batch costs far less per sample
@@ -95,7 +150,10 @@ LATE_S = 0.02
 # Period (s, steady clock) at which queued microphone frames are analysed and the verdict published.
 AUDIO_PERIOD_S = 0.1
 # Live microphone types: message class and the sample value of full scale.
-_AUDIO_TYPES = {"std_msgs/msg/Int16MultiArray": (Int16MultiArray, 32768.0), "std_msgs/msg/Float32MultiArray": (Float32MultiArray, 1.0)}
+_AUDIO_TYPES = {
+    "std_msgs/msg/Int16MultiArray": (Int16MultiArray, 32768.0),
+    "std_msgs/msg/Float32MultiArray": (Float32MultiArray, 1.0),
+}
 # Exit code for bad configuration (as the squeal-ros command line).
 _BAD_CONFIGURATION = 2
 
@@ -114,14 +172,18 @@ def field_reader(type_name: str, field: str):
     ParameterError names what is wrong.
     """
     if type_name not in INPUT_TYPES:
-        raise ParameterError(f"message type {type_name!r} is not supported; use one of {', '.join(INPUT_TYPES)}")
+        raise ParameterError(
+            f"message type {type_name!r} is not supported; use one of {', '.join(INPUT_TYPES)}"
+        )
     message_class = _message_class(type_name)
     current, parts = message_class, field.split(".")
     for depth, part in enumerate(parts):
         fields = current.get_fields_and_field_types()
         where = ".".join(parts[: depth + 1])
         if part not in fields:
-            raise ParameterError(f"{type_name} has no field {where!r} (there: {', '.join(fields)})")
+            raise ParameterError(
+                f"{type_name} has no field {where!r} (there: {', '.join(fields)})"
+            )
         kind = fields[part]
         if depth == len(parts) - 1:
             if kind not in _NUMERIC_FIELDS:
@@ -132,8 +194,15 @@ def field_reader(type_name: str, field: str):
             raise ParameterError(f"field {where!r} of {type_name} is {kind}, not a message")
     if not INPUT_TYPES[type_name]:
         return message_class, cdr_reader(message_class, field), None
-    seconds, nanoseconds = cdr_reader(message_class, "header.stamp.sec"), cdr_reader(message_class, "header.stamp.nanosec")
-    return message_class, cdr_reader(message_class, field), lambda data: seconds(data) + 1e-9 * nanoseconds(data)
+    seconds, nanoseconds = (
+        cdr_reader(message_class, "header.stamp.sec"),
+        cdr_reader(message_class, "header.stamp.nanosec"),
+    )
+    return (
+        message_class,
+        cdr_reader(message_class, field),
+        lambda data: seconds(data) + 1e-9 * nanoseconds(data),
+    )
 
 
 def _cdr_steps(message_class, path: list[str]) -> tuple[list, str]:
@@ -161,7 +230,11 @@ def _cdr_skip(kind: str) -> list:
         return [(size, size * int(count[:-1] or 1))]
     if "/" in kind and not count and "<" not in kind:
         message_class = _message_class(kind)
-        return [step for field in message_class.get_fields_and_field_types().values() for step in _cdr_skip(field)]
+        return [
+            step
+            for field in message_class.get_fields_and_field_types().values()
+            for step in _cdr_skip(field)
+        ]
     raise ParameterError(f"cannot read past a field of type {kind} in a serialised message")
 
 
@@ -197,13 +270,24 @@ def cdr_reader(message_class, field: str):
 
 def _descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     descriptor = ParameterDescriptor(
-        description=spec.description, additional_constraints=spec.valid_range(), read_only=spec.read_only
+        description=spec.description,
+        additional_constraints=spec.valid_range(),
+        read_only=spec.read_only,
     )
-    bounded = spec.minimum is not None and spec.maximum is not None and math.isfinite(spec.minimum) and math.isfinite(spec.maximum)
+    bounded = (
+        spec.minimum is not None
+        and spec.maximum is not None
+        and math.isfinite(spec.minimum)
+        and math.isfinite(spec.maximum)
+    )
     if bounded and spec.kind is float:
-        descriptor.floating_point_range = [FloatingPointRange(from_value=spec.minimum, to_value=spec.maximum, step=0.0)]
+        descriptor.floating_point_range = [
+            FloatingPointRange(from_value=spec.minimum, to_value=spec.maximum, step=0.0)
+        ]
     elif bounded and spec.kind is int:
-        descriptor.integer_range = [IntegerRange(from_value=int(spec.minimum), to_value=int(spec.maximum), step=1)]
+        descriptor.integer_range = [
+            IntegerRange(from_value=int(spec.minimum), to_value=int(spec.maximum), step=1)
+        ]
     return descriptor
 
 
@@ -216,7 +300,9 @@ class _Intake:
     """Samples received since the last drain, and counts of what became of every sample so far."""
 
     def __init__(self):
-        self.pending: list[tuple[float, int, float, float]] = []  # (stamp s, input index, SI value, reference s)
+        self.pending: list[
+            tuple[float, int, float, float]
+        ] = []  # (stamp s, input index, SI value, reference s)
         self.first_at = 0.0  # time.monotonic() when the first pending sample arrived
         self.received = self.assessed = self.published = self.lost = 0
         self.late_batches = self.late_samples = 0
@@ -246,9 +332,14 @@ class _Intake:
         self.reported = now
         coalesced = self.assessed - self.published
         counts = [
-            ("samples.received", self.received), ("samples.assessed", self.assessed), ("samples.coalesced", coalesced),
-            ("samples.published", self.published), ("samples.lost", self.lost), ("samples.late", self.late_samples),
-            ("batches.late", self.late_batches), ("batches.largest", self.largest_batch),
+            ("samples.received", self.received),
+            ("samples.assessed", self.assessed),
+            ("samples.coalesced", coalesced),
+            ("samples.published", self.published),
+            ("samples.lost", self.lost),
+            ("samples.late", self.late_samples),
+            ("batches.late", self.late_batches),
+            ("batches.largest", self.largest_batch),
         ]
         summary = f"{self.received} samples received, {self.assessed} assessed, {coalesced} coalesced, {self.lost} lost"
         if late_batches or lost:
@@ -279,11 +370,17 @@ class SquealMonitorNode(Node):
             topic: self.create_publisher(_message_class(type_name), topic, _OUTPUT_DEPTH)
             for topic, type_name in OUTPUT_TYPES.items()
         }
-        self._diagnostics_publisher = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, _OUTPUT_DEPTH)
+        self._diagnostics_publisher = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, _OUTPUT_DEPTH
+        )
         for index, name in enumerate(self._monitor.inputs):
             self._subscribe(index, name, values)
-        self._drain_timer = self.create_timer(DRAIN_PERIOD_S, self._drain, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._diagnostics_timer = self.create_timer(values["diagnostics.period_s"], self._publish_diagnostics)
+        self._drain_timer = self.create_timer(
+            DRAIN_PERIOD_S, self._drain, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
+        self._diagnostics_timer = self.create_timer(
+            values["diagnostics.period_s"], self._publish_diagnostics
+        )
         self._listener = self._listen(values) if values["validation.audio.topic"] else None
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -301,41 +398,59 @@ class SquealMonitorNode(Node):
         """One warning naming every parameter given (file or -p) that is not declared, and the closest declared name."""
         declared = self.list_parameters([], 0).names
         # rclpy keeps the overrides for this node (params file and -p) in _parameter_overrides; undeclared ones are ignored
-        unknown = sorted(name for name in self._parameter_overrides if not self.has_parameter(name))
+        unknown = sorted(
+            name for name in self._parameter_overrides if not self.has_parameter(name)
+        )
         if unknown:
             hints = []
             for name in unknown:
                 close = difflib.get_close_matches(name, declared, n=1)
-                hints.append(f"{name} (did you mean {close[0]}?)" if close else f"{name} (no declared parameter is close)")
+                hints.append(
+                    f"{name} (did you mean {close[0]}?)"
+                    if close
+                    else f"{name} (no declared parameter is close)"
+                )
             self.get_logger().warn(f"unknown parameters, ignored: {', '.join(hints)}")
 
     def _subscribe(self, index: int, name: str, values: dict):
         prefix = f"inputs.{name}."
         try:
-            message_class, read, stamp = field_reader(values[prefix + "type"], values[prefix + "field"])
+            message_class, read, stamp = field_reader(
+                values[prefix + "type"], values[prefix + "field"]
+            )
         except ParameterError as error:
             raise ParameterError(f"inputs.{name}: {error}") from None
         scale, clock, add = values[prefix + "scale"], self.get_clock(), self._intake.add
 
         def receive(data: bytes):
             # the node clock: sim time when active, else ROS time, which is the system time (time_ns: 50x cheaper than now())
-            received_s = 1e-9 * (clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns())
+            received_s = 1e-9 * (
+                clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
+            )
             add((stamp(data) if stamp else received_s, index, scale * read(data), received_s))
 
         try:
             self.create_subscription(
-                message_class, values[prefix + "topic"], receive, _INPUT_QOS, raw=True,  # serialised: no Python message built
+                message_class,
+                values[prefix + "topic"],
+                receive,
+                _INPUT_QOS,
+                raw=True,  # serialised: no Python message built
                 event_callbacks=SubscriptionEventCallbacks(message_lost=self._count_lost),
             )
         except NameValidationException as error:
             reason = str(error).splitlines()[0]
-            raise ParameterError(f"{prefix}topic = {values[prefix + 'topic']!r}: {reason}") from None
+            raise ParameterError(
+                f"{prefix}topic = {values[prefix + 'topic']!r}: {reason}"
+            ) from None
 
     def _listen(self, values: dict) -> LiveListener:
         """The microphone: a subscription that queues frames, a timer that analyses them, the two verdict topics."""
         type_name = values["validation.audio.type"]
         if type_name not in _AUDIO_TYPES:
-            raise ParameterError(f"validation.audio.type = {type_name!r}: the node reads {' or '.join(_AUDIO_TYPES)}")
+            raise ParameterError(
+                f"validation.audio.type = {type_name!r}: the node reads {' or '.join(_AUDIO_TYPES)}"
+            )
         try:
             listener = LiveListener(DetectorSettings.from_parameters(values))
         except ValueError as error:
@@ -346,16 +461,28 @@ class SquealMonitorNode(Node):
         clock = self.get_clock()
 
         def receive(message):
-            received_s = 1e-9 * (clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns())
-            self._audio_pending.append((np.frombuffer(message.data, dtype) / full_scale, received_s))
+            received_s = 1e-9 * (
+                clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
+            )
+            self._audio_pending.append(
+                (np.frombuffer(message.data, dtype) / full_scale, received_s)
+            )
 
         try:
-            self.create_subscription(message_class, values["validation.audio.topic"], receive, _INPUT_QOS)
+            self.create_subscription(
+                message_class, values["validation.audio.topic"], receive, _INPUT_QOS
+            )
         except NameValidationException as error:
-            raise ParameterError(f"validation.audio.topic = {values['validation.audio.topic']!r}: {str(error).splitlines()[0]}") from None
+            raise ParameterError(
+                f"validation.audio.topic = {values['validation.audio.topic']!r}: {str(error).splitlines()[0]}"
+            ) from None
         self._observed = self.create_publisher(Bool, "squeal/observed", _OUTPUT_DEPTH)
-        self._observed_frequency = self.create_publisher(Float64, "squeal/observed_frequency", _OUTPUT_DEPTH)
-        self._audio_timer = self.create_timer(AUDIO_PERIOD_S, self._hear, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._observed_frequency = self.create_publisher(
+            Float64, "squeal/observed_frequency", _OUTPUT_DEPTH
+        )
+        self._audio_timer = self.create_timer(
+            AUDIO_PERIOD_S, self._hear, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         return listener
 
     def _hear(self):
@@ -394,7 +521,9 @@ class SquealMonitorNode(Node):
             publisher = self._outputs[topic]
             if publisher.msg_type is Float64MultiArray:
                 message = Float64MultiArray(data=content["data"])
-                message.layout.dim = [MultiArrayDimension(**dim) for dim in content["layout"]["dim"]]
+                message.layout.dim = [
+                    MultiArrayDimension(**dim) for dim in content["layout"]["dim"]
+                ]
             else:
                 message = publisher.msg_type(data=content)
             publisher.publish(message)
@@ -424,14 +553,23 @@ class SquealMonitorNode(Node):
         if self._listener is not None:
             self._hear()
             heard = self._listener
-            statuses.append(DiagnosticStatus(
-                level=DiagnosticStatus.OK,
-                name=f"{self.get_fully_qualified_name()}: microphone",
-                message=f"squeal heard at {heard.frequency_hz:.1f} Hz" if heard.observed else "no squeal heard",
-                hardware_id=self._wheel_id,
-                values=[KeyValue(key=key, value=value) for key, value in heard.diagnostics().items()],
-            ))
-        self._diagnostics_publisher.publish(DiagnosticArray(header=Header(stamp=now.to_msg()), status=statuses))
+            statuses.append(
+                DiagnosticStatus(
+                    level=DiagnosticStatus.OK,
+                    name=f"{self.get_fully_qualified_name()}: microphone",
+                    message=f"squeal heard at {heard.frequency_hz:.1f} Hz"
+                    if heard.observed
+                    else "no squeal heard",
+                    hardware_id=self._wheel_id,
+                    values=[
+                        KeyValue(key=key, value=value)
+                        for key, value in heard.diagnostics().items()
+                    ],
+                )
+            )
+        self._diagnostics_publisher.publish(
+            DiagnosticArray(header=Header(stamp=now.to_msg()), status=statuses)
+        )
 
     def _validate_parameters(self, parameters) -> SetParametersResult:
         """On-set: accept run-time changes (ros2 param set) only if valid all together; nothing changes here."""
@@ -449,7 +587,9 @@ class SquealMonitorNode(Node):
         self._monitor.reconfigure(changes)
         if "diagnostics.period_s" in changes:
             self.destroy_timer(self._diagnostics_timer)
-            self._diagnostics_timer = self.create_timer(changes["diagnostics.period_s"], self._publish_diagnostics)
+            self._diagnostics_timer = self.create_timer(
+                changes["diagnostics.period_s"], self._publish_diagnostics
+            )
 
 
 def _init_rclpy(args) -> None:
@@ -486,7 +626,9 @@ def main(args=None) -> int:
         executor = _Executor()
         executor.add_node(node)
         while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)  # back in Python at least every 0.1 s: signal handlers run
+            executor.spin_once(
+                timeout_sec=0.1
+            )  # back in Python at least every 0.1 s: signal handlers run
     except (ParameterError, WheelFileError, FileNotFoundError) as error:
         get_logger("squeal_monitor").fatal(f"cannot start: {error}")
         return _BAD_CONFIGURATION
@@ -496,7 +638,10 @@ def main(args=None) -> int:
         if rclpy.ok():
             raise
     finally:
-        for signum in (signal.SIGINT, signal.SIGTERM):  # a second Ctrl-C does not interrupt the clean-up
+        for signum in (
+            signal.SIGINT,
+            signal.SIGTERM,
+        ):  # a second Ctrl-C does not interrupt the clean-up
             signal.signal(signum, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()

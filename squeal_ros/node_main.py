@@ -5,6 +5,7 @@ noted (raising inside an import would turn into an ImportError with a traceback)
 the process with 0 once the imports are done; from then on a signal raises SystemExit(0)
 wherever the main thread is, and :func:`squeal_ros.node.main` runs the node.
 """
+
 import signal
 import sys
 

@@ -1,9 +1,18 @@
 """Plots for the CLI (matplotlib, the optional ``plot`` extra). Each function writes one PNG."""
+
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PlotsUnavailable", "plot_map", "plot_replay", "plot_simulation", "plot_stability", "plot_study", "plot_wheel_modes"]
+__all__ = [
+    "PlotsUnavailable",
+    "plot_map",
+    "plot_replay",
+    "plot_simulation",
+    "plot_stability",
+    "plot_study",
+    "plot_wheel_modes",
+]
 
 
 class PlotsUnavailable(ImportError):
@@ -50,16 +59,32 @@ def plot_stability(result, path) -> None:
     ax.set_xlabel("wheel mode (damped frequency)")
     from matplotlib.patches import Patch
 
-    ax.legend(handles=[Patch(color="tab:red", label="unstable (Δ > 0): may squeal"), Patch(color="tab:blue", label="stable (Δ ≤ 0)")],
-              loc="upper left", fontsize=9, ncol=2)
+    ax.legend(
+        handles=[
+            Patch(color="tab:red", label="unstable (Δ > 0): may squeal"),
+            Patch(color="tab:blue", label="stable (Δ ≤ 0)"),
+        ],
+        loc="upper left",
+        fontsize=9,
+        ncol=2,
+    )
     low, high = min(growth.min(), 0.0), max(growth.max(), 0.0)
     ax.set_ylim(low - 0.05 * (high - low), high + 0.2 * (high - low))  # room for the legend
-    verdict = f"squeal: {result.predicted_mode} at {result.predicted_frequency_hz:.0f} Hz" if result.is_unstable else "stable"
-    ax.set_title(f"{verdict} ({result.method})\n{_operating_point_title(result.operating_point)}", fontsize=11)
+    verdict = (
+        f"squeal: {result.predicted_mode} at {result.predicted_frequency_hz:.0f} Hz"
+        if result.is_unstable
+        else "stable"
+    )
+    ax.set_title(
+        f"{verdict} ({result.method})\n{_operating_point_title(result.operating_point)}",
+        fontsize=11,
+    )
     _save(fig, path)
 
 
-def plot_study(param: str, values, results, path, unit: str = "", scale: float = 1.0, marked=()) -> None:
+def plot_study(
+    param: str, values, results, path, unit: str = "", scale: float = 1.0, marked=()
+) -> None:
     """α_c and every mode's growth rate against the swept parameter (shown in ``unit`` = SI × ``scale``).
 
     ``results`` at ``values`` are drawn as curves; ``marked`` (value, label) pairs, e.g.
@@ -79,7 +104,14 @@ def plot_study(param: str, values, results, path, unit: str = "", scale: float =
     for value, label in marked:
         for axis in (top, bottom):
             axis.axvline(scale * value, color="grey", linewidth=0.8, linestyle=":")
-        top.annotate(label, (scale * value, 1.0), xycoords=("data", "axes fraction"), ha="center", va="bottom", fontsize=9)
+        top.annotate(
+            label,
+            (scale * value, 1.0),
+            xycoords=("data", "axes fraction"),
+            ha="center",
+            va="bottom",
+            fontsize=9,
+        )
     bottom.axhline(0, color="black", linewidth=0.8)
     bottom.set_ylabel("growth rate Δ (dB/s)")
     bottom.set_xlabel(f"{param} ({unit})" if unit else param)
@@ -96,8 +128,12 @@ def plot_map(alpha, speed, max_growth, alpha_c, path, title="") -> None:
 
     low, high = np.nanmin(max_growth), np.nanmax(max_growth)
     norm = TwoSlopeNorm(vcenter=0.0, vmin=min(low, -1e-3), vmax=max(high, 1e-3))
-    mesh = ax.pcolormesh(3.6 * speed, 1e3 * alpha, max_growth, cmap="RdBu_r", norm=norm, shading="auto")
-    bar = fig.colorbar(mesh, ax=ax, label="largest growth rate Δ (dB/s): red squeals, blue is stable")
+    mesh = ax.pcolormesh(
+        3.6 * speed, 1e3 * alpha, max_growth, cmap="RdBu_r", norm=norm, shading="auto"
+    )
+    bar = fig.colorbar(
+        mesh, ax=ax, label="largest growth rate Δ (dB/s): red squeals, blue is stable"
+    )
     bar.set_ticks(sorted({*np.linspace(norm.vmin, 0.0, 5), *np.linspace(0.0, norm.vmax, 5)}))
     bar.ax.yaxis.set_major_formatter("{x:.0f}")
     ax.plot(3.6 * speed, 1e3 * alpha_c, color="black", linewidth=2, label="α_c (critical angle)")
@@ -122,8 +158,15 @@ def plot_simulation(result, path) -> None:
     levels.plot(result.window_time_s, result.level_db, color="black", linewidth=2, label="v_y")
     for i, name in enumerate(result.names):
         style = "-o" if name == result.dominant_mode else "--"
-        levels.plot(result.window_time_s, result.modal_level_db[:, i], style, markevery=max(len(result.window_time_s) // 15, 1),
-                    markersize=4, linewidth=1, label=name)
+        levels.plot(
+            result.window_time_s,
+            result.modal_level_db[:, i],
+            style,
+            markevery=max(len(result.window_time_s) // 15, 1),
+            markersize=4,
+            linewidth=1,
+            label=name,
+        )
     levels.set_xlabel("time (s)")
     levels.set_ylabel("level (dB re 1e-9 m/s)")
     every = np.concatenate([result.level_db.ravel(), result.modal_level_db.ravel()])
@@ -136,15 +179,23 @@ def plot_simulation(result, path) -> None:
     cycle.plot(result.vy_m_s[settled], result.force_ratio[settled], linewidth=0.6)
     cycle.set_xlabel("v_y (m/s)")
     cycle.set_ylabel("creep-friction coefficient f_y / N")
-    cycle.set_title("limit cycle (Fig. 9)" if result.limit_cycle else "last part of the run (no settled cycle)")
+    cycle.set_title(
+        "limit cycle (Fig. 9)" if result.limit_cycle else "last part of the run (no settled cycle)"
+    )
     positive = result.spectrum_psd > 0
     peak = result.spectrum_psd[positive].max() if positive.any() else 1.0
-    spectrum.plot(result.spectrum_hz[positive], 10 * np.log10(result.spectrum_psd[positive] / peak), linewidth=0.8)
+    spectrum.plot(
+        result.spectrum_hz[positive],
+        10 * np.log10(result.spectrum_psd[positive] / peak),
+        linewidth=0.8,
+    )
     spectrum.set_xlabel("frequency (Hz)")
     spectrum.set_ylabel("PSD of v_y (dB re peak)")
     spectrum.set_ylim(-100, 5)
     spectrum.set_xlim(0, min(result.spectrum_hz[-1], 12000.0))
-    spectrum.set_title(f"spectrum of v_y (Fig. 10): fundamental {result.fundamental_hz or 0:.0f} Hz")
+    spectrum.set_title(
+        f"spectrum of v_y (Fig. 10): fundamental {result.fundamental_hz or 0:.0f} Hz"
+    )
     fig.suptitle(_operating_point_title(result.operating_point), fontsize=11)
     _save(fig, path)
 
@@ -155,7 +206,11 @@ def _zoom(history, result, cycles=5) -> None:
     outer = history.get_subplotspec().subgridspec(2, 1, height_ratios=[2, 1], hspace=0.8)
     history.set_subplotspec(outer[0])
     zoom = history.figure.add_subplot(outer[1])
-    period = 1.0 / result.fundamental_hz if result.fundamental_hz else 0.01 * (result.time_s[-1] - result.time_s[0])
+    period = (
+        1.0 / result.fundamental_hz
+        if result.fundamental_hz
+        else 0.01 * (result.time_s[-1] - result.time_s[0])
+    )
     shown = result.time_s >= result.time_s[-1] - cycles * period
     zoom.plot(1e3 * result.time_s[shown], result.vy_m_s[shown], linewidth=0.9, color="black")
     zoom.set_xlabel("time (ms)")
@@ -163,7 +218,9 @@ def _zoom(history, result, cycles=5) -> None:
     zoom.set_title(f"the last {cycles} cycles", fontsize=10)
 
 
-def plot_replay(path, name: str, start_s: float, assessments: dict, summary: dict, heard, audio) -> None:
+def plot_replay(
+    path, name: str, start_s: float, assessments: dict, summary: dict, heard, audio
+) -> None:
     """One replayed bag: the audio's spectrogram with the detected tone and the predicted frequency, and the
     risk with the predicted and heard episodes, on one time axis (s from ``start_s``).
 
@@ -171,30 +228,58 @@ def plot_replay(path, name: str, start_s: float, assessments: dict, summary: dic
     ``heard``: :class:`squeal_ros.offline.audio_input.HeardSqueal` or None; ``audio``: (time s from
     ``start_s``, frequency Hz, level dB per bin) or None."""
     plt = _pyplot()
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), gridspec_kw={"height_ratios": [3, 1.3], "width_ratios": [40, 1]})
+    fig, axes = plt.subplots(
+        2, 2, figsize=(11, 7), gridspec_kw={"height_ratios": [3, 1.3], "width_ratios": [40, 1]}
+    )
     (top, bar), (bottom, spare) = axes
     bottom.sharex(top)
     spare.axis("off")  # the colour bar's column, so that both panels have the same width
     t = assessments["stamp_s"] - start_s
-    predicted = np.where(assessments["predicted_frequency_hz"] > 0, assessments["predicted_frequency_hz"], np.nan)
+    predicted = np.where(
+        assessments["predicted_frequency_hz"] > 0, assessments["predicted_frequency_hz"], np.nan
+    )
     if audio is not None:
         time, frequency, level = audio
         top_db = float(np.nanmax(level[np.isfinite(level)])) if np.isfinite(level).any() else 0.0
-        image = top.pcolormesh(time, frequency, level, shading="nearest", cmap="magma", vmin=top_db - 70, vmax=top_db, rasterized=True)
+        image = top.pcolormesh(
+            time,
+            frequency,
+            level,
+            shading="nearest",
+            cmap="magma",
+            vmin=top_db - 70,
+            vmax=top_db,
+            rasterized=True,
+        )
         fig.colorbar(image, cax=bar, label=f"level per bin ({heard.settings.level_unit})")
-        tones = np.concatenate([predicted, heard.frames.frequency_hz if heard.frames is not None else []])
+        tones = np.concatenate(
+            [predicted, heard.frames.frequency_hz if heard.frames is not None else []]
+        )
         highest = np.nanmax(tones) if np.isfinite(tones).any() else heard.settings.band_high_hz
         top.set_ylim(0, min(float(frequency[-1]), max(3.2 * highest, 2000.0)))
     else:
         bar.axis("off")
         top.set_ylim(0, 1.25 * np.nanmax(np.append(predicted, 1000.0)))
         top.text(0.99, 0.97, "no audio", transform=top.transAxes, ha="right", va="top")
-    top.plot(t, predicted, ".", color="white" if audio is not None else "black", markersize=2, zorder=4,
-             label="predicted frequency (nominal)")  # dots: the nominal mode may jump between two frequencies
+    top.plot(
+        t,
+        predicted,
+        ".",
+        color="white" if audio is not None else "black",
+        markersize=2,
+        zorder=4,
+        label="predicted frequency (nominal)",
+    )  # dots: the nominal mode may jump between two frequencies
     if heard is not None and heard.frames is not None:
         frames = heard.frames
-        top.plot(frames.time_s[frames.squeal] - start_s, frames.frequency_hz[frames.squeal], ".", color="cyan", markersize=4,
-                 label="heard squeal (detected tone)")
+        top.plot(
+            frames.time_s[frames.squeal] - start_s,
+            frames.frequency_hz[frames.squeal],
+            ".",
+            color="cyan",
+            markersize=4,
+            label="heard squeal (detected tone)",
+        )
     top.set_ylabel("frequency (Hz)")
     top.tick_params(labelbottom=False)
     top.grid(False)
@@ -203,19 +288,36 @@ def plot_replay(path, name: str, start_s: float, assessments: dict, summary: dic
     title = f"{name}: predicted against heard squeal"
     if acoustic and acoustic["matches"]:
         m = acoustic["matches"][0]
-        title += (f" — predicted {m['predicted_mode']} {m['predicted_frequency_hz']:.0f} Hz, heard {m['observed_frequency_hz']:.0f} Hz "
-                  f"({m['observed_mode']}), {acoustic['hits']} hit(s), {acoustic['misses']} miss(es), {acoustic['false_alarms']} false alarm(s)")
+        title += (
+            f" — predicted {m['predicted_mode']} {m['predicted_frequency_hz']:.0f} Hz, heard {m['observed_frequency_hz']:.0f} Hz "
+            f"({m['observed_mode']}), {acoustic['hits']} hit(s), {acoustic['misses']} miss(es), {acoustic['false_alarms']} false alarm(s)"
+        )
     top.set_title(title, fontsize=10)
     bottom.plot(t, assessments["risk"], color="tab:red", label="risk")
     for k, episode in enumerate(summary["episodes"]):
-        bottom.axvspan(episode["start_s"] - start_s, episode["end_s"] - start_s, ymin=0.0, ymax=1.0, color="tab:orange", alpha=0.25,
-                       label="predicted episode (WARN/ERROR)" if k == 0 else None)
+        bottom.axvspan(
+            episode["start_s"] - start_s,
+            episode["end_s"] - start_s,
+            ymin=0.0,
+            ymax=1.0,
+            color="tab:orange",
+            alpha=0.25,
+            label="predicted episode (WARN/ERROR)" if k == 0 else None,
+        )
     for k, episode in enumerate(acoustic["observed_episodes"] if acoustic else []):
-        bottom.plot([episode["start_s"] - start_s, episode["end_s"] - start_s], [1.08, 1.08], color="tab:cyan", linewidth=6,
-                    solid_capstyle="butt", label="heard episode" if k == 0 else None)
+        bottom.plot(
+            [episode["start_s"] - start_s, episode["end_s"] - start_s],
+            [1.08, 1.08],
+            color="tab:cyan",
+            linewidth=6,
+            solid_capstyle="butt",
+            label="heard episode" if k == 0 else None,
+        )
     bottom.set_ylim(-0.02, 1.15)
     bottom.set_ylabel("risk")
-    bottom.set_xlabel(f"time (s) from {np.datetime64(int(start_s * 1e9), 'ns').astype('datetime64[ms]')} UTC")
+    bottom.set_xlabel(
+        f"time (s) from {np.datetime64(int(start_s * 1e9), 'ns').astype('datetime64[ms]')} UTC"
+    )
     bottom.legend(loc="lower right", fontsize=9, framealpha=0.8)
     _save(fig, path)
 
@@ -235,7 +337,10 @@ def plot_wheel_modes(result, path, columns: int = 6) -> None:
     mesh_axes = axes[0][0]
     mesh_axes.triplot(Triangulation(z, r, result.triangles.T), lw=0.3, color="0.3")
     mesh_axes.plot(result.contact_m[1], result.contact_m[0], "o", color="tab:red", ms=4)
-    mesh_axes.set_title(f"mesh: {result.triangles.shape[1]} triangles\n{result.mass_kg:.0f} kg, bore {result.bore}", fontsize=8)
+    mesh_axes.set_title(
+        f"mesh: {result.triangles.shape[1]} triangles\n{result.mass_kg:.0f} kg, bore {result.bore}",
+        fontsize=8,
+    )
     for index, (mode, shape) in enumerate(zip(result.modes, result.shapes), start=1):
         ax = axes[index // columns][index % columns]
         magnitude = np.sqrt((shape**2).sum(axis=0))
@@ -243,7 +348,9 @@ def plot_wheel_modes(result, path, columns: int = 6) -> None:
         deformed = Triangulation(z + scale * shape[2], r + scale * shape[0], result.triangles.T)
         ax.plot(outline[:, 1], outline[:, 0], color="0.7", lw=0.6)
         ax.tripcolor(deformed, magnitude, shading="gouraud", cmap="viridis")
-        ax.set_title(f"{mode.name}  n = {mode.harmonic}\n{mode.natural_frequency_hz:.0f} Hz", fontsize=8)
+        ax.set_title(
+            f"{mode.name}  n = {mode.harmonic}\n{mode.natural_frequency_hz:.0f} Hz", fontsize=8
+        )
     for ax in axes.ravel():
         ax.set_aspect("equal")
         ax.set_xticks([])
@@ -251,5 +358,7 @@ def plot_wheel_modes(result, path, columns: int = 6) -> None:
         ax.grid(False)
     for ax in axes.ravel()[panels:]:
         ax.set_visible(False)
-    fig.suptitle("cross-section (z across, r up) and mode shapes of the cos nθ twin at θ = 0", fontsize=10)
+    fig.suptitle(
+        "cross-section (z across, r up) and mode shapes of the cos nθ twin at θ = 0", fontsize=10
+    )
     _save(fig, path)

@@ -1,4 +1,5 @@
 """A minimal progress bar on stderr, shown only when stderr is a terminal."""
+
 from __future__ import annotations
 
 import sys
@@ -23,7 +24,9 @@ class ProgressBar:
         percent = int(100 * min(max(fraction, 0.0), 1.0))
         if percent != self._shown:
             filled = self.width * percent // 100
-            self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {percent:3d}%")
+            self.stream.write(
+                f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {percent:3d}%"
+            )
             self.stream.flush()
             self._shown = percent
 

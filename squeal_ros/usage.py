@@ -4,12 +4,23 @@
 usage or configuration (:class:`UsageError`); 3 a recording was incomplete (damaged); 128 + N
 stopped by signal N: 130 Ctrl-C (SIGINT), 143 SIGTERM (:class:`Terminated`).
 """
+
 from __future__ import annotations
 
 import signal
 
-__all__ = ["EXIT_INCOMPLETE", "EXIT_INTERRUPTED", "EXIT_OUTPUT", "EXIT_TERMINATED", "EXIT_USAGE",
-           "OutputError", "Terminated", "UsageError", "exit_code_of_stop", "terminate_on_sigterm"]
+__all__ = [
+    "EXIT_INCOMPLETE",
+    "EXIT_INTERRUPTED",
+    "EXIT_OUTPUT",
+    "EXIT_TERMINATED",
+    "EXIT_USAGE",
+    "OutputError",
+    "Terminated",
+    "UsageError",
+    "exit_code_of_stop",
+    "terminate_on_sigterm",
+]
 
 EXIT_OUTPUT = 1
 EXIT_USAGE = 2

@@ -16,6 +16,7 @@ Bare names (``metro_0p85.yaml``) are looked up in the package's ``config/wheels`
 :func:`format_wheel` writes the same format (``squeal-ros wheel-modes``), with a header of
 comments saying how the file was made and a comment on each mode.
 """
+
 from __future__ import annotations
 
 import json
@@ -51,18 +52,27 @@ def resolve_data_file(name: str, folder: str) -> Path:
     if path.name != name:  # a path, not a bare name: nowhere else to look
         raise FileNotFoundError(f"{name}: no such file")
     candidates = [_PACKAGE_ROOT.parent / "config" / folder / name]  # source tree
-    if _PACKAGE_ROOT.parent.name in ("site-packages", "dist-packages"):  # <prefix>/lib/pythonX.Y/site-packages/squeal_ros -> <prefix>/share (pip, colcon)
-        candidates.append(_PACKAGE_ROOT.parents[3] / "share" / "squeal_ros" / "config" / folder / name)
+    if _PACKAGE_ROOT.parent.name in (
+        "site-packages",
+        "dist-packages",
+    ):  # <prefix>/lib/pythonX.Y/site-packages/squeal_ros -> <prefix>/share (pip, colcon)
+        candidates.append(
+            _PACKAGE_ROOT.parents[3] / "share" / "squeal_ros" / "config" / folder / name
+        )
     try:  # only present where ROS 2 is installed
         from ament_index_python.packages import get_package_share_directory
 
-        candidates.append(Path(get_package_share_directory("squeal_ros")) / "config" / folder / name)
+        candidates.append(
+            Path(get_package_share_directory("squeal_ros")) / "config" / folder / name
+        )
     except Exception:  # noqa: BLE001 - no ament index, or the package is not in it
         pass
     for candidate in candidates:
         if candidate.is_file():
             return candidate
-    raise FileNotFoundError(f"{name}: no such file (also looked in {', '.join(str(c.parent) for c in candidates)})")
+    raise FileNotFoundError(
+        f"{name}: no such file (also looked in {', '.join(str(c.parent) for c in candidates)})"
+    )
 
 
 def _number(where, mode, field, value, positive=False):
@@ -77,7 +87,9 @@ def _amplitudes(where, mode, field, value, rows):
     if rows is None:
         return [_number(where, mode, field, value)]
     if not isinstance(value, list) or len(value) != rows:
-        raise WheelFileError(f"{where}: mode {mode}: {field} must be a list of {rows} values, one per lateral offset")
+        raise WheelFileError(
+            f"{where}: mode {mode}: {field} must be a list of {rows} values, one per lateral offset"
+        )
     return [_number(where, mode, field, v) for v in value]
 
 
@@ -89,16 +101,24 @@ def load_wheel(name: str) -> ModalBasis:
         document = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
-        raise WheelFileError(f"{where}: not valid YAML" + (f" at line {mark.line + 1}" if mark else "")) from None
+        raise WheelFileError(
+            f"{where}: not valid YAML" + (f" at line {mark.line + 1}" if mark else "")
+        ) from None
     except (OSError, UnicodeDecodeError) as error:
         raise WheelFileError(f"{where}: cannot be read ({error})") from None
-    if not isinstance(document, dict) or not isinstance(document.get("modes"), list) or not document["modes"]:
+    if (
+        not isinstance(document, dict)
+        or not isinstance(document.get("modes"), list)
+        or not document["modes"]
+    ):
         raise WheelFileError(f"{where}: needs a non-empty 'modes' list")
     offsets = document.get("lateral_offsets_m")
     rows = None
     if offsets is not None:
         if not isinstance(offsets, list) or not offsets:
-            raise WheelFileError(f"{where}: lateral_offsets_m must be a non-empty list of offsets in m")
+            raise WheelFileError(
+                f"{where}: lateral_offsets_m must be a non-empty list of offsets in m"
+            )
         offsets = [_number(where, "-", "lateral_offsets_m", v) for v in offsets]
         if any(b <= a for a, b in zip(offsets, offsets[1:])):
             raise WheelFileError(f"{where}: lateral_offsets_m must be strictly ascending")
@@ -109,8 +129,12 @@ def load_wheel(name: str) -> ModalBasis:
             raise WheelFileError(f"{where}: mode #{number} must be a mapping")
         label = str(mode.get("name", f"#{number}"))
         if not (label.strip() and label.isprintable()):
-            raise WheelFileError(f"{where}: mode #{number}: name {label!r} must be non-empty printable text")
-        missing = [k for k in ("name", "natural_frequency_hz", "damping", "phi_y") if k not in mode]
+            raise WheelFileError(
+                f"{where}: mode #{number}: name {label!r} must be non-empty printable text"
+            )
+        missing = [
+            k for k in ("name", "natural_frequency_hz", "damping", "phi_y") if k not in mode
+        ]
         if missing:
             raise WheelFileError(f"{where}: mode {label}: missing {', '.join(missing)}")
         unknown = sorted(set(mode) - {"name", "natural_frequency_hz", "damping", "phi_y", "phi_z"})
@@ -119,13 +143,27 @@ def load_wheel(name: str) -> ModalBasis:
         if label in names:
             raise WheelFileError(f"{where}: mode {label}: name used twice")
         names.append(label)
-        frequencies.append(_number(where, label, "natural_frequency_hz", mode["natural_frequency_hz"], positive=True))
+        frequencies.append(
+            _number(
+                where, label, "natural_frequency_hz", mode["natural_frequency_hz"], positive=True
+            )
+        )
         eta = _number(where, label, "damping", mode["damping"])
         if not 0 <= eta < 2:
-            raise WheelFileError(f"{where}: mode {label}: damping = {eta!r} must be within [0, 2) (a fraction, not %)")
+            raise WheelFileError(
+                f"{where}: mode {label}: damping = {eta!r} must be within [0, 2) (a fraction, not %)"
+            )
         damping.append(eta)
         phi_y.append(_amplitudes(where, label, "phi_y", mode["phi_y"], rows))
-        phi_z.append(_amplitudes(where, label, "phi_z", mode.get("phi_z", 0.0 if rows is None else [0.0] * rows), rows))
+        phi_z.append(
+            _amplitudes(
+                where,
+                label,
+                "phi_z",
+                mode.get("phi_z", 0.0 if rows is None else [0.0] * rows),
+                rows,
+            )
+        )
     return ModalBasis(
         names=tuple(names),
         natural_frequency_hz=frequencies,
@@ -145,7 +183,9 @@ def _yaml_number(value: float, digits: int) -> str:
     return mantissa + (f"e{exponent}" if exponent else "")
 
 
-def format_wheel(name: str, description: str, modes, lateral_offsets_m=None, header: str = "", digits: int = 6) -> str:
+def format_wheel(
+    name: str, description: str, modes, lateral_offsets_m=None, header: str = "", digits: int = 6
+) -> str:
     """A wheel file's text. ``modes``: mappings with name, natural_frequency_hz, damping, phi_y,
     phi_z (one value, or one per lateral offset when ``lateral_offsets_m`` is given) and an
     optional ``comment``; ``header``: lines written as comments at the top. Numbers keep
@@ -159,7 +199,11 @@ def format_wheel(name: str, description: str, modes, lateral_offsets_m=None, hea
     lines = [f"# {line}".rstrip() for line in header.splitlines()]
     lines += [f"name: {json.dumps(name)}", f"description: {json.dumps(description)}"]
     if lateral_offsets_m is not None:
-        lines.append("lateral_offsets_m: [" + ", ".join(_yaml_number(v, digits) for v in lateral_offsets_m) + "]")
+        lines.append(
+            "lateral_offsets_m: ["
+            + ", ".join(_yaml_number(v, digits) for v in lateral_offsets_m)
+            + "]"
+        )
     lines.append("modes:")
     for mode in modes:
         fields = (

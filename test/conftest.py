@@ -5,6 +5,7 @@ LOCALHOST unless the caller chose LOCALHOST or OFF) and a random ROS_DOMAIN_ID p
 unless the caller set one, so that parallel runs never see each other's nodes. Subprocesses
 (the node under test, colcon) inherit both.
 """
+
 import os
 import random
 
@@ -12,7 +13,9 @@ import pytest
 
 if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") not in ("LOCALHOST", "OFF"):
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100)))  # 0-101 are safe on Linux
+os.environ.setdefault(
+    "ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100))
+)  # 0-101 are safe on Linux
 
 from squeal_ros.model.contact import ContactGeometry, ContactLaw  # noqa: E402
 from squeal_ros.wheel_file import load_wheel  # noqa: E402
@@ -25,8 +28,10 @@ def pytest_report_header(config):
         return "ROS: rclpy not importable (node tests skip)"
     import rclpy
 
-    return (f"ROS: rclpy {os.path.dirname(rclpy.__file__)}, RMW {get_rmw_implementation_identifier()}, "
-            f"ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, ROS_AUTOMATIC_DISCOVERY_RANGE {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
+    return (
+        f"ROS: rclpy {os.path.dirname(rclpy.__file__)}, RMW {get_rmw_implementation_identifier()}, "
+        f"ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, ROS_AUTOMATIC_DISCOVERY_RANGE {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}"
+    )
 
 
 @pytest.fixture(scope="session")

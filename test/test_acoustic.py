@@ -1,4 +1,5 @@
 """The squeal detector against signals whose answer is known by construction."""
+
 import math
 
 import numpy as np
@@ -7,7 +8,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.signal import butter, sosfilt
 
-from squeal_ros.acoustic import AudioCheck, DetectorSettings, SquealDetector, check_frame, critical_bandwidth_hz
+from squeal_ros.acoustic import (
+    AudioCheck,
+    DetectorSettings,
+    SquealDetector,
+    check_frame,
+    critical_bandwidth_hz,
+)
 from squeal_ros.acoustic.detector import prominence_criterion_db
 
 RATE = 16000
@@ -17,8 +24,11 @@ SETTINGS = DetectorSettings(sample_rate_hz=RATE)
 def run(signal, settings=SETTINGS, chunk=1600):
     """Push ``signal`` in chunks; (concatenated frame arrays by name, episodes)."""
     detector = SquealDetector(settings)
-    parts = [detector.push(signal[i:i + chunk]) for i in range(0, len(signal), chunk)]
-    frames = {name: np.concatenate([getattr(p, name) for p in parts]) for name in ("time_s", "tonal", "frequency_hz", "level_db", "prominence_db", "squeal")}
+    parts = [detector.push(signal[i : i + chunk]) for i in range(0, len(signal), chunk)]
+    frames = {
+        name: np.concatenate([getattr(p, name) for p in parts])
+        for name in ("time_s", "tonal", "frequency_hz", "level_db", "prominence_db", "squeal")
+    }
     return frames, detector.finish()
 
 
@@ -29,7 +39,10 @@ def band_edges(f0):
     f2 = f1 + width
 
     def adjoining(edge, direction):
-        lo, hi = 1.0, (0.999 * edge if direction < 0 else 5000.0)  # width of the adjoining band: |w - Δf_c(√(edge (edge ± w)))| = 0
+        lo, hi = (
+            1.0,
+            (0.999 * edge if direction < 0 else 5000.0),
+        )  # width of the adjoining band: |w - Δf_c(√(edge (edge ± w)))| = 0
         for _ in range(100):
             w = 0.5 * (lo + hi)
             if w - critical_bandwidth_hz(math.sqrt(edge * (edge + direction * w))) > 0:
@@ -82,7 +95,9 @@ def test_tone_in_white_noise_detected_by_threshold(f0, margin_db, detected):
     assert (len(episodes) == 1) is detected
     if detected:
         assert abs(episodes[0].frequency_hz - f0) < 0.002 * f0
-        assert np.nanmax(np.abs(frames["frequency_hz"] - f0)) < 0.002 * f0  # every frame, not just the median
+        assert (
+            np.nanmax(np.abs(frames["frequency_hz"] - f0)) < 0.002 * f0
+        )  # every frame, not just the median
         assert abs(np.nanmedian(frames["prominence_db"]) - target) < 1.0
     else:
         assert frames["tonal"].mean() < 0.05
@@ -112,9 +127,13 @@ def test_level_in_db_re_20_micropascal_when_calibrated_else_dbfs():
     amplitude, pa_per_unit = 0.2, 10.0  # 2 Pa peak: 1.414 Pa rms, 97.0 dB SPL
     calibrated = DetectorSettings(sample_rate_hz=RATE, pa_per_unit=pa_per_unit)
     _, episodes = run(sine(2.0, 1500.0, amplitude) + white(2.0, 1e-4, 4), calibrated)
-    assert episodes[0].level_db == pytest.approx(20 * math.log10(amplitude * pa_per_unit / math.sqrt(2) / 20e-6), abs=0.2)
+    assert episodes[0].level_db == pytest.approx(
+        20 * math.log10(amplitude * pa_per_unit / math.sqrt(2) / 20e-6), abs=0.2
+    )
     _, episodes = run(sine(2.0, 1500.0, amplitude) + white(2.0, 1e-4, 4))
-    assert episodes[0].level_db == pytest.approx(20 * math.log10(amplitude), abs=0.2)  # dBFS: full-scale sine = 0
+    assert episodes[0].level_db == pytest.approx(
+        20 * math.log10(amplitude), abs=0.2
+    )  # dBFS: full-scale sine = 0
 
 
 def test_ten_minutes_of_rolling_noise_give_no_detection():
@@ -144,7 +163,11 @@ def test_episode_edges_within_one_frame():
 def test_fundamental_and_harmonic_give_the_fundamental():
     """0L3 at 1154 Hz with its second harmonic 6 dB stronger, and its third."""
     for harmonic, gain in ((2, 2.0), (3, 1.5)):
-        signal = sine(2.0, 1154.0, 0.02) + sine(2.0, harmonic * 1154.0, gain * 0.02) + white(2.0, 0.002, 6)
+        signal = (
+            sine(2.0, 1154.0, 0.02)
+            + sine(2.0, harmonic * 1154.0, gain * 0.02)
+            + white(2.0, 0.002, 6)
+        )
         _, episodes = run(signal)
         assert len(episodes) == 1
         assert episodes[0].frequency_hz == pytest.approx(1154.0, rel=0.002)
@@ -202,11 +225,14 @@ def test_upper_limit_keeps_the_adjacent_band_below_nyquist():
     assert wide.band_high_hz == pytest.approx(10000.0, abs=wide.bin_hz)
 
 
-@pytest.mark.parametrize("changes, words", [
-    ({"sample_rate_hz": 0.0}, "sample rate"),
-    ({"frame_s": 0.0001}, "frame_s"),
-    ({"band_low_hz": 9000.0}, "band"),
-])
+@pytest.mark.parametrize(
+    "changes, words",
+    [
+        ({"sample_rate_hz": 0.0}, "sample rate"),
+        ({"frame_s": 0.0001}, "frame_s"),
+        ({"band_low_hz": 9000.0}, "band"),
+    ],
+)
 def test_invalid_settings_are_named(changes, words):
     with pytest.raises(ValueError, match=words):
         DetectorSettings(**{"sample_rate_hz": RATE, **changes})
@@ -238,13 +264,21 @@ def test_live_listener_verdict_per_message():
     signal = sine(3.0, 1154.0, 0.05, 1.0, 2.0) + white(3.0, 0.005, 11)
     states = []
     for k in range(0, len(signal), 1600):
-        if listener.on_frame(signal[k:k + 1600], 100.0 + (k + 1599) / RATE):
-            states.append((listener.frame_time_s - 100.0, listener.observed, listener.frequency_hz))
+        if listener.on_frame(signal[k : k + 1600], 100.0 + (k + 1599) / RATE):
+            states.append(
+                (listener.frame_time_s - 100.0, listener.observed, listener.frequency_hz)
+            )
     observed = [t for t, seen, _ in states if seen]
-    assert observed[0] == pytest.approx(1.0 + SETTINGS.min_duration_s, abs=0.1)  # after the minimum duration
+    assert observed[0] == pytest.approx(
+        1.0 + SETTINGS.min_duration_s, abs=0.1
+    )  # after the minimum duration
     assert observed[-1] == pytest.approx(2.0, abs=0.1)
     assert all(f == pytest.approx(1154.0, rel=0.002) for _, seen, f in states if seen)
     assert all(f == 0.0 for _, seen, f in states if not seen)
     assert not listener.on_frame(np.full(1600, np.nan), 103.2)
     keys = listener.diagnostics()
-    assert keys["audio_non_finite"] == "1" and keys["observed_episodes"] == "1" and keys["observed_squeal"] == "false"
+    assert (
+        keys["audio_non_finite"] == "1"
+        and keys["observed_episodes"] == "1"
+        and keys["observed_squeal"] == "false"
+    )

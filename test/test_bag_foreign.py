@@ -1,5 +1,6 @@
 """Bags as other writers make them: the mcap package's Writer in its option combinations, mcap_ros2, rosbag2
 directories written by hand (file and message compression), big-endian CDR, XCDR2 -- and the CRC checks."""
+
 import io
 import struct
 
@@ -53,21 +54,41 @@ def values_read(bag, topic="/x"):
 EXPECTED = [(T0 + k * 1000, value(k)) for k in range(COUNT)]
 
 
-@pytest.mark.parametrize("compression", [CompressionType.NONE, CompressionType.LZ4, CompressionType.ZSTD])
+@pytest.mark.parametrize(
+    "compression", [CompressionType.NONE, CompressionType.LZ4, CompressionType.ZSTD]
+)
 @pytest.mark.parametrize("chunked", [True, False])
 @pytest.mark.parametrize("repeat_schemas", [True, False])
-def test_every_mcap_writer_option_combination_reads(tmp_path, compression, chunked, repeat_schemas):
-    bag = mcap_file(tmp_path / "x.mcap", compression=compression, use_chunking=chunked, repeat_schemas=repeat_schemas,
-                    enable_data_crcs=True)
-    assert open_bag(bag).topics["/x"].type == F64  # a summary without schemas: taken from the data section
+def test_every_mcap_writer_option_combination_reads(
+    tmp_path, compression, chunked, repeat_schemas
+):
+    bag = mcap_file(
+        tmp_path / "x.mcap",
+        compression=compression,
+        use_chunking=chunked,
+        repeat_schemas=repeat_schemas,
+        enable_data_crcs=True,
+    )
+    assert (
+        open_bag(bag).topics["/x"].type == F64
+    )  # a summary without schemas: taken from the data section
     assert values_read(bag) == EXPECTED
     messages = list(iter_messages(bag))
     assert [(m.topic, m.sequence, m.log_time_ns, m.publish_time_ns, m.data) for m in messages] == [
-        ("/x", k, T0 + k * 1000, T0 + k * 1000 - 7, p) for k, p in enumerate(payloads())]
+        ("/x", k, T0 + k * 1000, T0 + k * 1000 - 7, p) for k, p in enumerate(payloads())
+    ]
 
 
-@pytest.mark.parametrize("options", [{"repeat_channels": False}, {"use_statistics": False}, {"use_summary_offsets": False},
-                                     {"index_types": IndexType.NONE}, {"repeat_schemas": False, "repeat_channels": False}])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"repeat_channels": False},
+        {"use_statistics": False},
+        {"use_summary_offsets": False},
+        {"index_types": IndexType.NONE},
+        {"repeat_schemas": False, "repeat_channels": False},
+    ],
+)
 def test_summaries_of_every_shape_read(tmp_path, options):
     assert values_read(mcap_file(tmp_path / "x.mcap", **options)) == EXPECTED
 
@@ -77,14 +98,23 @@ def test_mcap_ros2_writer(tmp_path):
         writer = Ros2Writer(f, chunk_size=512)
         schema = writer.register_msgdef(F64, "float64 data")
         for k in range(COUNT):
-            writer.write_message("/x", schema, {"data": value(k)}, log_time=T0 + k * 1000, publish_time=T0 + k * 1000)
+            writer.write_message(
+                "/x",
+                schema,
+                {"data": value(k)},
+                log_time=T0 + k * 1000,
+                publish_time=T0 + k * 1000,
+            )
         writer.finish()
     assert values_read(tmp_path / "r.mcap") == EXPECTED
 
 
 def test_topics_without_a_leading_slash_read_under_their_name(tmp_path):
     bag = mcap_file(tmp_path / "x.mcap", topic="angle_of_attack")
-    assert list(open_bag(bag).topics) == ["angle_of_attack"] and values_read(bag, "angle_of_attack") == EXPECTED
+    assert (
+        list(open_bag(bag).topics) == ["angle_of_attack"]
+        and values_read(bag, "angle_of_attack") == EXPECTED
+    )
 
 
 def test_big_endian_cdr_decodes(tmp_path):
@@ -98,14 +128,27 @@ def test_parameter_list_cdr_is_named_in_one_line(tmp_path):
     with pytest.raises(BagCorruptError) as error:
         values_read(bag)
     message = str(error.value)
-    assert "(/x) uses CDR encapsulation 0x000b (PL_CDR2_LE), which is not decoded" in message and "\n" not in message
+    assert (
+        "(/x) uses CDR encapsulation 0x000b (PL_CDR2_LE), which is not decoded" in message
+        and "\n" not in message
+    )
 
 
 def rosbag2_dir(path, files, mode="", compression=""):
     path.mkdir()
-    (path / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": {
-        "version": 9, "storage_identifier": "mcap", "relative_file_paths": files,
-        "compression_mode": mode, "compression_format": compression}}))
+    (path / "metadata.yaml").write_text(
+        yaml.safe_dump(
+            {
+                "rosbag2_bagfile_information": {
+                    "version": 9,
+                    "storage_identifier": "mcap",
+                    "relative_file_paths": files,
+                    "compression_mode": mode,
+                    "compression_format": compression,
+                }
+            }
+        )
+    )
     return path
 
 
@@ -120,15 +163,23 @@ def test_rosbag2_file_compression(tmp_path):
 def test_rosbag2_file_compression_cut_short_reads_what_decompresses(tmp_path):
     bag = rosbag2_dir(tmp_path / "run", ["run_0.mcap.zstd"], "FILE", "zstd")
     many = payloads() * 60  # 3 600 messages, 155 kB: two zstd blocks
-    raw = mcap_file(tmp_path / "plain.mcap", many, compression=CompressionType.NONE, use_chunking=False).read_bytes()
+    raw = mcap_file(
+        tmp_path / "plain.mcap", many, compression=CompressionType.NONE, use_chunking=False
+    ).read_bytes()
     compressed = zstandard.ZstdCompressor().compress(raw)
     (bag / "run_0.mcap.zstd").write_bytes(compressed[:-50])  # inside the last block
     read = []
-    with pytest.raises(BagCorruptError, match="run_0.mcap.zstd: zstd file compression: the zstd data ends inside a frame"):
+    with pytest.raises(
+        BagCorruptError,
+        match="run_0.mcap.zstd: zstd file compression: the zstd data ends inside a frame",
+    ):
         read.extend(iter_messages(bag))
-    assert 1000 < len(read) < len(many) and [m.data for m in read] == many[:len(read)]
+    assert 1000 < len(read) < len(many) and [m.data for m in read] == many[: len(read)]
     (bag / "run_0.mcap.zstd").write_bytes(compressed[:100])  # nothing decompresses
-    with pytest.raises(BagCorruptError, match="the file is damaged: zstd file compression: the zstd data ends inside a frame"):
+    with pytest.raises(
+        BagCorruptError,
+        match="the file is damaged: zstd file compression: the zstd data ends inside a frame",
+    ):
         list(iter_messages(bag))
 
 
@@ -147,7 +198,9 @@ def test_data_section_crc_mismatch_is_damage_with_its_offset(tmp_path):
     data_end = raw.rindex(b"\x0f\x04\x00\x00\x00\x00\x00\x00\x00")  # DataEnd, 4 bytes of content
     raw[data_end - 100] ^= 0x40  # inside the last message's payload
     bag.write_bytes(raw)
-    with pytest.raises(BagCorruptError, match=f"data section fails its CRC check \\(DataEnd at offset {data_end}") as error:
+    with pytest.raises(
+        BagCorruptError, match=f"data section fails its CRC check \\(DataEnd at offset {data_end}"
+    ) as error:
         assert len(list(iter_messages(bag))) == COUNT  # everything is yielded first
     assert error.value.offset == data_end
 
@@ -163,7 +216,9 @@ def test_attachment_crc_mismatch_is_damage_with_its_offset(tmp_path):
     raw[at] ^= 0x01
     (tmp_path / "a.mcap").write_bytes(raw)
     attachment = raw.index(b"\x09", 8)  # the first record after the Header
-    with pytest.raises(BagCorruptError, match=f"the attachment at offset {attachment} fails its CRC check") as error:
+    with pytest.raises(
+        BagCorruptError, match=f"the attachment at offset {attachment} fails its CRC check"
+    ) as error:
         list(iter_messages(tmp_path / "a.mcap"))
     assert error.value.offset == attachment
 
@@ -171,12 +226,12 @@ def test_attachment_crc_mismatch_is_damage_with_its_offset(tmp_path):
 def test_iter_messages_yields_up_to_the_damage(tmp_path):
     bag = mcap_file(tmp_path / "x.mcap", compression=CompressionType.NONE)
     raw = bag.read_bytes()
-    bag.write_bytes(raw[:len(raw) // 2])
+    bag.write_bytes(raw[: len(raw) // 2])
     read = []
     with pytest.raises(BagCorruptError, match="truncated"):
         read.extend(iter_messages(bag))
     assert 0 < len(read) < COUNT and [m.sequence for m in read] == list(range(len(read)))
-    assert [m.data for m in read] == payloads()[:len(read)]
+    assert [m.data for m in read] == payloads()[: len(read)]
 
 
 def test_iter_messages_of_a_bag_without_messages_yields_none(tmp_path):
@@ -196,5 +251,7 @@ def test_iter_messages_reads_the_other_files_of_a_split_bag_past_a_damaged_one(t
     with pytest.raises(BagCorruptError) as error:
         read.extend(iter_messages(bag))
     assert [m.data for m in read] == payloads()
-    assert str(error.value) == (f"{bag / 'run_0.mcap'}: the file is damaged: truncated after 4 bytes, inside the MCAP magic; "
-                                "the bag's other files were read")
+    assert str(error.value) == (
+        f"{bag / 'run_0.mcap'}: the file is damaged: truncated after 4 bytes, inside the MCAP magic; "
+        "the bag's other files were read"
+    )

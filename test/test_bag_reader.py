@@ -16,14 +16,31 @@ from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
 from mcap_ros2.writer import Writer as Ros2Writer
 
-from squeal_ros.bag import (NO_STAMP, SUPPORTED_INPUT_TYPES, BagCorruptError, BagEmptyError, BagError,
-                            BagNotFoundError, BagTopicError, ResultsWriter, Rosbag2Writer, Sample,
-                            iter_sample_batches, iter_samples, numeric_field_paths, open_bag)
+from squeal_ros.bag import (
+    NO_STAMP,
+    SUPPORTED_INPUT_TYPES,
+    BagCorruptError,
+    BagEmptyError,
+    BagError,
+    BagNotFoundError,
+    BagTopicError,
+    ResultsWriter,
+    Rosbag2Writer,
+    Sample,
+    iter_sample_batches,
+    iter_samples,
+    numeric_field_paths,
+    open_bag,
+)
 from squeal_ros.bag.messages import encode, schema_text
 
 F64 = "std_msgs/msg/Float64"
 T0 = 1_700_000_000_000_000_000
-COMPRESSIONS = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
+COMPRESSIONS = {
+    "none": CompressionType.NONE,
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+}
 
 
 def drain(bag, sel):
@@ -79,17 +96,35 @@ def _msg_for(type_name, i):
         "std_msgs/msg/Float32": {"data": v(0)},
         "std_msgs/msg/Bool": {"data": i % 2 == 1},
         "geometry_msgs/msg/Vector3Stamped": {"header": hdr, "vector": vec(0)},
-        "geometry_msgs/msg/TwistStamped": {"header": hdr, "twist": {"linear": vec(0), "angular": vec(3)}},
-        "geometry_msgs/msg/WrenchStamped": {"header": hdr, "wrench": {"force": vec(0), "torque": vec(3)}},
+        "geometry_msgs/msg/TwistStamped": {
+            "header": hdr,
+            "twist": {"linear": vec(0), "angular": vec(3)},
+        },
+        "geometry_msgs/msg/WrenchStamped": {
+            "header": hdr,
+            "wrench": {"force": vec(0), "torque": vec(3)},
+        },
         "nav_msgs/msg/Odometry": {
-            "header": hdr, "child_frame_id": "base" * (i % 3),
-            "pose": {"pose": {"position": vec(0), "orientation": {"x": v(3), "y": v(4), "z": v(5), "w": v(6)}},
-                     "covariance": [0.5] * 36},
-            "twist": {"twist": {"linear": vec(7), "angular": vec(10)}, "covariance": [0.25] * 36}},
+            "header": hdr,
+            "child_frame_id": "base" * (i % 3),
+            "pose": {
+                "pose": {
+                    "position": vec(0),
+                    "orientation": {"x": v(3), "y": v(4), "z": v(5), "w": v(6)},
+                },
+                "covariance": [0.5] * 36,
+            },
+            "twist": {"twist": {"linear": vec(7), "angular": vec(10)}, "covariance": [0.25] * 36},
+        },
         "sensor_msgs/msg/NavSatFix": {
-            "header": hdr, "status": {"status": i % 3 - 1, "service": i}, "latitude": v(0),
-            "longitude": v(1), "altitude": v(2), "position_covariance": [1.0] * 9,
-            "position_covariance_type": i % 4},
+            "header": hdr,
+            "status": {"status": i % 3 - 1, "service": i},
+            "latitude": v(0),
+            "longitude": v(1),
+            "altitude": v(2),
+            "position_covariance": [1.0] * 9,
+            "position_covariance_type": i % 4,
+        },
     }[type_name]
 
 
@@ -114,22 +149,42 @@ def test_every_input_type_and_field_path(tmp_path, compression):
     for topic, type_name, t, msg in msgs:
         stamp = msg["header"]["stamp"] if "header" in msg else None
         for path in numeric_field_paths(type_name):
-            expect.append(Sample(f"{topic}:{path}", t,
-                                 stamp and stamp["sec"] * 10**9 + stamp["nanosec"], _expected(type_name, path, msg)))
+            expect.append(
+                Sample(
+                    f"{topic}:{path}",
+                    t,
+                    stamp and stamp["sec"] * 10**9 + stamp["nanosec"],
+                    _expected(type_name, path, msg),
+                )
+            )
     got = list(iter_samples(bag, sel))
     assert got == expect
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(frames=st.lists(st.text(max_size=11), min_size=1, max_size=20),
-       xs=st.lists(st.floats(allow_nan=False), min_size=20, max_size=20))
+@settings(
+    max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    frames=st.lists(st.text(max_size=11), min_size=1, max_size=20),
+    xs=st.lists(st.floats(allow_nan=False), min_size=20, max_size=20),
+)
 def test_variable_length_frame_ids_keep_alignment(tmp_path, frames, xs):
-    msgs = [("/odom", "nav_msgs/msg/Odometry", T0 + i, {
-        "header": {"stamp": {"sec": i, "nanosec": 1}, "frame_id": fr}, "child_frame_id": fr[::-1],
-        "twist": {"twist": {"linear": {"x": xs[i]}}}}) for i, fr in enumerate(frames)]
+    msgs = [
+        (
+            "/odom",
+            "nav_msgs/msg/Odometry",
+            T0 + i,
+            {
+                "header": {"stamp": {"sec": i, "nanosec": 1}, "frame_id": fr},
+                "child_frame_id": fr[::-1],
+                "twist": {"twist": {"linear": {"x": xs[i]}}},
+            },
+        )
+        for i, fr in enumerate(frames)
+    ]
     bag = ros2_bag(tmp_path / f"o{random.getrandbits(40)}.mcap", msgs)
     got = list(iter_samples(bag, {"v": ("/odom", None, "twist.twist.linear.x")}))
-    assert [s.value for s in got] == xs[:len(frames)]
+    assert [s.value for s in got] == xs[: len(frames)]
     assert [s.stamp_ns for s in got] == [i * 10**9 + 1 for i in range(len(frames))]
 
 
@@ -140,7 +195,9 @@ def test_log_time_order_across_topics_with_overlapping_chunks(tmp_path, compress
     times = [T0 + rng.randrange(0, 10**9) for _ in range(4000)]
     times[10:20] = [times[5]] * 10  # ties
     msgs = [(f"/x{i % 4}", F64, t, {"data": float(i)}) for i, t in enumerate(times)]
-    bag = ros2_bag(tmp_path / "o.mcap", msgs, chunk_size=2000, compression=compression)  # file order = random
+    bag = ros2_bag(
+        tmp_path / "o.mcap", msgs, chunk_size=2000, compression=compression
+    )  # file order = random
     sel = {f"x{k}": (f"/x{k}", F64, "data") for k in range(4)}
     got = list(iter_samples(bag, sel))
     expect = sorted(((t, i) for i, t in enumerate(times)))  # ties in file (= write) order
@@ -149,9 +206,15 @@ def test_log_time_order_across_topics_with_overlapping_chunks(tmp_path, compress
 
 
 def test_same_topic_twice_and_ties_between_selections(tmp_path):
-    msgs = [("/odom", "nav_msgs/msg/Odometry", T0 + i // 2, _msg_for("nav_msgs/msg/Odometry", i)) for i in range(6)]
+    msgs = [
+        ("/odom", "nav_msgs/msg/Odometry", T0 + i // 2, _msg_for("nav_msgs/msg/Odometry", i))
+        for i in range(6)
+    ]
     bag = ros2_bag(tmp_path / "o.mcap", msgs)
-    sel = {"vx": ("/odom", None, "twist.twist.linear.x"), "px": ("/odom", None, "pose.pose.position.x")}
+    sel = {
+        "vx": ("/odom", None, "twist.twist.linear.x"),
+        "px": ("/odom", None, "pose.pose.position.x"),
+    }
     got = list(iter_samples(bag, sel))
     assert [s.input_name for s in got] == ["vx", "px"] * 6
     assert [s.value for s in got[::2]] == [i * 10 + 7.0 for i in range(6)]
@@ -165,17 +228,29 @@ def test_batches_match_samples(tmp_path):
     assert flat == list(iter_samples(bag, SEL3)) == full_samples()
     b = batches[0]
     assert b.names == ("a", "b", "c") and b.input_index.dtype == np.int32
-    assert (b.stamp_ns == NO_STAMP).all() and b.log_time_ns.dtype == np.int64 and b.value.dtype == np.float64
+    assert (
+        (b.stamp_ns == NO_STAMP).all()
+        and b.log_time_ns.dtype == np.int64
+        and b.value.dtype == np.float64
+    )
 
 
 # ------------------------------------------------------------------ bag layouts
 @pytest.mark.parametrize("layout", ["unchunked", "no_message_index", "lz4", "no_summary"])
 def test_other_mcap_layouts(tmp_path, layout):
     path = tmp_path / "l.mcap"
-    kw = {"unchunked": {"use_chunking": False}, "no_message_index": {"index_types": IndexType.NONE},
-          "lz4": {"compression": CompressionType.LZ4},
-          "no_summary": {"use_statistics": False, "repeat_channels": False, "repeat_schemas": False,
-                         "use_summary_offsets": False, "index_types": IndexType.NONE}}[layout]
+    kw = {
+        "unchunked": {"use_chunking": False},
+        "no_message_index": {"index_types": IndexType.NONE},
+        "lz4": {"compression": CompressionType.LZ4},
+        "no_summary": {
+            "use_statistics": False,
+            "repeat_channels": False,
+            "repeat_schemas": False,
+            "use_summary_offsets": False,
+            "index_types": IndexType.NONE,
+        },
+    }[layout]
     with open(path, "wb") as f:
         w = McapWriter(f, chunk_size=3000, **kw)
         w.start("ros2", "test")
@@ -185,7 +260,11 @@ def test_other_mcap_layouts(tmp_path, layout):
             w.add_message(ch["/" + "abc"[i % 3]], T0 + i * 1_000_000, encode(F64, float(i)), T0)
         w.finish()
     info = open_bag(path)
-    assert {t: i.message_count for t, i in info.topics.items()} == {"/a": 300, "/b": 300, "/c": 300}
+    assert {t: i.message_count for t, i in info.topics.items()} == {
+        "/a": 300,
+        "/b": 300,
+        "/c": 300,
+    }
     assert (info.start_ns, info.end_ns) == (T0, T0 + 899_000_000)
     assert list(iter_samples(info, SEL3)) == full_samples(900)
 
@@ -206,12 +285,28 @@ def test_rosbag2_directory_and_split_bags(tmp_path):
             w.add_topic("/a", F64)
             for i in range(5):
                 w.write("/a", T0 + 10 * k + i, float(10 * k + i))
-    meta = {"rosbag2_bagfile_information": {"version": 9, "storage_identifier": "mcap",
-                                            "relative_file_paths": ["split_0.mcap", "split_1.mcap"]}}
+    meta = {
+        "rosbag2_bagfile_information": {
+            "version": 9,
+            "storage_identifier": "mcap",
+            "relative_file_paths": ["split_0.mcap", "split_1.mcap"],
+        }
+    }
     (split / "metadata.yaml").write_text(yaml.safe_dump(meta))
     info = open_bag(split)
     assert info.topics["/a"].message_count == 10 and len(info.files) == 2
-    assert [s.value for s in iter_samples(info, {"a": ("/a", None, "data")})] == [0, 1, 2, 3, 4, 10, 11, 12, 13, 14]
+    assert [s.value for s in iter_samples(info, {"a": ("/a", None, "data")})] == [
+        0,
+        1,
+        2,
+        3,
+        4,
+        10,
+        11,
+        12,
+        13,
+        14,
+    ]
     (split / "metadata.yaml").unlink()
     assert len(open_bag(split).files) == 2  # no metadata.yaml: every .mcap, sorted
 
@@ -242,28 +337,52 @@ def test_not_found_not_mcap_and_empty(tmp_path):
     with pytest.raises(BagEmptyError, match="no messages.*/a"):
         open_bag(tmp_path / "e.mcap")
     (tmp_path / "db").mkdir()
-    (tmp_path / "db" / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": {
-        "storage_identifier": "sqlite3", "relative_file_paths": ["db_0.db3"]}}))
+    (tmp_path / "db" / "metadata.yaml").write_text(
+        yaml.safe_dump(
+            {
+                "rosbag2_bagfile_information": {
+                    "storage_identifier": "sqlite3",
+                    "relative_file_paths": ["db_0.db3"],
+                }
+            }
+        )
+    )
     with pytest.raises(BagError, match="sqlite3"):
         open_bag(tmp_path / "db")
 
 
 def test_missing_topic_lists_what_the_bag_has(tmp_path):
-    bag = ros2_bag(tmp_path / "b.mcap", [("/odom", "nav_msgs/msg/Odometry", T0, _msg_for("nav_msgs/msg/Odometry", 0)),
-                                         ("/v", F64, T0, {"data": 1.0})])
+    bag = ros2_bag(
+        tmp_path / "b.mcap",
+        [
+            ("/odom", "nav_msgs/msg/Odometry", T0, _msg_for("nav_msgs/msg/Odometry", 0)),
+            ("/v", F64, T0, {"data": 1.0}),
+        ],
+    )
     with pytest.raises(BagTopicError) as err:
         iter_samples(bag, {"speed": ("/speed", F64, "data")})
     msg = str(err.value)
-    assert "/speed" in msg and "/odom [nav_msgs/msg/Odometry]" in msg and "/v [std_msgs/msg/Float64]" in msg
+    assert (
+        "/speed" in msg
+        and "/odom [nav_msgs/msg/Odometry]" in msg
+        and "/v [std_msgs/msg/Float64]" in msg
+    )
     assert "\n" not in msg
 
 
 def test_type_mismatch_names_bag_type_and_supported_types(tmp_path):
-    bag = ros2_bag(tmp_path / "b.mcap", [("/v", F64, T0, {"data": 1.0}), ("/s", "std_msgs/msg/String", T0, {"data": "x"})])
+    bag = ros2_bag(
+        tmp_path / "b.mcap",
+        [("/v", F64, T0, {"data": 1.0}), ("/s", "std_msgs/msg/String", T0, {"data": "x"})],
+    )
     with pytest.raises(BagTopicError) as err:
         iter_samples(bag, {"v": ("/v", "std_msgs/msg/Float32", "data")})
     msg = str(err.value)
-    assert "std_msgs/msg/Float64" in msg and "std_msgs/msg/Float32" in msg and "nav_msgs/msg/Odometry" in msg
+    assert (
+        "std_msgs/msg/Float64" in msg
+        and "std_msgs/msg/Float32" in msg
+        and "nav_msgs/msg/Odometry" in msg
+    )
     with pytest.raises(BagTopicError, match="String.*supported"):
         iter_samples(bag, {"s": ("/s", None, "data")})
     with pytest.raises(ValueError, match="valid fields: data"):
@@ -285,8 +404,11 @@ def _record_ends(raw, n=3000):
 @pytest.mark.parametrize("flavour", ["rosbag2_default", "zstd_crc", "lz4"])
 @pytest.mark.parametrize("fraction", [0.0001, 0.02, 0.37, 0.5, 0.81, 0.9999, 1.0])
 def test_truncated_bags_yield_everything_before_the_cut(tmp_path, flavour, fraction):
-    kw = {"rosbag2_default": dict(compression="", chunk_crc=False), "zstd_crc": dict(compression="zstd"),
-          "lz4": dict(compression="lz4")}[flavour]
+    kw = {
+        "rosbag2_default": dict(compression="", chunk_crc=False),
+        "zstd_crc": dict(compression="zstd"),
+        "lz4": dict(compression="lz4"),
+    }[flavour]
     bag = float_bag(tmp_path / "f.mcap", **kw)
     raw = bag.read_bytes()
     cut = max(9, int(len(raw) * fraction) - (1 if fraction == 1.0 else 0))
@@ -296,12 +418,14 @@ def test_truncated_bags_yield_everything_before_the_cut(tmp_path, flavour, fract
     except BagCorruptError as exc:  # nothing readable at all: open_bag says so
         got, err = [], exc
     assert err is not None and "\n" not in str(err) and str(tmp_path / "t.mcap") in str(err)
-    assert got == full_samples()[:len(got)]
+    assert got == full_samples()[: len(got)]
     if flavour == "rosbag2_default":  # every record wholly before the cut is delivered
         assert len(got) == sum(e <= cut for e in _record_ends(raw))
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(cut=st.integers(8, 200_000), seed=st.integers(0, 2**32 - 1), width=st.integers(1, 64))
 def test_truncation_or_garbage_anywhere_loses_nothing_before_it(tmp_path, cut, seed, width):
     name = tmp_path / "g.mcap"
@@ -314,7 +438,7 @@ def test_truncation_or_garbage_anywhere_loses_nothing_before_it(tmp_path, cut, s
     if seed % 2:
         damaged.write_bytes(raw[:cut])
     else:
-        raw[cut:cut + width] = bytes(rng.randrange(256) for _ in range(width))
+        raw[cut : cut + width] = bytes(rng.randrange(256) for _ in range(width))
         damaged.write_bytes(raw)
     try:
         got, err = drain(damaged, SEL3)
@@ -324,7 +448,7 @@ def test_truncation_or_garbage_anywhere_loses_nothing_before_it(tmp_path, cut, s
         assert got == full_samples()
     else:
         assert "\n" not in str(err)
-        assert got == full_samples()[:len(got)]
+        assert got == full_samples()[: len(got)]
 
 
 def test_crc_mismatch_keeps_earlier_chunks(tmp_path):
@@ -335,7 +459,7 @@ def test_crc_mismatch_keeps_earlier_chunks(tmp_path):
     (tmp_path / "c.mcap").write_bytes(raw)
     got, err = drain(tmp_path / "c.mcap", SEL3)
     assert err is not None and "CRC" in str(err) and "offset" in str(err)
-    assert 1000 < len(got) < 2000 and got == full_samples()[:len(got)]
+    assert 1000 < len(got) < 2000 and got == full_samples()[: len(got)]
 
 
 def test_garbage_in_a_record_header(tmp_path):
@@ -344,11 +468,11 @@ def test_garbage_in_a_record_header(tmp_path):
     with open(bag, "rb") as f:
         index = make_reader(f).get_summary().chunk_indexes
     third = index[2].chunk_start_offset
-    raw[third:third + 9] = b"\xde\xad\xbe\xef" * 2 + b"\x01"
+    raw[third : third + 9] = b"\xde\xad\xbe\xef" * 2 + b"\x01"
     (tmp_path / "g.mcap").write_bytes(raw)
     got, err = drain(tmp_path / "g.mcap", SEL3)
     assert err is not None and f"offset {third}" in str(err)
-    assert 0 < len(got) and got == full_samples()[:len(got)]
+    assert 0 < len(got) and got == full_samples()[: len(got)]
 
 
 def test_broken_message_index_still_reads_all_then_reports(tmp_path):
@@ -357,7 +481,7 @@ def test_broken_message_index_still_reads_all_then_reports(tmp_path):
         ci = make_reader(f).get_summary().chunk_indexes[1]
     raw = bytearray(bag.read_bytes())
     off = next(iter(ci.message_index_offsets.values()))
-    raw[off + 15:off + 31] = b"\xff" * 16  # first (log time, offset) entry
+    raw[off + 15 : off + 31] = b"\xff" * 16  # first (log time, offset) entry
     (tmp_path / "m.mcap").write_bytes(raw)
     got, err = drain(tmp_path / "m.mcap", SEL3)
     assert got == full_samples()
@@ -388,20 +512,35 @@ def test_wrong_schema_yields_data_before_the_first_bad_message(tmp_path):
     bag = _raw_bag(tmp_path / "w.mcap", {"/good": good, "/bad": wrong}, msgs)
     got, err = drain(bag, {"g": ("/good", F64, "data"), "b": ("/bad", F64, "data")})
     assert [s.value for s in got] == [float(i) for i in range(60)]
-    assert err is not None and "schema" in str(err) and "float32 data" in str(err) and "/bad" in str(err)
-    assert len(list(iter_samples(bag, {"g": ("/good", F64, "data")}))) == 100  # not selected: no harm
+    assert (
+        err is not None
+        and "schema" in str(err)
+        and "float32 data" in str(err)
+        and "/bad" in str(err)
+    )
+    assert (
+        len(list(iter_samples(bag, {"g": ("/good", F64, "data")}))) == 100
+    )  # not selected: no harm
 
 
 def test_unknown_message_encoding(tmp_path):
-    msgs = [("/good", T0 + i, encode(F64, float(i))) for i in range(50)] + [("/json", T0 + 50, b'{"data": 1.0}')]
-    bag = _raw_bag(tmp_path / "j.mcap", {"/good": (F64, schema_text(F64), "cdr"),
-                                         "/json": (F64, schema_text(F64), "json")}, msgs)
+    msgs = [("/good", T0 + i, encode(F64, float(i))) for i in range(50)] + [
+        ("/json", T0 + 50, b'{"data": 1.0}')
+    ]
+    bag = _raw_bag(
+        tmp_path / "j.mcap",
+        {"/good": (F64, schema_text(F64), "cdr"), "/json": (F64, schema_text(F64), "json")},
+        msgs,
+    )
     got, err = drain(bag, {"g": ("/good", F64, "data"), "j": ("/json", F64, "data")})
     assert len(got) == 50 and err is not None and "'json'" in str(err)
 
 
 def test_malformed_payload(tmp_path):
-    msgs = [("/a", T0 + i, encode(F64, float(i)) if i != 40 else b"\x00\x01\x00\x00\x01") for i in range(80)]
+    msgs = [
+        ("/a", T0 + i, encode(F64, float(i)) if i != 40 else b"\x00\x01\x00\x00\x01")
+        for i in range(80)
+    ]
     bag = _raw_bag(tmp_path / "p.mcap", {"/a": (F64, schema_text(F64), "cdr")}, msgs)
     got, err = drain(bag, {"a": ("/a", F64, "data")})
     assert [s.value for s in got] == [float(i) for i in range(40)]
@@ -418,6 +557,7 @@ def test_memory_does_not_grow_with_bag_length(tmp_path):
         tracemalloc.stop()
         assert count == n
         return p
+
     short, long = peak(20_000), peak(200_000)
     assert long < 1.5 * short + 500_000, (short, long)
     assert os.path.getsize(tmp_path / "m200000.mcap") > 4 * long

@@ -1,4 +1,5 @@
 """Hertz contact and Kalker's C22 (Appendix A) against tables and independent derivations."""
+
 import math
 
 import numpy as np
@@ -19,9 +20,19 @@ from squeal_ros.model.contact import (
 # Those tables carry errors of a few parts per thousand (Cooper, J. Appl. Mech. 36, 1969), hence
 # the tolerance; exactness is checked independently below (sphere, Boussinesq integral).
 HERTZ_TABLE = {
-    30: (2.731, 0.493), 35: (2.397, 0.530), 40: (2.136, 0.567), 45: (1.926, 0.604),
-    50: (1.754, 0.641), 55: (1.611, 0.678), 60: (1.486, 0.717), 65: (1.378, 0.759),
-    70: (1.284, 0.802), 75: (1.202, 0.846), 80: (1.128, 0.893), 85: (1.061, 0.944), 90: (1.000, 1.000),
+    30: (2.731, 0.493),
+    35: (2.397, 0.530),
+    40: (2.136, 0.567),
+    45: (1.926, 0.604),
+    50: (1.754, 0.641),
+    55: (1.611, 0.678),
+    60: (1.486, 0.717),
+    65: (1.378, 0.759),
+    70: (1.284, 0.802),
+    75: (1.202, 0.846),
+    80: (1.128, 0.893),
+    85: (1.061, 0.944),
+    90: (1.000, 1.000),
 }
 
 
@@ -47,12 +58,18 @@ def test_circular_contact_is_the_sphere_solution():
 @pytest.mark.parametrize("rail_radius", [0.08, 0.3, 2.0])
 def test_penetration_equals_the_boussinesq_integral_of_hertz_pressure(rail_radius):
     """delta = 2(1-nu^2)/(pi E) ∫∫ p/rho dA at the centre, integrated numerically."""
-    geometry = ContactGeometry(rail_transverse_radius_m=rail_radius, wheel_transverse_radius_m=math.inf)
+    geometry = ContactGeometry(
+        rail_transverse_radius_m=rail_radius, wheel_transverse_radius_m=math.inf
+    )
     c = hertz_contact(geometry, 45e3)
     a, b = c.semi_axis_longitudinal_m, c.semi_axis_lateral_m
     p0 = 3 * 45e3 / (2 * math.pi * a * b)
     # ∫∫ p/rho dA = p0 a b (pi/4) ∫ dphi / sqrt(a² cos² + b² sin²)
-    angular, _ = quad(lambda phi: 1 / math.sqrt((a * math.cos(phi)) ** 2 + (b * math.sin(phi)) ** 2), 0, 2 * math.pi)
+    angular, _ = quad(
+        lambda phi: 1 / math.sqrt((a * math.cos(phi)) ** 2 + (b * math.sin(phi)) ** 2),
+        0,
+        2 * math.pi,
+    )
     nu, young = geometry.poisson_ratio, geometry.young_modulus_pa
     delta = 2 * (1 - nu**2) / (math.pi * young) * p0 * a * b * math.pi / 4 * angular
     assert c.static_penetration_m == pytest.approx(delta, rel=1e-7)
@@ -60,9 +77,13 @@ def test_penetration_equals_the_boussinesq_integral_of_hertz_pressure(rail_radiu
 
 def test_ellipse_orientation_follows_the_curvatures():
     # sharp rail head (large transverse curvature): the ellipse is long in the rolling direction
-    sharp = hertz_contact(ContactGeometry(wheel_transverse_radius_m=math.inf, rail_transverse_radius_m=0.08), 45e3)
+    sharp = hertz_contact(
+        ContactGeometry(wheel_transverse_radius_m=math.inf, rail_transverse_radius_m=0.08), 45e3
+    )
     assert sharp.semi_axis_longitudinal_m > sharp.semi_axis_lateral_m
-    flat = hertz_contact(ContactGeometry(wheel_transverse_radius_m=math.inf, rail_transverse_radius_m=5.0), 45e3)
+    flat = hertz_contact(
+        ContactGeometry(wheel_transverse_radius_m=math.inf, rail_transverse_radius_m=5.0), 45e3
+    )
     assert flat.semi_axis_longitudinal_m < flat.semi_axis_lateral_m
 
 
@@ -78,7 +99,9 @@ def test_direct_creep_coefficient_reproduces_the_geometry():
     c = hertz_contact(ContactGeometry(), 45e3)
     direct = ContactLaw.from_reference(c.creep_coefficient_n, c.static_penetration_m, 45e3)
     geometric = ContactLaw.from_geometry(ContactGeometry())
-    assert direct.creep_coefficient(30e3) == pytest.approx(geometric.creep_coefficient(30e3), rel=1e-12)
+    assert direct.creep_coefficient(30e3) == pytest.approx(
+        geometric.creep_coefficient(30e3), rel=1e-12
+    )
 
 
 def test_reference_contact_is_realistic():
@@ -88,8 +111,15 @@ def test_reference_contact_is_realistic():
 
 
 KALKER_POINTS = [  # (a/b, nu, C22) from Kalker's Table E.3
-    (0.1, 0.0, 2.51), (0.5, 0.25, 3.01), (1.0, 0.0, 3.40), (1.0, 0.25, 3.67), (1.0, 0.5, 3.98),
-    (1 / 0.5, 0.5, 5.56), (1 / 0.2, 0.25, 8.14), (10.0, 0.5, 16.0), (1 / 0.8, 0.0, 3.65),
+    (0.1, 0.0, 2.51),
+    (0.5, 0.25, 3.01),
+    (1.0, 0.0, 3.40),
+    (1.0, 0.25, 3.67),
+    (1.0, 0.5, 3.98),
+    (1 / 0.5, 0.5, 5.56),
+    (1 / 0.2, 0.25, 8.14),
+    (10.0, 0.5, 16.0),
+    (1 / 0.8, 0.0, 3.65),
 ]
 
 
@@ -123,7 +153,9 @@ def test_shear_modulus_is_the_elastic_relation():
     [
         ContactGeometry(wheel_rolling_radius_m=0.0),
         ContactGeometry(wheel_transverse_radius_m=-0.2),  # more concave than the rail is convex
-        ContactGeometry(wheel_transverse_radius_m=math.inf, rail_transverse_radius_m=math.inf),  # line contact
+        ContactGeometry(
+            wheel_transverse_radius_m=math.inf, rail_transverse_radius_m=math.inf
+        ),  # line contact
         ContactGeometry(young_modulus_pa=-1.0),
     ],
 )
@@ -148,5 +180,8 @@ def test_kalker_interpolation_is_scipy_pchip_in_log_axis_ratio():
     x = np.linspace(contact._LOG_AOB[0], contact._LOG_AOB[-1], 301)
     for k in range(3):
         reference = PchipInterpolator(contact._LOG_AOB, contact._C22_TABLE[:, k])(x)
-        ours = [contact._pchip(contact._LOG_AOB, contact._C22_TABLE[:, k], contact._C22_SLOPES[k], v) for v in x]
+        ours = [
+            contact._pchip(contact._LOG_AOB, contact._C22_TABLE[:, k], contact._C22_SLOPES[k], v)
+            for v in x
+        ]
         assert np.allclose(ours, reference, rtol=1e-14, atol=0)

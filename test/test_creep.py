@@ -1,4 +1,5 @@
 """Creep-friction law (eq. 4-8), its linearisation (eq. 11-13) and the critical creepage."""
+
 import math
 
 import numpy as np
@@ -7,7 +8,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from squeal_ros.model.creep import creep_force, critical_creepage, friction_coefficient, lateral_damping, linearise, normal_force
+from squeal_ros.model.creep import (
+    creep_force,
+    critical_creepage,
+    friction_coefficient,
+    lateral_damping,
+    linearise,
+    normal_force,
+)
 from squeal_ros.model.reference import REFERENCE, TABLE1_RANGES
 
 V, N, MU, GAMMA = REFERENCE.speed_m_s, REFERENCE.load_n, REFERENCE.mu_s, REFERENCE.gamma_s_per_m
@@ -23,8 +31,12 @@ def lateral_force(contact, alpha, v_y=0.0, u_z=0.0, speed=V, load=N, mu_s=MU, ga
 def test_linearisation_matches_finite_differences(contact, alpha):
     lin = linearise(alpha, V, N, MU, GAMMA, contact)
     h_v, h_u = 1e-7, 1e-10
-    c_yy = -(lateral_force(contact, alpha, v_y=h_v) - lateral_force(contact, alpha, v_y=-h_v)) / (2 * h_v)
-    k_yz = -(lateral_force(contact, alpha, u_z=h_u) - lateral_force(contact, alpha, u_z=-h_u)) / (2 * h_u)
+    c_yy = -(lateral_force(contact, alpha, v_y=h_v) - lateral_force(contact, alpha, v_y=-h_v)) / (
+        2 * h_v
+    )
+    k_yz = -(lateral_force(contact, alpha, u_z=h_u) - lateral_force(contact, alpha, u_z=-h_u)) / (
+        2 * h_u
+    )
     delta = contact.static_penetration(N)
     k_zz = -(normal_force(h_u, N, delta) - normal_force(-h_u, N, delta)) / (2 * h_u)
     assert float(lin.c_yy) == pytest.approx(c_yy, rel=1e-5, abs=1e-3)
@@ -34,13 +46,25 @@ def test_linearisation_matches_finite_differences(contact, alpha):
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.floats(-0.05, 0.05), st.floats(0.5, 40.0), st.floats(1e3, 2e5), st.floats(0.1, 0.6), st.floats(-2.0, 0.5))
+@given(
+    st.floats(-0.05, 0.05),
+    st.floats(0.5, 40.0),
+    st.floats(1e3, 2e5),
+    st.floats(0.1, 0.6),
+    st.floats(-2.0, 0.5),
+)
 def test_lateral_damping_is_linearise_c_yy_bit_for_bit(contact, alpha, speed, load, mu_s, gamma):
     """The risk (lateral_damping over the draws) and the nominal analysis (linearise) share c_yy exactly, also broadcast."""
     expected = linearise(alpha, speed, load, mu_s, gamma, contact).c_yy
     assert lateral_damping(alpha, speed, load, mu_s, gamma, contact) == expected
-    draws = lateral_damping(np.full((2, 1), alpha), np.full((2, 1), speed), np.full((2, 1), load),
-                            np.array([[mu_s, 0.3]]), np.array([[gamma, -0.1]]), contact)
+    draws = lateral_damping(
+        np.full((2, 1), alpha),
+        np.full((2, 1), speed),
+        np.full((2, 1), load),
+        np.array([[mu_s, 0.3]]),
+        np.array([[gamma, -0.1]]),
+        contact,
+    )
     assert draws[0, 0] == draws[1, 0] == expected
 
 
@@ -50,8 +74,17 @@ def test_load_scaling_is_the_same_for_a_scalar_and_an_array(contact):
     load = 143482.8
     for law in (contact.creep_coefficient, contact.static_penetration):
         assert law(load) == law(np.array([load, 45e3]))[0] == law(np.full((2, 1), load))[0, 0]
-    assert lateral_damping(0.02, 5.0, load, 0.4, -0.1, contact) == lateral_damping(
-        np.full((2, 1), 0.02), np.full((2, 1), 5.0), np.full((2, 1), load), np.array([[0.4, 0.3]]), np.array([[-0.1, -0.2]]), contact)[0, 0]
+    assert (
+        lateral_damping(0.02, 5.0, load, 0.4, -0.1, contact)
+        == lateral_damping(
+            np.full((2, 1), 0.02),
+            np.full((2, 1), 5.0),
+            np.full((2, 1), load),
+            np.array([[0.4, 0.3]]),
+            np.array([[-0.1, -0.2]]),
+            contact,
+        )[0, 0]
+    )
 
 
 def test_law_is_odd_and_saturates(contact):
@@ -60,7 +93,9 @@ def test_law_is_odd_and_saturates(contact):
     assert np.allclose(forces, -forces[::-1], rtol=0, atol=1e-9)
     assert np.all(np.abs(forces) <= friction_coefficient(xi, V, MU, GAMMA) * N + 1e-9)
     # small creepage: linear creep theory, slope K
-    assert creep_force(N, 1e-8, V, MU, GAMMA, contact) / 1e-8 == pytest.approx(contact.creep_coefficient(N), rel=1e-5)
+    assert creep_force(N, 1e-8, V, MU, GAMMA, contact) / 1e-8 == pytest.approx(
+        contact.creep_coefficient(N), rel=1e-5
+    )
 
 
 def test_loss_of_contact_removes_both_forces(contact):
@@ -75,16 +110,32 @@ def test_reference_critical_creepage_is_13_2_mrad(contact):
 
 
 def test_critical_creepage_is_where_c_yy_changes_sign(contact):
-    for speed, load, mu_s, gamma in [(V, N, MU, GAMMA), (2.0, 25e3, 0.3, -0.5), (11.1, 62.5e3, 0.5, -0.05), (20.0, 1e5, 0.3, -2.0)]:
-        root = brentq(lambda a: float(linearise(a, speed, load, mu_s, gamma, contact).c_yy), 1e-6, 0.1, xtol=1e-16)
-        assert critical_creepage(speed, load, mu_s, gamma, contact) == pytest.approx(root, rel=1e-10)
-        below, above = (float(linearise(root * f, speed, load, mu_s, gamma, contact).c_yy) for f in (0.9, 1.1))
+    for speed, load, mu_s, gamma in [
+        (V, N, MU, GAMMA),
+        (2.0, 25e3, 0.3, -0.5),
+        (11.1, 62.5e3, 0.5, -0.05),
+        (20.0, 1e5, 0.3, -2.0),
+    ]:
+        root = brentq(
+            lambda a: float(linearise(a, speed, load, mu_s, gamma, contact).c_yy),
+            1e-6,
+            0.1,
+            xtol=1e-16,
+        )
+        assert critical_creepage(speed, load, mu_s, gamma, contact) == pytest.approx(
+            root, rel=1e-10
+        )
+        below, above = (
+            float(linearise(root * f, speed, load, mu_s, gamma, contact).c_yy) for f in (0.9, 1.1)
+        )
         assert below > 0 > above
 
 
 def test_constant_friction_has_no_critical_creepage(contact):
     assert math.isnan(critical_creepage(V, N, MU, 0.0, contact))
-    assert np.all(np.asarray(linearise(np.linspace(-0.05, 0.05, 11), V, N, MU, 0.0, contact).c_yy) > 0)
+    assert np.all(
+        np.asarray(linearise(np.linspace(-0.05, 0.05, 11), V, N, MU, 0.0, contact).c_yy) > 0
+    )
 
 
 def test_critical_creepage_vectorises(contact):
@@ -95,7 +146,10 @@ def test_critical_creepage_vectorises(contact):
 
 
 def test_negative_angle_keeps_the_sign(contact):
-    plus, minus = linearise(0.02, V, N, MU, GAMMA, contact), linearise(-0.02, V, N, MU, GAMMA, contact)
+    plus, minus = (
+        linearise(0.02, V, N, MU, GAMMA, contact),
+        linearise(-0.02, V, N, MU, GAMMA, contact),
+    )
     assert float(minus.creep_force) == pytest.approx(-float(plus.creep_force))
     assert float(minus.c_yy) == pytest.approx(float(plus.c_yy))
     assert float(minus.k_yz) == pytest.approx(-float(plus.k_yz))
@@ -103,7 +157,9 @@ def test_negative_angle_keeps_the_sign(contact):
 
 def test_saturated_damping_tends_to_gamma_n(contact):
     # deep in saturation c_yy -> gamma N (Section 3.5)
-    assert float(linearise(0.2, V, N, 0.9, GAMMA, contact).c_yy) == pytest.approx(GAMMA * N, rel=1e-3)
+    assert float(linearise(0.2, V, N, 0.9, GAMMA, contact).c_yy) == pytest.approx(
+        GAMMA * N, rel=1e-3
+    )
 
 
 # Table 6: alpha_c falls with V_x and |gamma|, rises with N and mu_s

@@ -1,4 +1,5 @@
 """The Sobol friction draws of the squeal risk (monitor/friction_draws.py), and the risk: determinism, its limits, the approximate criterion against the coupled one."""
+
 import itertools
 
 import numpy as np
@@ -46,7 +47,9 @@ def test_same_inputs_same_risk(wheel):
 def test_risk_limits_and_monotony(wheel):
     risk, _ = risk_curve(Monitor({}, wheel))
     assert np.all((risk >= 0) & (risk <= 1)) and np.all(np.diff(risk) >= 0)
-    assert np.all(risk[ALPHAS <= 0.006] == 0.0)  # far below every alpha_c of the ranges (9-16 mrad)
+    assert np.all(
+        risk[ALPHAS <= 0.006] == 0.0
+    )  # far below every alpha_c of the ranges (9-16 mrad)
     assert np.all(risk[ALPHAS >= 0.02] == 1.0)  # far above
     assert np.all(np.isin(risk * 256, np.arange(257)))
     middle = risk[(ALPHAS > 0.009) & (ALPHAS < 0.014)]
@@ -55,7 +58,11 @@ def test_risk_limits_and_monotony(wheel):
 
 @pytest.mark.parametrize("method", ["approximate", "coupled"])
 def test_zero_width_ranges_give_the_nominal_result(wheel, method):
-    values = {"risk.mu_s_range": [0.4, 0.4], "risk.gamma_range_s_per_m": [-0.1, -0.1], "risk.method": method}
+    values = {
+        "risk.mu_s_range": [0.4, 0.4],
+        "risk.gamma_range_s_per_m": [-0.1, -0.1],
+        "risk.method": method,
+    }
     alphas = np.concatenate([ALPHAS, 0.0132 + np.linspace(-2e-4, 2e-4, 21)])
     risk, unstable = risk_curve(Monitor(values, wheel), alphas)
     assert set(risk) == {0.0, 1.0}
@@ -70,7 +77,9 @@ def test_without_draws_the_risk_is_the_nominal_result(wheel):
 def test_ranges_change_at_run_time(wheel):
     monitor = Monitor({}, wheel)
     wide, _ = risk_curve(monitor, [0.011])
-    monitor.reconfigure({"risk.gamma_range_s_per_m": [-0.5, -0.4]})  # strong weakening: smaller alpha_c
+    monitor.reconfigure(
+        {"risk.gamma_range_s_per_m": [-0.5, -0.4]}
+    )  # strong weakening: smaller alpha_c
     strong, _ = risk_curve(monitor, [0.011])
     assert strong[0] > wide[0]
 

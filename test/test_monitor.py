@@ -1,4 +1,5 @@
 """The monitor without ROS: sequences, validation, staleness, stationary, hysteresis, rate limit."""
+
 import math
 
 import numpy as np
@@ -43,13 +44,18 @@ def test_assessment_below_and_above_alpha_c(wheel):
     assert below.alpha_c_rad == pytest.approx(0.0132, abs=1e-4)
     assert below.margin_rad == pytest.approx(0.005 - below.alpha_c_rad)
     assert below.predicted_mode is None and below.predicted_frequency_hz is None
-    assert len(below.growth_rate_db_s) == len(below.mode_names) == 8 and max(below.growth_rate_db_s) < 0
+    assert (
+        len(below.growth_rate_db_s) == len(below.mode_names) == 8
+        and max(below.growth_rate_db_s) < 0
+    )
     assert below.max_growth_rate_db_s == max(below.growth_rate_db_s)
     above = feed(monitor, 1.0, speed=V, load=N, alpha=0.025)
     assert above.status is Status.ERROR and above.risk == 1.0 and above.unstable is True
     index = above.mode_names.index(above.predicted_mode)
     assert above.max_growth_rate_db_s == above.growth_rate_db_s[index] > 0
-    assert above.predicted_frequency_hz == pytest.approx(wheel.natural_frequency_hz[index], rel=0.01)
+    assert above.predicted_frequency_hz == pytest.approx(
+        wheel.natural_frequency_hz[index], rel=0.01
+    )
     assert above.predicted_frequency_hz != wheel.natural_frequency_hz[index]  # damped, coupled
     assert above.predicted_mode in above.message and "risk 1.00" in above.message
     assert (above.alpha_rad, above.speed_m_s, above.load_n) == (0.025, V, N)
@@ -77,7 +83,9 @@ def test_invalid_samples_are_counted_and_the_last_good_value_kept(wheel):
     assessment = feed(monitor, 0.1, load=500.0)  # below inputs.load.min = 1 kN
     assert assessment.rejected == {"alpha": len(bad), "speed": 1, "load": 2}
     assert (assessment.speed_m_s, assessment.load_n) == (V, N)
-    assert monitor.update(Sample(math.nan, "alpha", 0.01)) is None  # an invalid stamp brings no assessment
+    assert (
+        monitor.update(Sample(math.nan, "alpha", 0.01)) is None
+    )  # an invalid stamp brings no assessment
     assert feed(monitor, 0.2, alpha=0.01).rejected["alpha"] == len(bad) + 1
 
 
@@ -100,7 +108,11 @@ def test_staleness_and_recovery(wheel):
     assert feed(monitor, 0.5, alpha=0.025).status is Status.ERROR  # exactly the timeout: fresh
     stale = feed(monitor, 0.6, alpha=0.025)
     assert stale.status is Status.STALE and stale.risk is None and stale.unstable is None
-    assert "speed 0.6 s old" in stale.message and "load 0.6 s old" in stale.message and "alpha" not in stale.message
+    assert (
+        "speed 0.6 s old" in stale.message
+        and "load 0.6 s old" in stale.message
+        and "alpha" not in stale.message
+    )
     assert (stale.speed_m_s, stale.load_n) == (V, N)  # the last good values, still reported
     assert feed(monitor, 0.7, speed=V).status is Status.STALE  # load still stale
     recovered = feed(monitor, 0.7, load=N)
@@ -122,10 +134,16 @@ def test_stationary_gives_risk_zero_and_ok_at_once(wheel):
     for speed in (0.2, -0.2, 0.0):
         stopped = feed(monitor, 0.1, speed=speed)
         assert stopped.stationary and stopped.risk == 0.0 and stopped.status is Status.OK
-        assert stopped.unstable is False and stopped.alpha_c_rad is None and stopped.growth_rate_db_s is None
+        assert (
+            stopped.unstable is False
+            and stopped.alpha_c_rad is None
+            and stopped.growth_rate_db_s is None
+        )
         assert stopped.message.startswith("stationary")
     zero_threshold = Monitor({**FAST, "monitor.stationary_speed_m_s": 0.0}, wheel)
-    assert feed(zero_threshold, 0.0, speed=0.0, load=N, alpha=0.03).stationary  # the model needs V_x > 0
+    assert feed(
+        zero_threshold, 0.0, speed=0.0, load=N, alpha=0.03
+    ).stationary  # the model needs V_x > 0
     assert not feed(zero_threshold, 0.0, speed=0.2).stationary
 
 
@@ -138,14 +156,36 @@ def test_outside_the_model_when_friction_vanishes(wheel):
 
 def test_thresholds_and_latch():
     thresholds = Thresholds(warn_on=0.3, warn_off=0.2, error_on=0.7, error_off=0.6)
-    assert [thresholds.level(Status.OK, r) for r in (0.29, 0.3, 0.69, 0.7)] == [Status.OK, Status.WARN, Status.WARN, Status.ERROR]
-    assert [thresholds.level(Status.WARN, r) for r in (0.19, 0.2, 0.7)] == [Status.OK, Status.WARN, Status.ERROR]
-    assert [thresholds.level(Status.ERROR, r) for r in (0.59, 0.6, 0.1)] == [Status.WARN, Status.ERROR, Status.OK]
+    assert [thresholds.level(Status.OK, r) for r in (0.29, 0.3, 0.69, 0.7)] == [
+        Status.OK,
+        Status.WARN,
+        Status.WARN,
+        Status.ERROR,
+    ]
+    assert [thresholds.level(Status.WARN, r) for r in (0.19, 0.2, 0.7)] == [
+        Status.OK,
+        Status.WARN,
+        Status.ERROR,
+    ]
+    assert [thresholds.level(Status.ERROR, r) for r in (0.59, 0.6, 0.1)] == [
+        Status.WARN,
+        Status.ERROR,
+        Status.OK,
+    ]
     assert thresholds.level(Status.STALE, 0.65) is Status.WARN
     latch = StatusLatch()
-    assert latch.run([-1], [0.9], [0.0], thresholds, 0.5).tolist() == [Status.ERROR] and latch.status is Status.ERROR  # from STALE: at once
-    assert latch.run([-1], [0.0], [0.4], thresholds, 0.5).tolist() == [Status.ERROR] and latch.status is Status.ERROR  # held
-    assert latch.run([-1], [0.0], [0.5], thresholds, 0.5).tolist() == [Status.OK] and latch.status is Status.OK
+    assert (
+        latch.run([-1], [0.9], [0.0], thresholds, 0.5).tolist() == [Status.ERROR]
+        and latch.status is Status.ERROR
+    )  # from STALE: at once
+    assert (
+        latch.run([-1], [0.0], [0.4], thresholds, 0.5).tolist() == [Status.ERROR]
+        and latch.status is Status.ERROR
+    )  # held
+    assert (
+        latch.run([-1], [0.0], [0.5], thresholds, 0.5).tolist() == [Status.OK]
+        and latch.status is Status.OK
+    )
     assert latch.run([Status.STALE], [math.nan], [0.6], thresholds, 0.5).tolist() == [Status.STALE]
     assert latch.status is Status.STALE and latch.since_s == 0.6
 
@@ -166,9 +206,18 @@ def _latch_one_by_one(imposed, risks, stamps, thresholds, hold_s):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(st.sampled_from([-1, -1, -1, 0, 2, 3]), st.sampled_from([0.0, 0.1, 0.25, 0.3, 0.65, 0.7, 1.0]),
-                          st.floats(0.0, 0.3)), max_size=400),
-       st.sampled_from([0.0, 0.2, 1.0]), st.integers(1, 400))
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from([-1, -1, -1, 0, 2, 3]),
+            st.sampled_from([0.0, 0.1, 0.25, 0.3, 0.65, 0.7, 1.0]),
+            st.floats(0.0, 0.3),
+        ),
+        max_size=400,
+    ),
+    st.sampled_from([0.0, 0.2, 1.0]),
+    st.integers(1, 400),
+)
 def test_latch_run_equals_one_by_one(steps, hold_s, split):
     """Long sequences (the windowed search between changes), in one call, cut in two or step by step, as the rule one by one."""
     thresholds = Thresholds(warn_on=0.3, warn_off=0.2, error_on=0.7, error_off=0.6)
@@ -182,9 +231,15 @@ def test_latch_run_equals_one_by_one(steps, hold_s, split):
     parts = StatusLatch()
     first = parts.run(imposed[:split], risks[:split], stamps[:split], thresholds, hold_s)
     second = parts.run(imposed[split:], risks[split:], stamps[split:], thresholds, hold_s)
-    assert first.tolist() + second.tolist() == expected and (parts.status, parts.since_s) == (status, since)
+    assert first.tolist() + second.tolist() == expected and (parts.status, parts.since_s) == (
+        status,
+        since,
+    )
     steps_ = StatusLatch()  # one at a time, as the live path
-    assert [steps_.step(forced, risk, now, thresholds, hold_s) for forced, risk, now in zip(imposed, risks, stamps.tolist())] == expected
+    assert [
+        steps_.step(forced, risk, now, thresholds, hold_s)
+        for forced, risk, now in zip(imposed, risks, stamps.tolist())
+    ] == expected
     assert (steps_.status, steps_.since_s) == (status, since)
 
 
@@ -196,8 +251,12 @@ def test_hysteresis_does_not_chatter_around_alpha_c(wheel):
     def changes(values):
         monitor = Monitor({**FAST, **values}, wheel)
         feed(monitor, 0.0, speed=V, load=N)
-        statuses = [(t, feed(monitor, t, alpha=a, speed=V, load=N).status) for t, a in zip(stamps, alphas)]
-        return [(t, s) for (t, s), (_, previous) in zip(statuses[1:], statuses) if s is not previous]
+        statuses = [
+            (t, feed(monitor, t, alpha=a, speed=V, load=N).status) for t, a in zip(stamps, alphas)
+        ]
+        return [
+            (t, s) for (t, s), (_, previous) in zip(statuses[1:], statuses) if s is not previous
+        ]
 
     plain = changes({"status.min_hold_s": 0.0, "status.warn_off": 0.3, "status.error_off": 0.7})
     latched = changes({})
@@ -207,7 +266,11 @@ def test_hysteresis_does_not_chatter_around_alpha_c(wheel):
 
 def test_rate_limit(wheel):
     monitor = Monitor({**FAST, "monitor.max_rate_hz": 10.0}, wheel)
-    samples = [Sample(T0 + 1e-3 * k, name, value) for k in range(1000) for name, value in (("speed", V), ("load", N), ("alpha", 0.005 + 1e-5 * k))]
+    samples = [
+        Sample(T0 + 1e-3 * k, name, value)
+        for k in range(1000)
+        for name, value in (("speed", V), ("load", N), ("alpha", 0.005 + 1e-5 * k))
+    ]
     assessments = [a for a in map(monitor.update, samples) if a is not None]
     assert len(assessments) == 10
     gaps = np.diff([a.stamp_s for a in assessments])
@@ -232,7 +295,9 @@ def test_optional_inputs_with_a_topic_are_required_and_replace_their_draws(wheel
     assert monitor.inputs == ("alpha", "speed", "load", "mu_s")
     assert feed(monitor, 0.0, speed=V, load=N, alpha=0.0135).status is Status.STALE
     measured = feed(monitor, 0.0, mu_s=0.4)
-    assert measured.mu_s == 0.4 and measured.risk == 1.0 and measured.unstable  # one value, no draws
+    assert (
+        measured.mu_s == 0.4 and measured.risk == 1.0 and measured.unstable
+    )  # one value, no draws
     assert feed(monitor, 0.0, mu_s=0.5).risk == 0.0  # alpha_c grows with mu_s
     with pytest.raises(ValueError, match="not in use"):
         monitor.update(Sample(0.0, "gamma", -0.1))
@@ -241,7 +306,10 @@ def test_optional_inputs_with_a_topic_are_required_and_replace_their_draws(wheel
 
 
 def test_lateral_offset_parameter_and_range(wheel):
-    monitor = Monitor({**FAST, "operating.lateral_offset_m": 0.01, "inputs.lateral_offset.topic": "offset"}, wheel)
+    monitor = Monitor(
+        {**FAST, "operating.lateral_offset_m": 0.01, "inputs.lateral_offset.topic": "offset"},
+        wheel,
+    )
     assessment = feed(monitor, 0.0, speed=V, load=N, alpha=0.01, lateral_offset=0.06)
     assert assessment.rejected["lateral_offset"] == 1 and assessment.status is Status.STALE
     assert feed(monitor, 0.0, lateral_offset=-0.02).lateral_offset_m == -0.02
@@ -266,7 +334,9 @@ def test_reconfigure_is_all_or_nothing(wheel):
     assert feed(monitor, 0.1, alpha=0.012) == feed(twin, 0.1, alpha=0.012)
     monitor.reconfigure({"risk.mu_s_range": [0.4, 0.4], "risk.gamma_range_s_per_m": [-0.1, -0.1]})
     assert monitor.values["risk.mu_s_range"] == [0.4, 0.4]
-    assert feed(monitor, 0.2, alpha=0.012).risk == 0.0 and feed(monitor, 0.3, alpha=0.014).risk == 1.0
+    assert (
+        feed(monitor, 0.2, alpha=0.012).risk == 0.0 and feed(monitor, 0.3, alpha=0.014).risk == 1.0
+    )
 
 
 def test_invalid_construction(wheel):
@@ -314,25 +384,46 @@ def test_outputs_published_for_each_kind_of_assessment(wheel):
     monitor = Monitor(FAST, wheel)
     stale = feed(monitor, 0.0, alpha=0.025)
     assert outputs(stale) == []
-    assert diagnostic_status(stale, "/m", "w")["message"].startswith("STALE: stale: no valid speed sample")
+    assert diagnostic_status(stale, "/m", "w")["message"].startswith(
+        "STALE: stale: no valid speed sample"
+    )
     stable = dict(outputs(feed(monitor, 0.0, speed=V, load=N, alpha=0.005)))
-    assert stable["squeal/risk"] == 0.0 and stable["squeal/predicted_mode"] == "" and stable["squeal/predicted_frequency"] == 0.0
+    assert (
+        stable["squeal/risk"] == 0.0
+        and stable["squeal/predicted_mode"] == ""
+        and stable["squeal/predicted_frequency"] == 0.0
+    )
     rates = stable["squeal/growth_rates"]
-    assert len(rates["data"]) == 8 and rates["layout"]["dim"] == [{"label": ",".join(wheel.names), "size": 8, "stride": 8}]
+    assert len(rates["data"]) == 8 and rates["layout"]["dim"] == [
+        {"label": ",".join(wheel.names), "size": 8, "stride": 8}
+    ]
     assert stable["squeal/critical_angle"] == pytest.approx(0.0132, abs=1e-4)
     unstable = feed(monitor, 1.0, alpha=0.025, speed=V, load=N)
     published = dict(outputs(unstable))
     assert published["squeal/predicted_mode"] == unstable.predicted_mode
     assert published["squeal/predicted_frequency"] == unstable.predicted_frequency_hz
     assert published["squeal/max_growth_rate"] == max(published["squeal/growth_rates"]["data"])
-    assert [topic for topic, _ in outputs(feed(monitor, 1.1, speed=0.1))] == ["squeal/risk", "squeal/predicted_mode"]
+    assert [topic for topic, _ in outputs(feed(monitor, 1.1, speed=0.1))] == [
+        "squeal/risk",
+        "squeal/predicted_mode",
+    ]
     assert outputs(feed(monitor, 1.2, speed=50.0, alpha=0.15)) == []  # outside the model
     status = diagnostic_status(unstable, "/ns/squeal_monitor", "axle1_left")
-    assert status["level"] == 2 and status["hardware_id"] == "axle1_left" and status["name"] == "/ns/squeal_monitor: squeal"
+    assert (
+        status["level"] == 2
+        and status["hardware_id"] == "axle1_left"
+        and status["name"] == "/ns/squeal_monitor: squeal"
+    )
     keys = {pair["key"]: pair["value"] for pair in status["values"]}
-    assert keys["unstable"] == "true" and keys["status"] == "ERROR" and keys["growth_rate_db_s.0L3"] != ""
+    assert (
+        keys["unstable"] == "true"
+        and keys["status"] == "ERROR"
+        and keys["growth_rate_db_s.0L3"] != ""
+    )
     assert keys["rejected.alpha"] == "0" and float(keys["risk"]) == 1.0
-    stale_keys = {pair["key"]: pair["value"] for pair in diagnostic_status(stale, "/m", "w")["values"]}
+    stale_keys = {
+        pair["key"]: pair["value"] for pair in diagnostic_status(stale, "/m", "w")["values"]
+    }
     assert stale_keys["risk"] == "" and len(stale_keys) == len(keys)
 
 
@@ -348,7 +439,10 @@ def test_process_arrays_gives_the_assessments_of_process_as_columns(wheel):
     assessments = Monitor(FAST, wheel).process(samples)
     assert [columns.row(k) for k in range(len(columns))] == assessments
     assert np.all(np.diff(columns.trigger) > 0)
-    assert [a.stamp_s for a in assessments] == [max(s.stamp_s for s in samples[: k + 1] if math.isfinite(s.stamp_s)) for k in columns.trigger]
+    assert [a.stamp_s for a in assessments] == [
+        max(s.stamp_s for s in samples[: k + 1] if math.isfinite(s.stamp_s))
+        for k in columns.trigger
+    ]
 
 
 def test_output_columns_apply_the_rules_of_outputs(wheel):
@@ -367,16 +461,30 @@ def test_output_columns_apply_the_rules_of_outputs(wheel):
         if topic == "squeal/predicted_mode":
             values = [wheel.names[i] if i >= 0 else "" for i in values.tolist()]
         elif topic == "squeal/growth_rates":
-            assert all(content["layout"]["dim"][0]["label"] == ",".join(wheel.names) for _, content in expected[topic])
+            assert all(
+                content["layout"]["dim"][0]["label"] == ",".join(wheel.names)
+                for _, content in expected[topic]
+            )
             expected[topic] = [(k, content["data"]) for k, content in expected[topic]]
-        assert [v for _, v in expected[topic]] == (values.tolist() if hasattr(values, "tolist") else values), topic
-    assert 0 < got["squeal/growth_rates"][0].sum() < got["squeal/risk"][0].sum() < len(columns)  # stationary and stale rows
+        assert [v for _, v in expected[topic]] == (
+            values.tolist() if hasattr(values, "tolist") else values
+        ), topic
+    assert (
+        0 < got["squeal/growth_rates"][0].sum() < got["squeal/risk"][0].sum() < len(columns)
+    )  # stationary and stale rows
     assert list(got) == list(OUTPUT_TYPES)  # publishing order
 
 
 def test_probes_are_what_current_gives_after_the_first_k_samples(wheel):
     samples = random_stream(900, seed=8)
-    probes = [(0, -1.0), (1, samples[0].stamp_s), (250, 0.3), (250, 5.0), (600, samples[599].stamp_s + 0.01), (900, 100.0)]
+    probes = [
+        (0, -1.0),
+        (1, samples[0].stamp_s),
+        (250, 0.3),
+        (250, 5.0),
+        (600, samples[599].stamp_s + 0.01),
+        (900, 100.0),
+    ]
     monitor = Monitor(FAST, wheel)
     columns, probed = monitor.process_arrays(*as_arrays(monitor, samples), probes=probes)
     for (k, now_s), got in zip(probes, probed):

@@ -3,6 +3,7 @@
 Hypothesis streams (as the node sees them: a reference time per sample) are checked against
 the rules written out independently, and one sample at a time against whole arrays, bit for bit.
 """
+
 import math
 
 import numpy as np
@@ -33,7 +34,9 @@ def fresh(monitor, now_s, alpha=0.02):
 def test_one_stamp_far_in_the_future_is_rejected_and_the_fresh_inputs_stay_fresh(wheel):
     monitor = Monitor(FAST, wheel)
     fresh(monitor, T0)
-    assert monitor.update(Sample(T0 + 3600.0, "speed", V), T0 + 0.01) is None  # an Odometry 1 h ahead
+    assert (
+        monitor.update(Sample(T0 + 3600.0, "speed", V), T0 + 0.01) is None
+    )  # an Odometry 1 h ahead
     after = monitor.update(Sample(T0 + 0.02, "speed", V), T0 + 0.02)
     assert after is not None and after.status is Status.ERROR and after.stamp_s == T0 + 0.02
     assert after.future == {"alpha": 0, "speed": 1, "load": 0} and after.rejected["speed"] == 1
@@ -47,7 +50,11 @@ def test_a_stamp_ahead_within_max_future_is_taken(wheel):
     monitor = Monitor(FAST, wheel)
     fresh(monitor, T0)
     ahead = monitor.update(Sample(T0 + MAX_FUTURE_S, "alpha", 0.005), T0)
-    assert ahead.future["alpha"] == 0 and ahead.alpha_rad == 0.005 and ahead.stamp_s == T0 + MAX_FUTURE_S
+    assert (
+        ahead.future["alpha"] == 0
+        and ahead.alpha_rad == 0.005
+        and ahead.stamp_s == T0 + MAX_FUTURE_S
+    )
 
 
 def test_unset_stamps_are_rejected_and_counted(wheel):
@@ -75,7 +82,11 @@ def test_clock_going_back_resets_and_never_republishes_the_old_assessment(wheel)
     back = T0 - 100.0
     first = monitor.update(Sample(back, "alpha", 0.005), back)
     assert monitor.resets == 1 and first.resets == 1
-    assert first.status is Status.STALE and first.stamp_s == back and "no valid speed sample" in first.message
+    assert (
+        first.status is Status.STALE
+        and first.stamp_s == back
+        and "no valid speed sample" in first.message
+    )
     assert first.out_of_order == {"alpha": 0, "speed": 0, "load": 0}
     again = fresh(monitor, back + 0.01, alpha=0.005)
     assert again.status is Status.OK and again.stamp_s == back + 0.01 and again.alpha_rad == 0.005
@@ -120,9 +131,20 @@ def test_a_gap_costs_nothing_and_goes_stale(wheel):
 # -- hypothesis streams --------------------------------------------------------------------
 
 # Per sample: which input, how the reference clock moves, how the stamp relates to it, the value.
-CLOCK_STEPS = st.one_of(st.floats(0.0, 0.02), st.floats(0.0, 0.02), st.floats(-0.2, 0.0), st.sampled_from([-100.0, -1.0, 1e6, 3600.0]))
-STAMP_KINDS = st.sampled_from(["now", "now", "now", "lag", "ahead", "future", "far_future", "unset", "nan", "back"])
-VALUES = {"alpha": st.floats(0.0, 0.03), "speed": st.sampled_from([V, -V, 0.1, 100.0]), "load": st.sampled_from([N, 500.0, math.nan])}
+CLOCK_STEPS = st.one_of(
+    st.floats(0.0, 0.02),
+    st.floats(0.0, 0.02),
+    st.floats(-0.2, 0.0),
+    st.sampled_from([-100.0, -1.0, 1e6, 3600.0]),
+)
+STAMP_KINDS = st.sampled_from(
+    ["now", "now", "now", "lag", "ahead", "future", "far_future", "unset", "nan", "back"]
+)
+VALUES = {
+    "alpha": st.floats(0.0, 0.03),
+    "speed": st.sampled_from([V, -V, 0.1, 100.0]),
+    "load": st.sampled_from([N, 500.0, math.nan]),
+}
 
 
 @st.composite
@@ -132,8 +154,16 @@ def streams(draw):
         name = draw(st.sampled_from(NAMES))
         now += draw(CLOCK_STEPS)
         kind = draw(STAMP_KINDS)
-        stamp = {"now": now, "lag": now - 0.1, "ahead": now + 0.4, "future": now + 0.6, "far_future": now + 1e6,
-                 "unset": 0.0, "nan": math.nan, "back": now - 5.0}[kind]
+        stamp = {
+            "now": now,
+            "lag": now - 0.1,
+            "ahead": now + 0.4,
+            "future": now + 0.6,
+            "far_future": now + 1e6,
+            "unset": 0.0,
+            "nan": math.nan,
+            "back": now - 5.0,
+        }[kind]
         steps.append((Sample(stamp, name, draw(VALUES[name])), now))
     return steps
 
@@ -146,10 +176,17 @@ class Rules:
         self.reference = -math.inf
         self.clock = -math.inf
         self.resets = 0
-        self.counts = {kind: dict.fromkeys(NAMES, 0) for kind in ("rejected", "out_of_order", "future", "unset")}
+        self.counts = {
+            kind: dict.fromkeys(NAMES, 0)
+            for kind in ("rejected", "out_of_order", "future", "unset")
+        }
 
     def reset(self):
-        self.latest, self.reference, self.clock = dict.fromkeys(NAMES, -math.inf), -math.inf, -math.inf
+        self.latest, self.reference, self.clock = (
+            dict.fromkeys(NAMES, -math.inf),
+            -math.inf,
+            -math.inf,
+        )
         self.resets += 1
 
     def take(self, sample: Sample, reference_s: float) -> bool:
@@ -157,7 +194,9 @@ class Rules:
         if reference_s < self.reference - TOLERANCE_S:
             self.reset()
         self.reference = max(self.reference, reference_s)
-        reason = "unset" if stamp == 0.0 else "future" if stamp - reference_s > MAX_FUTURE_S else None
+        reason = (
+            "unset" if stamp == 0.0 else "future" if stamp - reference_s > MAX_FUTURE_S else None
+        )
         if reason or not math.isfinite(stamp):
             self.counts["rejected"][name] += 1
             if reason:
@@ -177,7 +216,11 @@ class Rules:
         return True
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(
+    max_examples=40,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 @given(streams())
 def test_streams_follow_the_rules(stream):
     monitor, rules = Monitor(FAST), Rules()
@@ -188,14 +231,20 @@ def test_streams_follow_the_rules(stream):
         assert (assessment is not None) == in_order
         if assessment is None:
             continue
-        assert assessment.stamp_s == rules.clock <= rules.reference + MAX_FUTURE_S  # never a future stamp
+        assert (
+            assessment.stamp_s == rules.clock <= rules.reference + MAX_FUTURE_S
+        )  # never a future stamp
         assert assessment.resets == rules.resets
         for kind, counts in rules.counts.items():
             assert getattr(assessment, kind) == counts, kind
         assert assessment.risk is None or 0.0 <= assessment.risk <= 1.0
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(
+    max_examples=25,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 @given(streams(), st.lists(st.integers(0, 60), max_size=3), st.booleans())
 def test_one_by_one_equals_arrays_bit_for_bit(stream, cuts, rate_limited):
     values = {**FAST, "monitor.max_rate_hz": 50.0 if rate_limited else 0.0}
@@ -207,8 +256,12 @@ def test_one_by_one_equals_arrays_bit_for_bit(stream, cuts, rate_limited):
     for stop in sorted({min(cut, len(stream)) for cut in cuts}) + [len(stream)]:
         part = slice(start, stop)
         index = [monitor.inputs.index(sample.name) for sample in samples[part]]
-        columns, _ = monitor.process_arrays([s.stamp_s for s in samples[part]], index, [s.value for s in samples[part]],
-                                            reference_s=references[part])
+        columns, _ = monitor.process_arrays(
+            [s.stamp_s for s in samples[part]],
+            index,
+            [s.value for s in samples[part]],
+            reference_s=references[part],
+        )
         assert np.all(np.diff(columns.trigger) > 0)
         batched += [columns.row(k) for k in range(len(columns))]
         start = stop

@@ -3,6 +3,7 @@
 200 sequences of at least 50 samples each: at least 10 000 samples in all, with NaN,
 inf, huge, negative, unset (0), backward-jumping and out-of-order stamps and values.
 """
+
 import math
 
 from hypothesis import HealthCheck, given, settings
@@ -14,7 +15,11 @@ from squeal_ros.parameters import INPUTS
 
 EXAMPLES, MIN_SAMPLES = 200, 50
 RANGES = {name: spec[4] for name, spec in INPUTS.items()}
-PLAUSIBLE = {"alpha": (-0.03, 0.03), "speed": (-2 * REFERENCE.speed_m_s, 2 * REFERENCE.speed_m_s), "load": (2e4, 7e4)}
+PLAUSIBLE = {
+    "alpha": (-0.03, 0.03),
+    "speed": (-2 * REFERENCE.speed_m_s, 2 * REFERENCE.speed_m_s),
+    "load": (2e4, 7e4),
+}
 HOSTILE = st.sampled_from([math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, -1.0, 5e-324])
 
 names = st.sampled_from(["alpha", "speed", "load"])
@@ -24,7 +29,11 @@ steps = st.one_of(st.floats(0.0, 0.05), st.floats(-1.0, 0.0), HOSTILE)  # forwar
 @st.composite
 def sample_steps(draw):
     name = draw(names)
-    value = draw(st.one_of(st.floats(*PLAUSIBLE[name]), st.floats(allow_nan=True, allow_infinity=True), HOSTILE))
+    value = draw(
+        st.one_of(
+            st.floats(*PLAUSIBLE[name]), st.floats(allow_nan=True, allow_infinity=True), HOSTILE
+        )
+    )
     return name, draw(steps), value
 
 
@@ -68,7 +77,11 @@ class Reference:
         return True
 
 
-@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 @given(st.lists(sample_steps(), min_size=MIN_SAMPLES, max_size=80), st.booleans())
 def test_hostile_streams(steps_list, rate_limited):
     monitor = Monitor({"risk.samples": 16, "monitor.max_rate_hz": 100.0 if rate_limited else 0.0})
@@ -82,15 +95,29 @@ def test_hostile_streams(steps_list, rate_limited):
             continue
         assert in_order
         assert assessment.unset == reference.unset and assessment.resets == reference.resets
-        assert assessment.future == dict.fromkeys(PLAUSIBLE, 0)  # no reference times: no future stamps
+        assert assessment.future == dict.fromkeys(
+            PLAUSIBLE, 0
+        )  # no reference times: no future stamps
         assert assessment.risk is None or 0.0 <= assessment.risk <= 1.0
-        assert (assessment.risk is None) == (assessment.status is Status.STALE or assessment.message.startswith("outside"))
+        assert (assessment.risk is None) == (
+            assessment.status is Status.STALE or assessment.message.startswith("outside")
+        )
         assert math.isfinite(assessment.stamp_s)
-        assert assessment.rejected == reference.rejected and assessment.out_of_order == reference.out_of_order
+        assert (
+            assessment.rejected == reference.rejected
+            and assessment.out_of_order == reference.out_of_order
+        )
         if assessment.status is not Status.STALE:
             for name_ in PLAUSIBLE:
                 low, high = RANGES[name_]
-                assert low <= getattr(assessment, {"alpha": "alpha_rad", "speed": "speed_m_s", "load": "load_n"}[name_]) <= high
+                assert (
+                    low
+                    <= getattr(
+                        assessment,
+                        {"alpha": "alpha_rad", "speed": "speed_m_s", "load": "load_n"}[name_],
+                    )
+                    <= high
+                )
     final = monitor.current(math.inf)
     assert final.status is Status.STALE and final.risk is None
 
@@ -100,5 +127,6 @@ def test_hostile_streams(steps_list, rate_limited):
 def test_hostile_streams_batched_equal_live(steps_list):
     samples = stamped(steps_list)
     live = Monitor({"risk.samples": 16})
-    assert Monitor({"risk.samples": 16}).process(samples) == [a for a in map(live.update, samples) if a is not None]
-
+    assert Monitor({"risk.samples": 16}).process(samples) == [
+        a for a in map(live.update, samples) if a is not None
+    ]

@@ -1,4 +1,5 @@
 """squeal_ros, squeal_ros.monitor and squeal_ros.cli work without ROS: importing them never imports rclpy."""
+
 import importlib.util
 import json
 import os
@@ -18,6 +19,16 @@ def test_importing_the_ros_free_modules_never_imports_rclpy():
         f"for name in {present!r}: importlib.import_module(name)\n"
         "print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosidl_runtime_py', 'std_msgs'))))\n"
     )
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
-    result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120, check=True)
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
+    }
+    result = subprocess.run(
+        [sys.executable, "-c", code],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
     assert json.loads(result.stdout.strip().splitlines()[-1]) == []

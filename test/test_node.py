@@ -3,6 +3,7 @@
 Each test has its own Context and SingleThreadedExecutor; conftest keeps discovery on this
 host and picks a random ROS_DOMAIN_ID per run; every test uses its own namespace and wheel_id.
 """
+
 import ast
 import functools
 import itertools
@@ -55,13 +56,18 @@ class Harness:
     def monitor(self, **overrides):
         """A monitor node; the probe publishes alpha in mrad (scale 1e-3)."""
         overrides = {
-            "wheel_id": self.wheel_id, "risk.samples": 32, "diagnostics.period_s": 0.1, "inputs.alpha.scale": 1e-3,
+            "wheel_id": self.wheel_id,
+            "risk.samples": 32,
+            "diagnostics.period_s": 0.1,
+            "inputs.alpha.scale": 1e-3,
             **overrides,
         }
         node = SquealMonitorNode(
             context=self.context,
             namespace=self.namespace,
-            parameter_overrides=[Parameter(name, value=value) for name, value in overrides.items()],
+            parameter_overrides=[
+                Parameter(name, value=value) for name, value in overrides.items()
+            ],
         )
         self.executor.add_node(node)
         return node
@@ -73,7 +79,12 @@ class Harness:
 
     def statuses(self, part="squeal"):
         """This test's wheel's statuses of one part ("squeal" or "intake"), oldest first."""
-        return [s for array in self.diagnostics for s in array.status if s.hardware_id == self.wheel_id and s.name.endswith(f": {part}")]
+        return [
+            s
+            for array in self.diagnostics
+            for s in array.status
+            if s.hardware_id == self.wheel_id and s.name.endswith(f": {part}")
+        ]
 
     def values(self, part="squeal"):
         """The KeyValues of the latest status of that part as a dict ({} before the first)."""
@@ -135,7 +146,11 @@ class Inputs:
 
     def send(self, alpha_mrad, speed=REFERENCE.speed_m_s, load=REFERENCE.load_n):
         stamp = self.ros.probe.get_clock().now().to_msg()
-        for topic, value in (("odom", speed), ("wheel_load", load), ("angle_of_attack", alpha_mrad)):
+        for topic, value in (
+            ("odom", speed),
+            ("wheel_load", load),
+            ("angle_of_attack", alpha_mrad),
+        ):
             type_name, field = self.types[topic]
             self.publishers[topic].publish(message(type_name, field, float(value), stamp))
 
@@ -158,11 +173,12 @@ ALPHA_FIELDS = {
     nanosec=st.integers(0, 10**9 - 1),
 )
 @settings(max_examples=25, deadline=None)
-def test_fields_are_read_from_the_serialised_message_as_from_the_message(type_name, value, frame_ids, sec, nanosec):
+def test_fields_are_read_from_the_serialised_message_as_from_the_message(
+    type_name, value, frame_ids, sec, nanosec
+):
     """The raw-subscription readers against rclpy's own serialisation (strings of any length before the field)."""
-    from rclpy.serialization import serialize_message
-
     from builtin_interfaces.msg import Time
+    from rclpy.serialization import serialize_message
 
     msg = message(type_name, ALPHA_FIELDS[type_name], value, Time(sec=sec, nanosec=nanosec))
     if INPUT_TYPES[type_name]:
@@ -172,22 +188,34 @@ def test_fields_are_read_from_the_serialised_message_as_from_the_message(type_na
     _, read, stamp = field_reader(type_name, ALPHA_FIELDS[type_name])
     data = serialize_message(msg)
     expected = functools.reduce(getattr, ALPHA_FIELDS[type_name].split("."), msg)
-    assert read(data) == (float(np.float32(expected)) if type_name.endswith("Float32") else expected)  # what the wire holds
-    assert (stamp(data) if stamp else None) == (sec + 1e-9 * nanosec if INPUT_TYPES[type_name] else None)
+    assert read(data) == (
+        float(np.float32(expected)) if type_name.endswith("Float32") else expected
+    )  # what the wire holds
+    assert (stamp(data) if stamp else None) == (
+        sec + 1e-9 * nanosec if INPUT_TYPES[type_name] else None
+    )
 
 
 @pytest.mark.parametrize("type_name", sorted(INPUT_TYPES))
 def test_outputs_for_each_input_type(ros, type_name):
-    node = ros.monitor(**{"inputs.alpha.type": type_name, "inputs.alpha.field": ALPHA_FIELDS[type_name]})
+    node = ros.monitor(
+        **{"inputs.alpha.type": type_name, "inputs.alpha.field": ALPHA_FIELDS[type_name]}
+    )
     outputs = {
         name: ros.listen(f"squeal/{name}", kind)
         for name, kind in (
-            ("risk", Float64), ("predicted_mode", String), ("predicted_frequency", Float64),
-            ("max_growth_rate", Float64), ("critical_angle", Float64), ("growth_rates", Float64MultiArray),
+            ("risk", Float64),
+            ("predicted_mode", String),
+            ("predicted_frequency", Float64),
+            ("max_growth_rate", Float64),
+            ("critical_angle", Float64),
+            ("growth_rates", Float64MultiArray),
         )
     }
     inputs = Inputs(ros, type_name, ALPHA_FIELDS[type_name])
-    assert ros.spin_until(lambda: all(outputs.values()), each=lambda: inputs.send(25.0))  # 25 mrad > alpha_c
+    assert ros.spin_until(
+        lambda: all(outputs.values()), each=lambda: inputs.send(25.0)
+    )  # 25 mrad > alpha_c
     names = node._monitor.wheel.names
     assert outputs["risk"][-1].data == 1.0
     assert outputs["predicted_mode"][-1].data in names
@@ -210,11 +238,23 @@ def test_diagnostics_levels_and_no_risk_while_stale(ros):
     assert ros.spin_until(lambda: level() == DiagnosticStatus.OK, each=lambda: inputs.send(5.0))
     status = ros.statuses()[-1]
     values = {kv.key: kv.value for kv in status.values}
-    assert float(values["risk"]) == 0.0 and float(values["alpha_c_rad"]) == pytest.approx(0.0132, abs=2e-4)
-    assert {"margin_rad", "max_growth_rate_db_s", "growth_rate_db_s.0L3", "rejected.alpha", "speed_m_s"} <= values.keys()
+    assert float(values["risk"]) == 0.0 and float(values["alpha_c_rad"]) == pytest.approx(
+        0.0132, abs=2e-4
+    )
+    assert {
+        "margin_rad",
+        "max_growth_rate_db_s",
+        "growth_rate_db_s.0L3",
+        "rejected.alpha",
+        "speed_m_s",
+    } <= values.keys()
     assert modes[-1].data == ""  # stable
-    assert ros.spin_until(lambda: level() == DiagnosticStatus.ERROR, each=lambda: inputs.send(25.0))
-    assert ros.spin_until(lambda: level() == DiagnosticStatus.STALE)  # inputs stop: stale by the node clock
+    assert ros.spin_until(
+        lambda: level() == DiagnosticStatus.ERROR, each=lambda: inputs.send(25.0)
+    )
+    assert ros.spin_until(
+        lambda: level() == DiagnosticStatus.STALE
+    )  # inputs stop: stale by the node clock
     ros.spin_until(lambda: False, timeout_s=0.5)  # drain what is still queued
     published = len(risks)
     alpha_only = lambda: inputs.publishers["angle_of_attack"].publish(Float64(data=25.0))  # noqa: E731
@@ -236,7 +276,11 @@ def test_unstamped_inputs_take_the_node_clock_with_sim_time(ros):
         sim["ns"] += 10**7
         now = Time(sec=sim["ns"] // 10**9, nanosec=sim["ns"] % 10**9)
         clock.publish(Clock(clock=now))
-        for topic, value in (("odom", REFERENCE.speed_m_s), ("wheel_load", REFERENCE.load_n), ("angle_of_attack", 5.0)):
+        for topic, value in (
+            ("odom", REFERENCE.speed_m_s),
+            ("wheel_load", REFERENCE.load_n),
+            ("angle_of_attack", 5.0),
+        ):
             type_name, field = inputs.types[topic]
             inputs.publishers[topic].publish(message(type_name, field, float(value), now))
 
@@ -253,11 +297,15 @@ def test_parameters_are_declared_with_descriptors(ros):
     node = ros.monitor()
     for spec in PARAMETERS:
         descriptor = node.describe_parameter(spec.name)
-        assert descriptor.description == spec.description and descriptor.read_only == spec.read_only
+        assert (
+            descriptor.description == spec.description and descriptor.read_only == spec.read_only
+        )
     mu = node.describe_parameter("friction.mu_s").floating_point_range[0]
     assert (mu.from_value, mu.to_value) == (0.05, 1.0)
     assert node.describe_parameter("risk.samples").integer_range[0].to_value == 65536
-    assert not node.describe_parameter("contact.rail_longitudinal_radius_m").floating_point_range  # unbounded
+    assert not node.describe_parameter(
+        "contact.rail_longitudinal_radius_m"
+    ).floating_point_range  # unbounded
     assert node.get_parameter("contact.rail_longitudinal_radius_m").value == math.inf
 
 
@@ -284,18 +332,33 @@ def test_parameter_updates_at_run_time(ros):
     future = client.set_parameters([Parameter("status.error_off", value=0.8)])
     assert ros.spin_until(future.done)
     result = future.result().results[0]
-    assert not result.successful and "status.error_off must not exceed status.error_on" in result.reason
+    assert (
+        not result.successful
+        and "status.error_off must not exceed status.error_on" in result.reason
+    )
 
 
 @pytest.mark.parametrize(
     "overrides, error, match",
     [
-        ({"inputs.alpha.field": "value"}, ParameterError, "std_msgs/msg/Float64 has no field 'value'"),
-        ({"inputs.speed.field": "twist.twist.linear"}, ParameterError, "is geometry_msgs/Vector3, not a number"),
+        (
+            {"inputs.alpha.field": "value"},
+            ParameterError,
+            "std_msgs/msg/Float64 has no field 'value'",
+        ),
+        (
+            {"inputs.speed.field": "twist.twist.linear"},
+            ParameterError,
+            "is geometry_msgs/Vector3, not a number",
+        ),
         ({"inputs.load.type": "std_msgs/msg/Int32"}, ParameterError, "not supported"),
         ({"inputs.alpha.topic": "bad topic"}, ParameterError, "inputs.alpha.topic"),
         ({"monitor.max_rate_hz": 10}, ParameterError, "expecting type 'DOUBLE'"),
-        ({"status.warn_on": 0.9}, ParameterError, "status.warn_on must not exceed status.error_on"),
+        (
+            {"status.warn_on": 0.9},
+            ParameterError,
+            "status.warn_on must not exceed status.error_on",
+        ),
         ({"wheel_file": "no_such_wheel.yaml"}, FileNotFoundError, "no_such_wheel.yaml"),
     ],
 )
@@ -313,9 +376,15 @@ def test_a_batch_is_assessed_as_offline_and_its_latest_assessment_published(ros)
     count = 60
     stamps = 1000.0 + np.cumsum(rng.uniform(1e-4, 2e-3, count))
     index = np.arange(count) % 3
-    values = np.where(index == 0, rng.uniform(0.0, 0.03, count), np.where(index == 1, REFERENCE.speed_m_s, REFERENCE.load_n))
+    values = np.where(
+        index == 0,
+        rng.uniform(0.0, 0.03, count),
+        np.where(index == 1, REFERENCE.speed_m_s, REFERENCE.load_n),
+    )
     reference = stamps + 1e-3
-    offline, _ = Monitor(node._monitor.values).process_arrays(stamps, index, values, reference_s=reference)
+    offline, _ = Monitor(node._monitor.values).process_arrays(
+        stamps, index, values, reference_s=reference
+    )
     cuts = [0, 1, 4, 5, 23, 59, 60]
     for start, stop in zip(cuts, cuts[1:]):
         for k in range(start, stop):
@@ -326,7 +395,10 @@ def test_a_batch_is_assessed_as_offline_and_its_latest_assessment_published(ros)
     intake = node._intake
     assert (intake.received, intake.assessed, intake.published) == (count, count, len(cuts) - 1)
     level, message, counts = intake.status_fields()
-    assert level == DiagnosticStatus.OK and f"{count} assessed, {count - len(cuts) + 1} coalesced" in message
+    assert (
+        level == DiagnosticStatus.OK
+        and f"{count} assessed, {count - len(cuts) + 1} coalesced" in message
+    )
     assert dict(counts)["samples.coalesced"] == count - len(cuts) + 1
 
 
@@ -352,20 +424,30 @@ def test_overload_is_a_warning_with_counts(ros):
     intake.first_at -= 1.0  # as if it had waited a second for the node
     node._drain()
     level, message, counts = intake.status_fields()
-    assert level == DiagnosticStatus.WARN and message.startswith("overload: 1 samples in 1 batches waited over 20 ms")
+    assert level == DiagnosticStatus.WARN and message.startswith(
+        "overload: 1 samples in 1 batches waited over 20 ms"
+    )
     assert dict(counts)["batches.late"] == 1
-    assert intake.status_fields()[0] == DiagnosticStatus.OK  # a warning for the period it happened in
+    assert (
+        intake.status_fields()[0] == DiagnosticStatus.OK
+    )  # a warning for the period it happened in
 
 
 def stamped_sender(ros, inputs, alpha_mrad, speed_stamp=lambda now: now):
     """Send the three inputs now, the Odometry stamped by ``speed_stamp`` of the probe's clock."""
+
     def send():
         now = ros.probe.get_clock().now()
         for topic, value, stamp in (
-            ("odom", REFERENCE.speed_m_s, speed_stamp(now)), ("wheel_load", REFERENCE.load_n, now), ("angle_of_attack", alpha_mrad, now),
+            ("odom", REFERENCE.speed_m_s, speed_stamp(now)),
+            ("wheel_load", REFERENCE.load_n, now),
+            ("angle_of_attack", alpha_mrad, now),
         ):
             type_name, field = inputs.types[topic]
-            inputs.publishers[topic].publish(message(type_name, field, float(value), stamp.to_msg()))
+            inputs.publishers[topic].publish(
+                message(type_name, field, float(value), stamp.to_msg())
+            )
+
     return send
 
 
@@ -378,12 +460,19 @@ def test_a_stamp_an_hour_ahead_is_rejected_and_counted_and_the_node_stays_fresh(
     assert ros.spin_until(lambda: ros.values().get("status") == "OK", each=send)
     ahead = stamped_sender(ros, inputs, 5.0, speed_stamp=lambda now: now + Duration(seconds=3600))
     # one Odometry an hour ahead among fresh ones (sent until one arrives: best effort may drop a message)
-    assert ros.spin_until(lambda: ros.values().get("future.speed", "0") != "0", each=lambda: (ahead(), send()))
+    assert ros.spin_until(
+        lambda: ros.values().get("future.speed", "0") != "0", each=lambda: (ahead(), send())
+    )
     ros.diagnostics.clear()
     assert ros.spin_until(lambda: len(ros.statuses()) >= 3, each=send)
-    assert {s.level for s in ros.statuses()} == {DiagnosticStatus.OK}, [s.message for s in ros.statuses()]
+    assert {s.level for s in ros.statuses()} == {DiagnosticStatus.OK}, [
+        s.message for s in ros.statuses()
+    ]
     values = ros.values()
-    assert values["rejected.speed"] == values["future.speed"] and values["future.load"] == values["rejected.load"] == "0"
+    assert (
+        values["rejected.speed"] == values["future.speed"]
+        and values["future.load"] == values["rejected.load"] == "0"
+    )
 
 
 def test_unset_stamps_are_rejected_and_named_in_the_stale_message(ros):
@@ -422,7 +511,11 @@ def test_clock_jumping_back_resets_and_never_republishes_the_old_assessment(ros,
         sim["ns"] += 10**7
         now = Time(sec=sim["ns"] // 10**9, nanosec=sim["ns"] % 10**9)
         clock.publish(Clock(clock=now))
-        for topic, value in (("odom", REFERENCE.speed_m_s), ("wheel_load", REFERENCE.load_n), ("angle_of_attack", sim["alpha"])):
+        for topic, value in (
+            ("odom", REFERENCE.speed_m_s),
+            ("wheel_load", REFERENCE.load_n),
+            ("angle_of_attack", sim["alpha"]),
+        ):
             type_name, field = inputs.types[topic]
             inputs.publishers[topic].publish(message(type_name, field, float(value), now))
 
@@ -430,8 +523,12 @@ def test_clock_jumping_back_resets_and_never_republishes_the_old_assessment(ros,
     ros.spin_until(lambda: False, timeout_s=0.3)  # what is in flight arrives
     before = len(risks)
     sim["ns"] -= 100 * 10**9
-    sim["alpha"] = 5.0  # stable from now on: a risk of 1 after the jump would be the old assessment
-    assert ros.spin_until(lambda: ros.values().get("resets") == "1" and len(risks) > before + 5, each=tick)
+    sim["alpha"] = (
+        5.0  # stable from now on: a risk of 1 after the jump would be the old assessment
+    )
+    assert ros.spin_until(
+        lambda: ros.values().get("resets") == "1" and len(risks) > before + 5, each=tick
+    )
     assert {r.data for r in risks[before:]} == {0.0}
     assert float(ros.values()["stamp_s"]) < 150.0
     assert "monitor reset" in capfd.readouterr().err
@@ -439,18 +536,31 @@ def test_clock_jumping_back_resets_and_never_republishes_the_old_assessment(ros,
 
 def run_node(*ros_args, env=None):
     """The squeal_monitor executable's entry point in a subprocess (this checkout's code)."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]), "OPENBLAS_NUM_THREADS": "1", **(env or {})}
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
+        "OPENBLAS_NUM_THREADS": "1",
+        **(env or {}),
+    }
     command = [sys.executable, "-m", "squeal_ros.node_main", "--ros-args", *ros_args]
-    return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
 
 
 @pytest.mark.parametrize(
     "ros_args, message",
     [
         (["-p", "wheel_file:=no_such_wheel.yaml"], "cannot start: no_such_wheel.yaml"),
-        (["--params-file", "/no/such/params.yaml"], "cannot start: Couldn't parse params file: '--params-file /no/such/params.yaml'"),
+        (
+            ["--params-file", "/no/such/params.yaml"],
+            "cannot start: Couldn't parse params file: '--params-file /no/such/params.yaml'",
+        ),
         (["--params-file", "{malformed}"], "cannot start: Couldn't parse params file"),
-        (["-p", "wheel_file"], "cannot start: Couldn't parse parameter override rule: '-p wheel_file'"),
+        (
+            ["-p", "wheel_file"],
+            "cannot start: Couldn't parse parameter override rule: '-p wheel_file'",
+        ),
         (["-p", "monitor.stale_timeout_s:=fast"], "cannot start: "),
     ],
 )
@@ -481,11 +591,17 @@ def read_lines(process):
 
 def test_misspelled_parameters_warn_once_and_double_ctrl_c_exits_0(tmp_path):
     params = tmp_path / "params.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    monitor.stale_timeout: 1.0\n    inputs:\n      alpha:\n        topc: aoa\n")
-    process = run_node("--params-file", str(params), "-r", f"__ns:=/squeal_test_{os.getpid()}_main")
+    params.write_text(
+        "/**:\n  ros__parameters:\n    monitor.stale_timeout: 1.0\n    inputs:\n      alpha:\n        topc: aoa\n"
+    )
+    process = run_node(
+        "--params-file", str(params), "-r", f"__ns:=/squeal_test_{os.getpid()}_main"
+    )
     lines, reader = read_lines(process)
     try:
-        assert wait_for(process, lines, lambda: any("8 modes" in line for line in lines)), "".join(lines)
+        assert wait_for(process, lines, lambda: any("8 modes" in line for line in lines)), "".join(
+            lines
+        )
         process.send_signal(signal.SIGINT)
         process.send_signal(signal.SIGINT)  # a double Ctrl-C
         process.wait(timeout=30)
@@ -503,15 +619,25 @@ def test_misspelled_parameters_warn_once_and_double_ctrl_c_exits_0(tmp_path):
 def has_sockets(pid):
     """Whether the process has a socket open: the middleware is up (rclpy.init done), the node being built or running."""
     try:
-        return any(os.readlink(f"/proc/{pid}/fd/{fd}").startswith("socket:") for fd in os.listdir(f"/proc/{pid}/fd"))
+        return any(
+            os.readlink(f"/proc/{pid}/fd/{fd}").startswith("socket:")
+            for fd in os.listdir(f"/proc/{pid}/fd")
+        )
     except OSError:  # gone, or an fd closed meanwhile
         return False
 
 
-@pytest.mark.parametrize("moment, signum", [
-    ("at once", signal.SIGTERM), ("0.3 s", signal.SIGTERM), ("0.6 s", signal.SIGTERM),
-    ("DDS up", signal.SIGTERM), ("DDS up", signal.SIGINT), ("spinning", signal.SIGTERM),
-])
+@pytest.mark.parametrize(
+    "moment, signum",
+    [
+        ("at once", signal.SIGTERM),
+        ("0.3 s", signal.SIGTERM),
+        ("0.6 s", signal.SIGTERM),
+        ("DDS up", signal.SIGTERM),
+        ("DDS up", signal.SIGINT),
+        ("spinning", signal.SIGTERM),
+    ],
+)
 def test_a_signal_at_any_moment_exits_0_without_a_traceback(moment, signum):
     """SIGTERM before the interpreter runs our first line acts by default (-15, no output; SIGINT would be a
     KeyboardInterrupt there, so it is sent only once our code runs); from then on exit 0. "DDS up": rclpy.init
@@ -542,19 +668,35 @@ def launch_calls(name):
     tree = ast.parse((REPO / "launch" / name).read_text())
     calls = {}
     for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)):
-        callee = call.func.id if isinstance(call.func, ast.Name) else getattr(call.func, "attr", "")
+        callee = (
+            call.func.id if isinstance(call.func, ast.Name) else getattr(call.func, "attr", "")
+        )
         keywords = {k.arg: k.value for k in call.keywords}
-        calls.setdefault(callee, []).append(([ast.literal_eval(a) if isinstance(a, ast.Constant) else a for a in call.args], keywords))
+        calls.setdefault(callee, []).append(
+            (
+                [ast.literal_eval(a) if isinstance(a, ast.Constant) else a for a in call.args],
+                keywords,
+            )
+        )
     return tree, calls
 
 
-@pytest.mark.parametrize("name, arguments", [("squeal_monitor.launch.py", ["params_file", "namespace"]), ("bogie.launch.py", ["params_file", "bogie"])])
+@pytest.mark.parametrize(
+    "name, arguments",
+    [
+        ("squeal_monitor.launch.py", ["params_file", "namespace"]),
+        ("bogie.launch.py", ["params_file", "bogie"]),
+    ],
+)
 def test_launch_files_name_what_exists(name, arguments):
     """Without launch_ros: arguments, executable, default parameter file and parameter names checked in the source."""
     tree, calls = launch_calls(name)
     assert [args[0] for args, _ in calls["DeclareLaunchArgument"]] == arguments
-    (args, node), = calls["Node"]
-    assert ast.literal_eval(node["package"]) == "squeal_ros" and ast.literal_eval(node["executable"]) == "squeal_monitor"
+    ((args, node),) = calls["Node"]
+    assert (
+        ast.literal_eval(node["package"]) == "squeal_ros"
+        and ast.literal_eval(node["executable"]) == "squeal_monitor"
+    )
     assert "squeal_monitor = squeal_ros.node_main:main" in (REPO / "setup.py").read_text()
     (share, *path), _ = calls["join"][0]
     assert (REPO.joinpath(*path)).is_file() and path == ["config", "squeal_monitor.yaml"]
@@ -562,7 +704,9 @@ def test_launch_files_name_what_exists(name, arguments):
     for entry in node["parameters"].elts:
         if isinstance(entry, ast.Dict):
             assert {ast.literal_eval(key) for key in entry.keys} <= names
-    wheels = [n for n in ast.walk(tree) if isinstance(n, ast.Assign) and n.targets[0].id == "WHEELS"]
+    wheels = [
+        n for n in ast.walk(tree) if isinstance(n, ast.Assign) and n.targets[0].id == "WHEELS"
+    ]
     if name == "bogie.launch.py":
         assert len(set(ast.literal_eval(wheels[0].value))) == 4
 
@@ -574,16 +718,22 @@ def test_launch_files_with_launch_ros(monkeypatch, tmp_path):
 
     import ament_index_python.packages
 
-    monkeypatch.setattr(ament_index_python.packages, "get_package_share_directory", lambda package: str(tmp_path))
+    monkeypatch.setattr(
+        ament_index_python.packages, "get_package_share_directory", lambda package: str(tmp_path)
+    )
     found = {}
     for name in ("squeal_monitor.launch.py", "bogie.launch.py"):
-        spec = importlib.util.spec_from_file_location(name.replace(".", "_"), REPO / "launch" / name)
+        spec = importlib.util.spec_from_file_location(
+            name.replace(".", "_"), REPO / "launch" / name
+        )
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
         description = module.generate_launch_description()
         found[name] = [e for e in description.entities if isinstance(e, launch_ros.actions.Node)]
     assert len(found["squeal_monitor.launch.py"]) == 1 and len(found["bogie.launch.py"]) == 4
-    assert {(n.node_package, n.node_executable) for nodes in found.values() for n in nodes} == {("squeal_ros", "squeal_monitor")}
+    assert {(n.node_package, n.node_executable) for nodes in found.values() for n in nodes} == {
+        ("squeal_ros", "squeal_monitor")
+    }
 
 
 def test_microphone_squeal_heard_live_and_in_diagnostics(ros):
@@ -600,17 +750,33 @@ def test_microphone_squeal_heard_live_and_in_diagnostics(ros):
         k = next(sent)
         t = (np.arange(1600) + 1600 * k) / 16000
         samples = 0.1 * np.sin(2 * np.pi * 1154.0 * t) + 0.003 * noise.standard_normal(1600)
-        microphone.publish(Int16MultiArray(data=np.round(samples * 32767).astype(np.int16).tolist()))
+        microphone.publish(
+            Int16MultiArray(data=np.round(samples * 32767).astype(np.int16).tolist())
+        )
 
-    assert ros.spin_until(lambda: any(m.data for m in observed) and any(f.data > 0 for f in frequency), timeout_s=20.0,
-                          each=send, period_s=0.1)
+    assert ros.spin_until(
+        lambda: any(m.data for m in observed) and any(f.data > 0 for f in frequency),
+        timeout_s=20.0,
+        each=send,
+        period_s=0.1,
+    )
     assert not observed[0].data and frequency[0].data == 0.0  # not before the minimum duration
     assert all(f.data == pytest.approx(1154.0, rel=0.002) for f in frequency if f.data > 0)
-    assert ros.spin_until(lambda: ros.values("microphone").get("observed_squeal") == "true", each=send, period_s=0.1)
+    assert ros.spin_until(
+        lambda: ros.values("microphone").get("observed_squeal") == "true", each=send, period_s=0.1
+    )
     values = ros.values("microphone")
-    assert float(values["observed_frequency_hz"]) == pytest.approx(1154.0, rel=0.002) and int(values["audio_frames"]) > 3
+    assert (
+        float(values["observed_frequency_hz"]) == pytest.approx(1154.0, rel=0.002)
+        and int(values["audio_frames"]) > 3
+    )
 
 
 def test_microphone_of_an_unsupported_type_is_a_startup_error(ros):
     with pytest.raises(ParameterError, match="validation.audio.type"):
-        ros.monitor(**{"validation.audio.topic": "audio", "validation.audio.type": "audio_common_msgs/msg/AudioData"})
+        ros.monitor(
+            **{
+                "validation.audio.topic": "audio",
+                "validation.audio.type": "audio_common_msgs/msg/AudioData",
+            }
+        )

@@ -1,4 +1,5 @@
 """Linear stability (eq. 10, 14, 15, Appendix B) against the paper and independent derivations."""
+
 from dataclasses import replace
 
 import numpy as np
@@ -17,14 +18,21 @@ from squeal_ros.model.stability import (
 from squeal_ros.model.wheel import ModalBasis
 
 TABLE3 = {  # mode: (f Hz, eta_c % at |gamma|N min, reference, max)
-    "0L0": (326, 0.31, 1.12, 7.80), "0L1": (239, 0.92, 3.31, 22.96), "0L2": (447, 0.53, 1.91, 13.24),
-    "0L3": (1154, 0.21, 0.76, 5.28), "0L4": (2058, 0.12, 0.43, 2.98), "0L5": (3066, 0.08, 0.29, 1.98),
-    "0L6": (4130, 0.06, 0.21, 1.44), "0L7": (5222, 0.04, 0.16, 1.10),
+    "0L0": (326, 0.31, 1.12, 7.80),
+    "0L1": (239, 0.92, 3.31, 22.96),
+    "0L2": (447, 0.53, 1.91, 13.24),
+    "0L3": (1154, 0.21, 0.76, 5.28),
+    "0L4": (2058, 0.12, 0.43, 2.98),
+    "0L5": (3066, 0.08, 0.29, 1.98),
+    "0L6": (4130, 0.06, 0.21, 1.44),
+    "0L7": (5222, 0.04, 0.16, 1.10),
 }
 TABLE4_REFERENCE = [3.0, 69.9, 109.9, 112.2, 111.6, 109.2, 105.2, 99.7]  # dB/s, 0L0..0L7
 
 
-@pytest.mark.parametrize("column,gamma_load", [(1, 0.05 * 25e3), (2, 0.1 * 45e3), (3, 0.5 * 62.5e3)])
+@pytest.mark.parametrize(
+    "column,gamma_load", [(1, 0.05 * 25e3), (2, 0.1 * 45e3), (3, 0.5 * 62.5e3)]
+)
 def test_table3_critical_damping_factors(wheel, column, gamma_load):
     phi_y, _ = wheel.amplitudes(0.0)
     eta_c = approximate_critical_damping(wheel, -gamma_load, 1.0, phi_y)
@@ -48,7 +56,10 @@ def test_reference_critical_angle(wheel, contact):
 @pytest.mark.parametrize("end", [0, 2])
 def test_coupled_and_approximate_agree_without_vertical_dynamics(wheel, contact, field, end):
     point = replace(REFERENCE, **{field: TABLE1_RANGES[field][end]})
-    coupled, approximate = analyse(wheel, contact, point, "coupled"), analyse(wheel, contact, point, "approximate")
+    coupled, approximate = (
+        analyse(wheel, contact, point, "coupled"),
+        analyse(wheel, contact, point, "approximate"),
+    )
     difference = np.abs(coupled.growth_rate_db_s - approximate.growth_rate_db_s)
     if field == "gamma_s_per_m" and end == 2:
         # |gamma| = 0.5 s/m: c_yy ≈ -22 kN s/m couples the low modes through the rank-1 damping
@@ -61,7 +72,9 @@ def test_coupled_and_approximate_agree_without_vertical_dynamics(wheel, contact,
 
 def test_modes_are_matched_by_participation_not_frequency_order(wheel, contact):
     result = analyse(wheel, contact, REFERENCE, "coupled")
-    assert np.allclose(result.frequency_hz, wheel.natural_frequency_hz, rtol=2e-3)  # 0L1 (239 Hz) stays 0L1
+    assert np.allclose(
+        result.frequency_hz, wheel.natural_frequency_hz, rtol=2e-3
+    )  # 0L1 (239 Hz) stays 0L1
 
 
 def single_mode_eigenvalue(eta, frequency_hz, phi_y, c_yy):
@@ -85,7 +98,12 @@ def close_mode_wheel(order):
     modes = [("strong", 1000.0, 0.11), ("weak", 1001.0, 0.01)]
     modes = [modes[i] for i in order]
     return ModalBasis(
-        tuple(m[0] for m in modes), [m[1] for m in modes], [1e-4, 1e-4], [0.0], [[m[2] for m in modes]], [[0.0, 0.0]]
+        tuple(m[0] for m in modes),
+        [m[1] for m in modes],
+        [1e-4, 1e-4],
+        [0.0],
+        [[m[2] for m in modes]],
+        [[0.0, 0.0]],
     )
 
 
@@ -93,7 +111,9 @@ def close_mode_wheel(order):
 def test_close_modes_keep_their_identity(contact, order):
     wheel = close_mode_wheel(order)
     result = analyse(wheel, contact, REFERENCE, "coupled")
-    batch = analyse_batch(wheel, contact, REFERENCE.alpha_rad, REFERENCE.speed_m_s, REFERENCE.load_n, 0.4, -0.1)
+    batch = analyse_batch(
+        wheel, contact, REFERENCE.alpha_rad, REFERENCE.speed_m_s, REFERENCE.load_n, 0.4, -0.1
+    )
     strong, weak = wheel.index("strong"), wheel.index("weak")
     assert result.predicted_mode == "strong"
     assert result.growth_rate_db_s[strong] > 50 > result.growth_rate_db_s[weak]
@@ -105,7 +125,9 @@ def vertical_wheel(wheel, scale=0.3):
     offsets = np.linspace(-0.02, 0.02, 5)
     phi_y = np.repeat(wheel.phi_y, len(offsets), axis=0)
     phi_z = np.array([wheel.phi_y[0] * scale * (0.07 + u) / 0.07 for u in offsets])
-    return ModalBasis(wheel.names, wheel.natural_frequency_hz, wheel.damping, offsets, phi_y, phi_z)
+    return ModalBasis(
+        wheel.names, wheel.natural_frequency_hz, wheel.damping, offsets, phi_y, phi_z
+    )
 
 
 @pytest.mark.parametrize("scale", [0.3, 1.0])
@@ -122,7 +144,10 @@ def test_constant_friction_never_squeals(wheel, contact, scale, offset):
 def test_vertical_dynamics_change_the_coupled_result(wheel, contact):
     synthetic = vertical_wheel(wheel, 0.3)
     point = replace(REFERENCE, lateral_offset_m=0.02)
-    coupled, approximate = analyse(synthetic, contact, point, "coupled"), analyse(synthetic, contact, point, "approximate")
+    coupled, approximate = (
+        analyse(synthetic, contact, point, "coupled"),
+        analyse(synthetic, contact, point, "approximate"),
+    )
     assert np.max(np.abs(coupled.growth_rate_db_s - approximate.growth_rate_db_s)) > 1.0
     # the approximate criterion still decides stable versus unstable for the lightly damped
     # 0Ln modes, n >= 2 (Section 4.2); with these made-up vertical amplitudes the 1 %-damped
@@ -149,8 +174,12 @@ def test_batch_equals_single_points(wheel, contact, method, vertical):
     points = random_points(300)
     batch = analyse_batch(basis, contact, *points.values(), method=method)
     for i in range(0, 300, 3):
-        single = analyse(basis, contact, OperatingPoint(*(float(v[i]) for v in points.values())), method)
-        assert np.allclose(batch.growth_rate_db_s[i], single.growth_rate_db_s, rtol=1e-7, atol=1e-6)
+        single = analyse(
+            basis, contact, OperatingPoint(*(float(v[i]) for v in points.values())), method
+        )
+        assert np.allclose(
+            batch.growth_rate_db_s[i], single.growth_rate_db_s, rtol=1e-7, atol=1e-6
+        )
         assert np.allclose(batch.frequency_hz[i], single.frequency_hz, rtol=1e-7, atol=1e-6)
         assert batch.unstable[i] == single.is_unstable
         expected_alpha_c = np.nan if single.alpha_c_rad is None else single.alpha_c_rad
@@ -168,7 +197,9 @@ def test_loop_gain_without_vertical_dynamics_is_the_lateral_mobility(wheel, cont
     phi_y, phi_z = wheel.amplitudes(0.0)
     omega = np.linspace(100, 40000, 50)
     h, h1, h2 = loop_gains(wheel, lin, phi_y, phi_z, omega)
-    receptance = 1 / (-(omega[:, None] ** 2) + 1j * omega[:, None] * wheel.modal_damping + wheel.omega**2)
+    receptance = 1 / (
+        -(omega[:, None] ** 2) + 1j * omega[:, None] * wheel.modal_damping + wheel.omega**2
+    )
     h_yy = 1j * omega * (receptance * phi_y**2).sum(axis=1)
     assert np.allclose(h1, 0) and np.allclose(h, -float(lin.c_yy) * h_yy)
 
@@ -179,12 +210,18 @@ def test_nyquist_crossing_agrees_with_the_eigenvalues(wheel, contact, offset, ga
     """Appendix B: a mode is unstable where Re H > 1 at the frequency where Im H = 0 near it."""
     synthetic = vertical_wheel(wheel)
     point = replace(REFERENCE, lateral_offset_m=offset, gamma_s_per_m=gamma)
-    lin = linearise(point.alpha_rad, point.speed_m_s, point.load_n, point.mu_s, point.gamma_s_per_m, contact)
+    lin = linearise(
+        point.alpha_rad, point.speed_m_s, point.load_n, point.mu_s, point.gamma_s_per_m, contact
+    )
     phi_y, phi_z = synthetic.amplitudes(offset)
     result = analyse(synthetic, contact, point, "coupled")
     for mode in range(2, synthetic.size):  # the 0Ln modes with n >= 2 (lightly damped)
         crossing = loop_gain_crossing(synthetic, lin, phi_y, phi_z, mode)
-        real = -np.inf if crossing is None else loop_gains(synthetic, lin, phi_y, phi_z, crossing)[0].real
+        real = (
+            -np.inf
+            if crossing is None
+            else loop_gains(synthetic, lin, phi_y, phi_z, crossing)[0].real
+        )
         assert (real > 1) == bool(result.unstable[mode]), synthetic.names[mode]
 
 
@@ -214,5 +251,7 @@ def test_batched_assignment_is_a_least_cost_matching_as_scipy_finds(size):
     columns = _assignments(costs)
     for cost, chosen in zip(costs, columns):
         assert sorted(chosen.tolist()) == list(range(size))
-        assert cost[np.arange(size), chosen].sum() == pytest.approx(cost[linear_sum_assignment(cost)].sum(), rel=1e-12)
+        assert cost[np.arange(size), chosen].sum() == pytest.approx(
+            cost[linear_sum_assignment(cost)].sum(), rel=1e-12
+        )
     assert np.array_equal(_assignments(costs[7:8]), columns[7:8])  # a matrix's matching is its own

@@ -1,11 +1,17 @@
 """batch_eigenvalues (eq. 10 for many points): accuracy against dense eig, and batch invariance bit for bit."""
+
 import numpy as np
 import pytest
 
 from squeal_ros.model import stability
 from squeal_ros.model.creep import ContactLinearisation, critical_creepage, linearise
 from squeal_ros.model.reference import TABLE1_RANGES
-from squeal_ros.model.stability import analyse_batch, batch_eigenvalues, coupled_eigenvalues, state_matrix
+from squeal_ros.model.stability import (
+    analyse_batch,
+    batch_eigenvalues,
+    coupled_eigenvalues,
+    state_matrix,
+)
 from squeal_ros.model.wheel import ModalBasis
 
 
@@ -17,7 +23,12 @@ def table1_points(contact, count=300, seed=7):
         low, _, high = TABLE1_RANGES[field]
         return rng.uniform(min(low, high), max(low, high), count)
 
-    speed, load, mu, gamma = uniform("speed_m_s"), uniform("load_n"), uniform("mu_s"), uniform("gamma_s_per_m")
+    speed, load, mu, gamma = (
+        uniform("speed_m_s"),
+        uniform("load_n"),
+        uniform("mu_s"),
+        uniform("gamma_s_per_m"),
+    )
     alpha = rng.uniform(0.0, 0.030, count)
     alpha[:20] = 0.0  # c_yy = K / V, the largest
     gamma[20:40] = 0.0  # no weakening: c_yy > 0 for every α
@@ -38,7 +49,9 @@ def lin(contact, points):
 
 
 def stack(lin, index):
-    return ContactLinearisation(*(np.asarray(v)[index] for v in (lin.k_zz, lin.c_yy, lin.k_yz, lin.creep_force)))
+    return ContactLinearisation(
+        *(np.asarray(v)[index] for v in (lin.k_zz, lin.c_yy, lin.k_yz, lin.creep_force))
+    )
 
 
 def amplitudes(wheel, count):
@@ -48,7 +61,9 @@ def amplitudes(wheel, count):
 def test_points_cover_every_regime(wheel, lin):
     phi_y, phi_z = amplitudes(wheel, lin.c_yy.size)
     roots = np.linalg.eigvals(state_matrix(wheel, lin, phi_y, phi_z))
-    assert np.sum(lin.c_yy * np.sum(wheel.phi_y[0] ** 2) >= wheel.omega.min()) > 50  # creep: strongly coupled
+    assert (
+        np.sum(lin.c_yy * np.sum(wheel.phi_y[0] ** 2) >= wheel.omega.min()) > 50
+    )  # creep: strongly coupled
     assert np.sum(np.any(roots.imag == 0, axis=1)) > 30  # overdamped: real roots
     assert np.sum(lin.c_yy < 0) > 50  # slip past α_c
     assert np.sum(np.abs(lin.c_yy) < 1.0) >= 10  # around α_c
@@ -87,7 +102,9 @@ def test_root_locus_is_built_where_needed_and_the_same_in_any_order(wheel, lin):
     assert all(np.array_equal(a, b[:1], equal_nan=True) for a, b in zip(first, together))
     lazy.table(lazy.nodes)
     for field in ("left", "scale", "coefficients", "single", "expand", "members", "prices"):
-        assert np.array_equal(getattr(lazy.table(c), field), getattr(whole.table(c), field), equal_nan=True)
+        assert np.array_equal(
+            getattr(lazy.table(c), field), getattr(whole.table(c), field), equal_nan=True
+        )
 
 
 def test_tabulate_builds_every_segment_and_changes_no_result(wheel, lin):
@@ -134,7 +151,9 @@ def assert_batch_invariant(function, count, seed=3):
 
 def test_batch_invariant_bit_for_bit(wheel, lin):
     phi_y, phi_z = amplitudes(wheel, lin.c_yy.size)
-    assert_batch_invariant(lambda i: batch_eigenvalues(wheel, stack(lin, i), phi_y[i], phi_z[i]), lin.c_yy.size)
+    assert_batch_invariant(
+        lambda i: batch_eigenvalues(wheel, stack(lin, i), phi_y[i], phi_z[i]), lin.c_yy.size
+    )
 
 
 def test_analyse_batch_invariant_bit_for_bit(wheel, contact, points):
@@ -149,8 +168,14 @@ def offset_wheel(wheel, vertical):
     """The reference wheel tabulated over lateral offsets, with Φ_y varying, and Φ_z = 0 or not."""
     offsets = np.linspace(-0.02, 0.02, 5)
     phi_y = np.array([wheel.phi_y[0] * (1.0 + 2.0 * u) for u in offsets])
-    phi_z = np.array([wheel.phi_y[0] * 0.3 * (0.07 + u) / 0.07 for u in offsets]) if vertical else np.zeros_like(phi_y)
-    return ModalBasis(wheel.names, wheel.natural_frequency_hz, wheel.damping, offsets, phi_y, phi_z)
+    phi_z = (
+        np.array([wheel.phi_y[0] * 0.3 * (0.07 + u) / 0.07 for u in offsets])
+        if vertical
+        else np.zeros_like(phi_y)
+    )
+    return ModalBasis(
+        wheel.names, wheel.natural_frequency_hz, wheel.damping, offsets, phi_y, phi_z
+    )
 
 
 @pytest.mark.parametrize("vertical", [False, True])
@@ -164,23 +189,36 @@ def test_offset_dependent_amplitudes(wheel, lin, vertical):
     dense_growth, dense_omega = coupled_eigenvalues(basis, lin, phi_y, phi_z)
     assert np.allclose(growth, dense_growth, rtol=1e-7, atol=1e-6)
     assert np.allclose(omega_d, dense_omega, rtol=1e-7, atol=1e-6)
-    assert_batch_invariant(lambda i: batch_eigenvalues(basis, stack(lin, i), phi_y[i], phi_z[i]), count)
+    assert_batch_invariant(
+        lambda i: batch_eigenvalues(basis, stack(lin, i), phi_y[i], phi_z[i]), count
+    )
 
 
 def test_fallbacks_agree_with_dense(wheel, lin, monkeypatch):
     """No Newton step: every point goes to dense eig; owners not certified: the Hungarian algorithm decides."""
     phi_y, phi_z = amplitudes(wheel, lin.c_yy.size)
     dense = coupled_eigenvalues(wheel, lin, phi_y, phi_z)
-    assert all(np.array_equal(a, b) for a, b in zip(batch_eigenvalues(wheel, lin, phi_y, phi_z, max_iterations=0), dense))
+    assert all(
+        np.array_equal(a, b)
+        for a, b in zip(batch_eigenvalues(wheel, lin, phi_y, phi_z, max_iterations=0), dense)
+    )
     uncertified = stability._optimal_owners
-    monkeypatch.setattr(stability, "_optimal_owners", lambda *args: (np.zeros_like(uncertified(*args)[0]), uncertified(*args)[1]))
+    monkeypatch.setattr(
+        stability,
+        "_optimal_owners",
+        lambda *args: (np.zeros_like(uncertified(*args)[0]), uncertified(*args)[1]),
+    )
     for result, expected in zip(batch_eigenvalues(wheel, lin, phi_y, phi_z), dense):
         assert np.allclose(result, expected, rtol=1e-7, atol=1e-7)
 
 
 SPECIAL_WHEELS = {  # (f Hz, η, Φ_y) per mode
     "one mode": [(800.0, 2e-4, 0.1)],
-    "a mode without lateral amplitude": [(326.0, 1e-2, 0.07), (447.0, 1e-4, 0.0), (1154.0, 1e-4, 0.11)],
+    "a mode without lateral amplitude": [
+        (326.0, 1e-2, 0.07),
+        (447.0, 1e-4, 0.0),
+        (1154.0, 1e-4, 0.11),
+    ],
     "no lateral amplitude": [(326.0, 1e-2, 0.0), (447.0, 1e-4, 0.0)],
     "repeated modes": [(800.0, 1e-4, 0.1), (800.0, 1e-4, 0.05), (1500.0, 1e-4, 0.1)],
     "heavily damped": [(800.0, 1.9, 0.1), (900.0, 1.5, 0.1)],
@@ -191,16 +229,26 @@ SPECIAL_WHEELS = {  # (f Hz, η, Φ_y) per mode
 @pytest.mark.parametrize("name", SPECIAL_WHEELS)
 def test_special_wheels_agree_with_dense(name):
     frequency, eta, phi = np.array(SPECIAL_WHEELS[name]).T
-    basis = ModalBasis(tuple(f"M{i}" for i in range(frequency.size)), frequency, eta, [0.0], [phi], [np.zeros_like(phi)])
+    basis = ModalBasis(
+        tuple(f"M{i}" for i in range(frequency.size)),
+        frequency,
+        eta,
+        [0.0],
+        [phi],
+        [np.zeros_like(phi)],
+    )
     c = np.concatenate([[0.0], np.logspace(-2, 9, 300), -np.logspace(-2, 9, 300)])
     lin = ContactLinearisation(np.zeros_like(c), c, np.zeros_like(c), np.nan)
     phi_y, phi_z = amplitudes(basis, c.size)
-    for result, expected in zip(batch_eigenvalues(basis, lin, phi_y, phi_z), coupled_eigenvalues(basis, lin, phi_y, phi_z)):
+    for result, expected in zip(
+        batch_eigenvalues(basis, lin, phi_y, phi_z), coupled_eigenvalues(basis, lin, phi_y, phi_z)
+    ):
         assert np.allclose(result, expected, rtol=1e-7, atol=1e-9 * basis.omega.max())
 
 
-
-def test_root_locus_read_while_another_thread_builds_waits_for_the_whole_table(wheel, lin, monkeypatch):
+def test_root_locus_read_while_another_thread_builds_waits_for_the_whole_table(
+    wheel, lin, monkeypatch
+):
     """A thread asking for a segment while another is building it gets the finished table
     (it used to see the segment flagged as built before its table was stored: None)."""
     import threading
@@ -211,14 +259,18 @@ def test_root_locus_read_while_another_thread_builds_waits_for_the_whole_table(w
     shared = stability._RootLocus(d, w2, u)
     building, fold_sum = threading.Event(), stability._fold_sum
 
-    def slow_fold_sum(x):  # the table's last step (Σ over the modes' 1-D arrays), slowed down in the builder
+    def slow_fold_sum(
+        x,
+    ):  # the table's last step (Σ over the modes' 1-D arrays), slowed down in the builder
         if threading.current_thread() is builder and np.ndim(x) == 1:
             building.set()
             threading.Event().wait(0.05)
         return fold_sum(x)
 
     results = {}
-    builder = threading.Thread(target=lambda: results.setdefault("builder", stability._locus_eigenvalues(shared, c, 30)))
+    builder = threading.Thread(
+        target=lambda: results.setdefault("builder", stability._locus_eigenvalues(shared, c, 30))
+    )
     monkeypatch.setattr(stability, "_fold_sum", slow_fold_sum)
     builder.start()
     assert building.wait(10)
@@ -237,7 +289,9 @@ def test_root_locus_shared_by_threads_gives_each_the_single_thread_result(wheel,
     u, d, w2 = wheel.phi_y[0], wheel.modal_damping, wheel.omega**2
     c = np.asarray(lin.c_yy, dtype=float)[:12]
     groups = [c[k::3] for k in range(3)]  # different points, some segments shared
-    expected = [stability._locus_eigenvalues(stability._RootLocus(d, w2, u), g, 30) for g in groups]
+    expected = [
+        stability._locus_eigenvalues(stability._RootLocus(d, w2, u), g, 30) for g in groups
+    ]
     for _trial in range(3):
         shared = stability._RootLocus(d, w2, u)
         barrier, results, errors = threading.Barrier(len(groups)), [None] * len(groups), []

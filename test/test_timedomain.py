@@ -12,6 +12,7 @@ Measured with this model: 2nd harmonic −34.3 dB (paper: "more than 35 dB below
 (with 'paper' scaled by 0.5 a 0L2 cycle wins) and, that close to the boundary, on the step (0L2
 again with h = 50 µs; the default h = 23.9 µs and LSODA agree on 0L3).
 """
+
 import dataclasses
 import json
 
@@ -44,7 +45,9 @@ def runs(wheel, contact):
         "below_critical": (BELOW_CRITICAL, "paper"),
         "constant_friction": (CONSTANT_FRICTION, "paper"),
     }
-    results = simulate_batch(wheel, contact, [p for p, _ in cases.values()], 1.5, [i for _, i in cases.values()])
+    results = simulate_batch(
+        wheel, contact, [p for p, _ in cases.values()], 1.5, [i for _, i in cases.values()]
+    )
     return dict(zip(cases, results))
 
 
@@ -103,7 +106,10 @@ def test_favouring_0L4_gives_coexisting_0L4_and_0L6(runs, wheel):
     assert r.limit_cycle and r.dominant_mode == "0L4"
     ranked = sorted(r.modal_rms, key=r.modal_rms.get, reverse=True)
     assert ranked[:2] == ["0L4", "0L6"]
-    assert r.modal_rms["0L6"] > 10 * r.modal_rms[ranked[2]] and r.modal_rms["0L6"] > 0.3 * r.modal_rms["0L4"]
+    assert (
+        r.modal_rms["0L6"] > 10 * r.modal_rms[ranked[2]]
+        and r.modal_rms["0L6"] > 0.3 * r.modal_rms["0L4"]
+    )
     assert r.fundamental_hz == pytest.approx(2058.0, rel=0.01)
     second_frequency, second_level = r.harmonics[0]  # 0L6, locked to twice the fundamental
     assert second_frequency == pytest.approx(4130.0, rel=0.01) and second_level > -10.0
@@ -129,8 +135,12 @@ def test_deep_creep_reaches_the_equilibrium_and_stops(wheel, contact):
     fractions = []
     r = simulate(wheel, contact, point, duration_s=1.5, progress=fractions.append)
     assert r.decayed and not r.limit_cycle and r.simulated_s < 1.0
-    assert fractions == sorted(fractions) and fractions[-1] == pytest.approx(len(fractions) * fractions[0])
-    assert r.level_slope_db_s == pytest.approx(2 * analyse(wheel, contact, point).max_growth_rate_db_s, rel=0.02)
+    assert fractions == sorted(fractions) and fractions[-1] == pytest.approx(
+        len(fractions) * fractions[0]
+    )
+    assert r.level_slope_db_s == pytest.approx(
+        2 * analyse(wheel, contact, point).max_growth_rate_db_s, rel=0.02
+    )
     json.dumps(r.to_dict(), allow_nan=False)
 
 
@@ -138,7 +148,11 @@ def test_halving_the_step_changes_the_settled_cycle_by_less_than_1_percent(wheel
     h = default_time_step(wheel)
     coarse = simulate(wheel, contact, REFERENCE, duration_s=1.0, time_step_s=h)
     fine = simulate(wheel, contact, REFERENCE, duration_s=1.0, time_step_s=h / 2)
-    assert coarse.limit_cycle and fine.limit_cycle and coarse.dominant_mode == fine.dominant_mode == "0L3"
+    assert (
+        coarse.limit_cycle
+        and fine.limit_cycle
+        and coarse.dominant_mode == fine.dominant_mode == "0L3"
+    )
     assert fine.vy_amplitude_m_s == pytest.approx(coarse.vy_amplitude_m_s, rel=0.01)
     assert fine.vy_rms_m_s == pytest.approx(coarse.vy_rms_m_s, rel=0.01)
     assert fine.fundamental_hz == pytest.approx(coarse.fundamental_hz, rel=1e-3)
@@ -146,18 +160,29 @@ def test_halving_the_step_changes_the_settled_cycle_by_less_than_1_percent(wheel
 
 
 def test_batch_equals_single_runs(wheel, contact, runs):
-    columns = {"alpha_rad": [0.016, 0.02, 0.024], "speed_m_s": [15 / 3.6, 20 / 3.6, 30 / 3.6], "load_n": 45e3}
+    columns = {
+        "alpha_rad": [0.016, 0.02, 0.024],
+        "speed_m_s": [15 / 3.6, 20 / 3.6, 30 / 3.6],
+        "load_n": 45e3,
+    }
     initial = ["paper", "mode:0L2", "paper"]
     batch = simulate_batch(wheel, contact, columns, duration_s=0.2, initial=initial)
     for k, (b, spec) in enumerate(zip(batch, initial)):
-        point = OperatingPoint(alpha_rad=columns["alpha_rad"][k], speed_m_s=columns["speed_m_s"][k])
+        point = OperatingPoint(
+            alpha_rad=columns["alpha_rad"][k], speed_m_s=columns["speed_m_s"][k]
+        )
         assert b.operating_point == point
         single = simulate(wheel, contact, point, duration_s=0.2, initial=spec)
         # equal but for round-off (vectorised and scalar code paths), amplified by the unstable dynamics
-        np.testing.assert_allclose(b.vy_m_s, single.vy_m_s, rtol=0, atol=1e-7 * point.sliding_velocity_m_s)
+        np.testing.assert_allclose(
+            b.vy_m_s, single.vy_m_s, rtol=0, atol=1e-7 * point.sliding_velocity_m_s
+        )
         np.testing.assert_allclose(b.modal_level_db, single.modal_level_db, rtol=0, atol=1e-4)
     # through the whole transient and mode competition of the reference case (1.5 s)
-    single, member = simulate(wheel, contact, REFERENCE, duration_s=1.5).to_dict(), runs["reference"].to_dict()
+    single, member = (
+        simulate(wheel, contact, REFERENCE, duration_s=1.5).to_dict(),
+        runs["reference"].to_dict(),
+    )
     assert single["dominant_mode"] == member["dominant_mode"]
     assert single["time_to_limit_cycle_s"] == member["time_to_limit_cycle_s"]
     for key in ("vy_amplitude_m_s", "vy_rms_m_s", "fundamental_hz", "mean_force_ratio"):
@@ -168,7 +193,9 @@ def test_opposite_angle_of_attack_mirrors_the_motion(wheel, contact):
     mirrored = dataclasses.replace(REFERENCE, alpha_rad=-REFERENCE.alpha_rad)
     plus, minus = simulate_batch(wheel, contact, [REFERENCE, mirrored], duration_s=0.1)
     # equal up to the Newton tolerance and the one-sided finite differences of the law's slope
-    np.testing.assert_allclose(minus.vy_m_s, -plus.vy_m_s, rtol=0, atol=1e-6 * REFERENCE.sliding_velocity_m_s)
+    np.testing.assert_allclose(
+        minus.vy_m_s, -plus.vy_m_s, rtol=0, atol=1e-6 * REFERENCE.sliding_velocity_m_s
+    )
     np.testing.assert_allclose(minus.force_ratio, -plus.force_ratio, rtol=0, atol=1e-6)
 
 
@@ -181,24 +208,48 @@ def test_vertical_dynamics_without_vertical_amplitudes_is_the_lateral_model(whee
 
 def test_vertical_dynamics_with_loss_of_contact_against_solve_ivp(contact):
     wheel = ModalBasis(
-        ("R0", "0L2", "0L3"), [900.0, 447.0, 1154.0], [1e-3, 1e-4, 1e-4], [0.0],
-        [[0.02, 0.109, 0.111]], [[0.1, 0.02, -0.03]],
+        ("R0", "0L2", "0L3"),
+        [900.0, 447.0, 1154.0],
+        [1e-3, 1e-4, 1e-4],
+        [0.0],
+        [[0.02, 0.109, 0.111]],
+        [[0.1, 0.02, -0.03]],
     )
     p, velocities = REFERENCE, np.array([5.0, 0.01, 0.01])
-    r = simulate(wheel, contact, p, duration_s=0.02, initial=velocities, vertical=True, time_step_s=1.2e-5)
-    assert np.any(r.normal_force_ratio == 0.0) and r.normal_force_ratio.max() > 1.5  # contact lost, then impacts
+    r = simulate(
+        wheel, contact, p, duration_s=0.02, initial=velocities, vertical=True, time_step_s=1.2e-5
+    )
+    assert (
+        np.any(r.normal_force_ratio == 0.0) and r.normal_force_ratio.max() > 1.5
+    )  # contact lost, then impacts
     n, (phi_y, phi_z) = wheel.size, wheel.amplitudes(0.0)
     penetration = contact.static_penetration(p.load_n)
     t_y = creep_force(p.load_n, p.alpha_rad, p.speed_m_s, p.mu_s, p.gamma_s_per_m, contact)
 
     def rhs(t, x):  # eq. (9) with f_z(u_z), first-order state (w, w')
         f_z = normal_force(phi_z @ x[:n], p.load_n, penetration)
-        f_y = creep_force(f_z, p.alpha_rad - phi_y @ x[n:] / p.speed_m_s, p.speed_m_s, p.mu_s, p.gamma_s_per_m, contact)
+        f_y = creep_force(
+            f_z,
+            p.alpha_rad - phi_y @ x[n:] / p.speed_m_s,
+            p.speed_m_s,
+            p.mu_s,
+            p.gamma_s_per_m,
+            contact,
+        )
         modal = -wheel.damping * wheel.omega * x[n:] - wheel.omega**2 * x[:n]
         return np.concatenate([x[n:], modal + phi_y * (f_y - t_y) + phi_z * (f_z - p.load_n)])
 
     x0 = np.concatenate([np.zeros(n), velocities])
-    sol = solve_ivp(rhs, (0, r.time_s[-1]), x0, method="LSODA", max_step=2e-6, rtol=1e-10, atol=1e-13, t_eval=r.time_s)
+    sol = solve_ivp(
+        rhs,
+        (0, r.time_s[-1]),
+        x0,
+        method="LSODA",
+        max_step=2e-6,
+        rtol=1e-10,
+        atol=1e-13,
+        t_eval=r.time_s,
+    )
     reference_vy = phi_y @ sol.y[n:]
     assert np.max(np.abs(r.vy_m_s - reference_vy)) < 0.01 * np.max(np.abs(reference_vy))
 
@@ -207,8 +258,16 @@ def test_summary_is_json_ready(runs):
     for r in runs.values():
         summary = json.loads(json.dumps(r.to_dict(), allow_nan=False))
         assert set(summary["modal_rms"]) == set(r.names)
-        assert {"limit_cycle", "time_to_limit_cycle_s", "dominant_mode", "fundamental_hz", "vy_amplitude_m_s",
-                "vy_level_db", "mean_force_ratio", "harmonics"} <= set(summary)
+        assert {
+            "limit_cycle",
+            "time_to_limit_cycle_s",
+            "dominant_mode",
+            "fundamental_hz",
+            "vy_amplitude_m_s",
+            "vy_level_db",
+            "mean_force_ratio",
+            "harmonics",
+        } <= set(summary)
     assert runs["below_critical"].to_dict()["time_to_limit_cycle_s"] is None
 
 

@@ -1,5 +1,6 @@
 """Wheel modes by axisymmetric finite elements (squeal_ros.wheel_fem) against closed forms,
 a 3-D tetrahedral model of the same body, mesh halving and mirror symmetry."""
+
 import math
 
 import numpy as np
@@ -47,8 +48,16 @@ def axial_modes(section, n, max_hz):
 # Solved here numerically (roots of the determinant), mode normalised over the 3-D plate:
 # c_n ρ h ∫ W² r dr = 1 (c_n = 2π for n = 0, π otherwise).
 
+
 def _bessel(n, x, order):
-    return np.array([special.jvp(n, x, order), special.yvp(n, x, order), special.ivp(n, x, order), special.kvp(n, x, order)])
+    return np.array(
+        [
+            special.jvp(n, x, order),
+            special.yvp(n, x, order),
+            special.ivp(n, x, order),
+            special.kvp(n, x, order),
+        ]
+    )
 
 
 def _plate_conditions(n, k, b, a):
@@ -75,8 +84,18 @@ def kirchhoff_annulus(n, b, a, h, count):
         k = brentq(lambda x: np.linalg.det(_plate_conditions(n, x, b, a)), low, high, xtol=1e-14)
         coefficients = np.linalg.svd(_plate_conditions(n, k, b, a))[2][-1]
         shape = lambda r: coefficients @ _bessel(n, k * r, 0)  # noqa: E731
-        mass = (2 * math.pi if n == 0 else math.pi) * RHO * h * quad(lambda r: shape(r) ** 2 * r, b, a, limit=200)[0]
-        found.append((k * k * math.sqrt(rigidity / (RHO * h)) / (2 * math.pi), abs(shape(a)) / math.sqrt(mass)))
+        mass = (
+            (2 * math.pi if n == 0 else math.pi)
+            * RHO
+            * h
+            * quad(lambda r: shape(r) ** 2 * r, b, a, limit=200)[0]
+        )
+        found.append(
+            (
+                k * k * math.sqrt(rigidity / (RHO * h)) / (2 * math.pi),
+                abs(shape(a)) / math.sqrt(mass),
+            )
+        )
         if len(found) == count:
             break
     return found
@@ -108,10 +127,13 @@ def test_annular_plate_matches_kirchhoff(annular_plate, n):
 # u_θ = −u_r/n, so a mass-normalised radial amplitude 1/√(πρAR(1 + 1/n²)); out-of-plane
 # ω² = EI/(ρAR⁴) n²(n² − 1)²/(n² + EI/GJ) with amplitude 1/√(πρAR); J = 0.1406 t⁴.
 
+
 @pytest.fixture(scope="module")
 def thin_ring():
     radius, side = 0.3, 0.015  # R/t = 20
-    points, triangles = triangulate(rectangle(radius - side / 2, radius + side / 2, -side / 2, side / 2), 0.004)
+    points, triangles = triangulate(
+        rectangle(radius - side / 2, radius + side / 2, -side / 2, side / 2), 0.004
+    )
     return radius, side, AxisymmetricSection(points, triangles, STEEL)
 
 
@@ -124,18 +146,28 @@ def test_thin_ring_matches_ring_theory(thin_ring, n):
     shear_modulus = E / (2 * (1 + NU))
     scale = E * inertia / (RHO * area * radius**4)
     in_plane = math.sqrt(scale * n * n * (n * n - 1) ** 2 / (n * n + 1)) / (2 * math.pi)
-    out_of_plane = math.sqrt(scale * n * n * (n * n - 1) ** 2 / (n * n + E * inertia / (shear_modulus * 0.1406 * side**4))) / (2 * math.pi)
+    out_of_plane = math.sqrt(
+        scale
+        * n
+        * n
+        * (n * n - 1) ** 2
+        / (n * n + E * inertia / (shear_modulus * 0.1406 * side**4))
+    ) / (2 * math.pi)
     frequencies, shapes = section.modes(n, 1.1 * max(in_plane, out_of_plane))
-    assert len(frequencies) == 2  # nothing else below: the rigid motions of n = 0, 1 are not in n ≥ 2
+    assert (
+        len(frequencies) == 2
+    )  # nothing else below: the rigid motions of n = 0, 1 are not in n ≥ 2
     radial_first = section.kinetic_fractions(shapes)[0] > 0.5
     out_index, in_index = int(np.argmax(~radial_first)), int(np.argmax(radial_first))
     assert frequencies[in_index] == pytest.approx(in_plane, rel=5e-3)
     assert frequencies[out_index] == pytest.approx(out_of_plane, rel=5e-3)
     centroid = [[radius], [0.0]]
     assert abs(section.component_at(shapes, 0, centroid)[0, in_index]) == pytest.approx(
-        1 / math.sqrt(math.pi * RHO * area * radius * (1 + 1 / n**2)), rel=5e-3)
+        1 / math.sqrt(math.pi * RHO * area * radius * (1 + 1 / n**2)), rel=5e-3
+    )
     assert abs(section.component_at(shapes, 2, centroid)[0, out_index]) == pytest.approx(
-        1 / math.sqrt(math.pi * RHO * area * radius), rel=5e-3)
+        1 / math.sqrt(math.pi * RHO * area * radius), rel=5e-3
+    )
 
 
 def test_free_ring_drops_rigid_motions_and_has_the_ring_n0_modes(thin_ring):
@@ -152,9 +184,16 @@ def test_free_ring_drops_rigid_motions_and_has_the_ring_n0_modes(thin_ring):
 
 # --- The same body as a 3-D tetrahedral model ---------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def wheel_like_modes():
-    return compute_wheel_modes(WHEEL_LIKE, max_frequency_hz=7500, harmonics=3, contact_z_m=WHEEL_LIKE_CONTACT_Z, mesh_size_m=0.004)
+    return compute_wheel_modes(
+        WHEEL_LIKE,
+        max_frequency_hz=7500,
+        harmonics=3,
+        contact_z_m=WHEEL_LIKE_CONTACT_Z,
+        mesh_size_m=0.004,
+    )
 
 
 def test_three_d_tetrahedral_model_agrees(wheel_like_modes):
@@ -179,15 +218,23 @@ def test_three_d_tetrahedral_model_agrees(wheel_like_modes):
     mass_matrix = mass.assemble(basis)
     bore = basis.get_dofs(lambda x: np.hypot(x[0], x[1]) < WHEEL_LIKE.r_m.min() + 1e-6).flatten()
     free = np.setdiff1d(np.arange(basis.N), bore)
-    values, vectors = eigsh(stiffness[free][:, free], k=10, M=mass_matrix[free][:, free], sigma=-1.0, which="LM")
+    values, vectors = eigsh(
+        stiffness[free][:, free], k=10, M=mass_matrix[free][:, free], sigma=-1.0, which="LM"
+    )
     order = np.argsort(values)
     frequencies = np.sqrt(values[order]) / (2 * math.pi)
     r_c, z_c = wheel_like_modes.contact_m
     node = int(np.argmin(np.hypot(points[0] - r_c, points[1]) + np.abs(points[2] - z_c)))
-    assert np.hypot(points[0, node] - r_c, points[2, node] - z_c) < 1e-9 and abs(points[1, node]) < 1e-9
+    assert (
+        np.hypot(points[0, node] - r_c, points[2, node] - z_c) < 1e-9
+        and abs(points[1, node]) < 1e-9
+    )
     shapes = np.zeros((basis.N, len(order)))
     shapes[free] = vectors[:, order]
-    axial, radial = shapes[basis.nodal_dofs[2, node]], shapes[basis.nodal_dofs[0, node]]  # θ = 0: x is radial
+    axial, radial = (
+        shapes[basis.nodal_dofs[2, node]],
+        shapes[basis.nodal_dofs[0, node]],
+    )  # θ = 0: x is radial
     assert [m.name for m in wheel_like_modes.modes] == ["0L1", "0L2", "0L0", "C0", "0L3", "C1"]
     start = 0
     for mode in wheel_like_modes.modes:
@@ -206,14 +253,27 @@ def test_three_d_tetrahedral_model_agrees(wheel_like_modes):
 
 # --- Mirror symmetry ----------------------------------------------------------------------------
 
+
 def test_mirrored_section_same_frequencies_opposite_phi_y(wheel_like_modes):
     """z → −z: the same frequencies (to the mesh, which gmsh lays anew) and, for the same
     radial motion Φ_z, Φ_y of opposite sign (lateral offsets mirrored too)."""
     offsets = [-0.01, 0.0, 0.01]
-    original = compute_wheel_modes(WHEEL_LIKE, max_frequency_hz=5000, harmonics=2, contact_z_m=WHEEL_LIKE_CONTACT_Z,
-                                   lateral_offsets_m=offsets, mesh_size_m=0.006)
-    mirrored = compute_wheel_modes(WHEEL_LIKE.mirrored(), max_frequency_hz=5000, harmonics=2, contact_z_m=-WHEEL_LIKE_CONTACT_Z,
-                                   lateral_offsets_m=offsets, mesh_size_m=0.006)
+    original = compute_wheel_modes(
+        WHEEL_LIKE,
+        max_frequency_hz=5000,
+        harmonics=2,
+        contact_z_m=WHEEL_LIKE_CONTACT_Z,
+        lateral_offsets_m=offsets,
+        mesh_size_m=0.006,
+    )
+    mirrored = compute_wheel_modes(
+        WHEEL_LIKE.mirrored(),
+        max_frequency_hz=5000,
+        harmonics=2,
+        contact_z_m=-WHEEL_LIKE_CONTACT_Z,
+        lateral_offsets_m=offsets,
+        mesh_size_m=0.006,
+    )
     assert [m.name for m in mirrored.modes] == [m.name for m in original.modes]
     for a, b in zip(original.modes, mirrored.modes):
         assert b.natural_frequency_hz == pytest.approx(a.natural_frequency_hz, rel=2e-4)
@@ -225,6 +285,7 @@ def test_mirrored_section_same_frequencies_opposite_phi_y(wheel_like_modes):
 
 
 # --- The shipped wheel: mesh convergence and the file it ships --------------------------------
+
 
 @pytest.fixture(scope="module")
 def shipped_profile():
@@ -246,13 +307,22 @@ def test_shipped_wheel_converges_on_halving_the_mesh_and_is_the_shipped_file(shi
     from squeal_ros.wheel_file import load_wheel
 
     offsets = [-0.03, -0.02, -0.01, 0.0, 0.01, 0.02, 0.03]
-    default = compute_wheel_modes(shipped_profile, harmonics=3, lateral_offsets_m=offsets, mesh_size_m=0.01)
-    fine = compute_wheel_modes(shipped_profile, harmonics=3, lateral_offsets_m=offsets, mesh_size_m=0.005)
+    default = compute_wheel_modes(
+        shipped_profile, harmonics=3, lateral_offsets_m=offsets, mesh_size_m=0.01
+    )
+    fine = compute_wheel_modes(
+        shipped_profile, harmonics=3, lateral_offsets_m=offsets, mesh_size_m=0.005
+    )
     assert [m.name for m in fine.modes] == [m.name for m in default.modes]
     for a, b in zip(default.modes, fine.modes):
         assert b.natural_frequency_hz == pytest.approx(a.natural_frequency_hz, rel=5e-3)
-        amplitudes_a, amplitudes_b = np.concatenate([a.phi_y, a.phi_z]), np.concatenate([b.phi_y, b.phi_z])
-        assert np.abs(amplitudes_b - amplitudes_a).max() <= 5e-3 * np.abs(amplitudes_a).max() + 1e-9
+        amplitudes_a, amplitudes_b = (
+            np.concatenate([a.phi_y, a.phi_z]),
+            np.concatenate([b.phi_y, b.phi_z]),
+        )
+        assert (
+            np.abs(amplitudes_b - amplitudes_a).max() <= 5e-3 * np.abs(amplitudes_a).max() + 1e-9
+        )
     shipped = load_wheel("generic_metro_0p85.yaml")
     np.testing.assert_allclose(shipped.offsets_m, offsets)
     for mode in default.modes:
@@ -260,12 +330,15 @@ def test_shipped_wheel_converges_on_halving_the_mesh_and_is_the_shipped_file(shi
             assert mode.name not in shipped.names  # torsion: no displacement at the contact
             continue
         i = shipped.index(mode.name)
-        assert shipped.natural_frequency_hz[i] == pytest.approx(mode.natural_frequency_hz, rel=1e-5)
+        assert shipped.natural_frequency_hz[i] == pytest.approx(
+            mode.natural_frequency_hz, rel=1e-5
+        )
         np.testing.assert_allclose(shipped.phi_y[:, i], mode.phi_y, rtol=1e-5, atol=1e-8)
         np.testing.assert_allclose(shipped.phi_z[:, i], mode.phi_z, rtol=1e-5, atol=1e-8)
 
 
 # --- Input validation ---------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize(
     "r, z, message",
@@ -292,14 +365,20 @@ def test_any_point_list_is_a_profile_or_a_profile_error(points):
     except ProfileError as error:
         assert "\n" not in str(error)
         return
-    area = 0.5 * np.sum(profile.r_m * np.roll(profile.z_m, -1) - np.roll(profile.r_m, -1) * profile.z_m)
+    area = 0.5 * np.sum(
+        profile.r_m * np.roll(profile.z_m, -1) - np.roll(profile.r_m, -1) * profile.z_m
+    )
     assert area > 0 and profile.r_m.min() > 0 and len(profile.r_m) >= 3
 
 
 # --- The command and the wheel file it writes --------------------------------------------------
 
+
 def _write_csv(path, profile):
-    path.write_text("# a wheel-like test section\nr_m,z_m\n" + "".join(f"{r:.6f},{z:.6f}\n" for r, z in profile.points))
+    path.write_text(
+        "# a wheel-like test section\nr_m,z_m\n"
+        + "".join(f"{r:.6f},{z:.6f}\n" for r, z in profile.points)
+    )
     return str(path)
 
 
@@ -312,19 +391,43 @@ def test_wheel_modes_command_writes_a_wheel_file_every_command_reads(tmp_path, c
     csv = _write_csv(tmp_path / "section.csv", WHEEL_LIKE)
     (tmp_path / "damping.yaml").write_text("default: 0.002\n0L2: 0.0005\n")
     output, plot = tmp_path / "small.yaml", tmp_path / "small.png"
-    argv = ["wheel-modes", csv, "--output", str(output), "--mesh-size", "0.008", "--max-frequency-hz", "4500",
-            "--contact-z", "0.025", "--lateral-offsets", "-0.005", "0", "0.005", "--damping-file", str(tmp_path / "damping.yaml"),
-            "--json", "--plot", str(plot)]
+    argv = [
+        "wheel-modes",
+        csv,
+        "--output",
+        str(output),
+        "--mesh-size",
+        "0.008",
+        "--max-frequency-hz",
+        "4500",
+        "--contact-z",
+        "0.025",
+        "--lateral-offsets",
+        "-0.005",
+        "0",
+        "0.005",
+        "--damping-file",
+        str(tmp_path / "damping.yaml"),
+        "--json",
+        "--plot",
+        str(plot),
+    ]
     assert main(argv) == 0
     printed = json.loads(capsys.readouterr().out)
     assert [m["name"] for m in printed["modes"]] == ["0L1", "0L2", "0L0", "C0"]
-    assert printed["contact_r_m"] == pytest.approx(0.12) and printed["lateral_offsets_m"] == [-0.005, 0.0, 0.005]
+    assert printed["contact_r_m"] == pytest.approx(0.12) and printed["lateral_offsets_m"] == [
+        -0.005,
+        0.0,
+        0.005,
+    ]
     wheel = load_wheel(str(output))
     assert wheel.names == ("0L1", "0L2", "0L0")  # C0, torsion, has no contact displacement
     assert list(wheel.damping) == [0.002, 0.0005, 0.002]
     by_name = {m["name"]: m for m in printed["modes"]}
     for i, name in enumerate(wheel.names):
-        assert wheel.natural_frequency_hz[i] == pytest.approx(by_name[name]["natural_frequency_hz"], rel=1e-5)
+        assert wheel.natural_frequency_hz[i] == pytest.approx(
+            by_name[name]["natural_frequency_hz"], rel=1e-5
+        )
         np.testing.assert_allclose(wheel.phi_z[:, i], by_name[name]["phi_z"], rtol=1e-5)
     assert "Made by squeal-ros wheel-modes" in output.read_text().splitlines()[0]
     assert plot.stat().st_size > 10_000
@@ -337,10 +440,22 @@ def test_wheel_modes_command_writes_a_wheel_file_every_command_reads(tmp_path, c
     [
         ("r,z\n0.1,0\n0.2,0\n0.2,0.1\n", [], "needs a header line 'r_m,z_m'"),
         ("r_m,z_m\n0.1,0\n0.2,x\n0.2,0.1\n", [], "data row 2"),
-        ("r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n", ["--contact-z", "0.5"], "contact z = 0.5 m lies outside"),
+        (
+            "r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n",
+            ["--contact-z", "0.5"],
+            "contact z = 0.5 m lies outside",
+        ),
         ("r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n", ["--bore", "glued"], "invalid choice"),
-        ("r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n", ["--mesh-size", "-1"], "mesh size -1.0 m must be positive"),
-        ("r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n", ["--poisson-ratio", "0.5"], "Poisson's ratio 0.5 must be within"),
+        (
+            "r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n",
+            ["--mesh-size", "-1"],
+            "mesh size -1.0 m must be positive",
+        ),
+        (
+            "r_m,z_m\n0.1,0\n0.2,0\n0.2,0.1\n",
+            ["--poisson-ratio", "0.5"],
+            "Poisson's ratio 0.5 must be within",
+        ),
         ("r_m,z_m\n-0.1,0\n0.2,0\n0.2,0.1\n", [], "every r_m must be > 0"),
         ("r_m,z_m\n0.1,0.05\n0.2,0\n0.2,0.1\n", [], "needs the bore as an edge"),
     ],
@@ -358,12 +473,35 @@ def test_wheel_modes_bad_input_is_one_line_exit_2(tmp_path, capsys, content, opt
 def test_format_wheel_round_trips_through_load_wheel(tmp_path):
     from squeal_ros.wheel_file import format_wheel, load_wheel, write_wheel
 
-    modes = [{"name": "0L2", "natural_frequency_hz": 430.4291, "damping": 1e-4, "phi_y": [0.112, 0.1126], "phi_z": [-3.2e-7, 5e-3], "comment": "n = 2"},
-             {"name": "1e5", "natural_frequency_hz": 2e3, "damping": 0.0, "phi_y": [1.0, 2.0], "phi_z": [0.0, -0.0]}]
+    modes = [
+        {
+            "name": "0L2",
+            "natural_frequency_hz": 430.4291,
+            "damping": 1e-4,
+            "phi_y": [0.112, 0.1126],
+            "phi_z": [-3.2e-7, 5e-3],
+            "comment": "n = 2",
+        },
+        {
+            "name": "1e5",
+            "natural_frequency_hz": 2e3,
+            "damping": 0.0,
+            "phi_y": [1.0, 2.0],
+            "phi_z": [0.0, -0.0],
+        },
+    ]
     path = tmp_path / "w.yaml"
-    write_wheel(path, format_wheel("w", "test: a description", modes, [-0.01, 0.01], header="line one\nline two"))
+    write_wheel(
+        path,
+        format_wheel(
+            "w", "test: a description", modes, [-0.01, 0.01], header="line one\nline two"
+        ),
+    )
     wheel = load_wheel(str(path))
     assert wheel.names == ("0L2", "1e5")
     np.testing.assert_allclose(wheel.phi_z[:, 0], [-3.2e-7, 5e-3])
-    assert list(wheel.natural_frequency_hz) == [430.429, 2000.0] and list(wheel.damping) == [1e-4, 0.0]
+    assert list(wheel.natural_frequency_hz) == [430.429, 2000.0] and list(wheel.damping) == [
+        1e-4,
+        0.0,
+    ]
     assert not list(tmp_path.glob(".*.tmp"))

@@ -1,4 +1,5 @@
 """Wheel files: the shipped reference wheel and clear errors for malformed files."""
+
 import numpy as np
 import pytest
 import yaml
@@ -9,8 +10,14 @@ from squeal_ros.model.stability import approximate_critical_damping
 from squeal_ros.wheel_file import WheelFileError, load_wheel
 
 TABLE3_OTHER_COLUMNS = {  # eta_c (%) at |gamma|N = 0.05*25 kN and 0.1*45 kN
-    "0L0": (0.31, 1.12), "0L1": (0.92, 3.31), "0L2": (0.53, 1.91), "0L3": (0.21, 0.76),
-    "0L4": (0.12, 0.43), "0L5": (0.08, 0.29), "0L6": (0.06, 0.21), "0L7": (0.04, 0.16),
+    "0L0": (0.31, 1.12),
+    "0L1": (0.92, 3.31),
+    "0L2": (0.53, 1.91),
+    "0L3": (0.21, 0.76),
+    "0L4": (0.12, 0.43),
+    "0L5": (0.08, 0.29),
+    "0L6": (0.06, 0.21),
+    "0L7": (0.04, 0.16),
 }
 
 
@@ -33,7 +40,13 @@ def write(tmp_path, document, name="wheel.yaml"):
     return str(path)
 
 
-GOOD_MODE = {"name": "A", "natural_frequency_hz": 500.0, "damping": 1e-4, "phi_y": 0.1, "phi_z": 0.0}
+GOOD_MODE = {
+    "name": "A",
+    "natural_frequency_hz": 500.0,
+    "damping": 1e-4,
+    "phi_y": 0.1,
+    "phi_z": 0.0,
+}
 
 
 def test_tabulated_amplitudes_are_interpolated(tmp_path):
@@ -49,16 +62,28 @@ def test_tabulated_amplitudes_are_interpolated(tmp_path):
     "document,message",
     [
         ({"modes": []}, "non-empty 'modes'"),
-        ({"modes": [dict(GOOD_MODE, natural_frequency_hz=-5)]}, "mode A: natural_frequency_hz = -5 must be positive"),
+        (
+            {"modes": [dict(GOOD_MODE, natural_frequency_hz=-5)]},
+            "mode A: natural_frequency_hz = -5 must be positive",
+        ),
         ({"modes": [dict(GOOD_MODE, damping=5)]}, "mode A: damping = 5.0 must be within"),
         ({"modes": [dict(GOOD_MODE, phi_y=".nan")]}, "mode A: phi_y"),
-        ({"modes": [{"name": "B", "damping": 0.0, "phi_y": 0.1}]}, "mode B: missing natural_frequency_hz"),
+        (
+            {"modes": [{"name": "B", "damping": 0.0, "phi_y": 0.1}]},
+            "mode B: missing natural_frequency_hz",
+        ),
         ({"modes": [GOOD_MODE, GOOD_MODE]}, "mode A: name used twice"),
         ({"modes": [dict(GOOD_MODE, phi_x=1.0)]}, "unknown field 'phi_x'"),
-        ({"lateral_offsets_m": [0.0, 0.01], "modes": [GOOD_MODE]}, "phi_y must be a list of 2 values"),
+        (
+            {"lateral_offsets_m": [0.0, 0.01], "modes": [GOOD_MODE]},
+            "phi_y must be a list of 2 values",
+        ),
         ({"lateral_offsets_m": [0.01, 0.0], "modes": [GOOD_MODE]}, "strictly ascending"),
         ("modes: [unclosed", "not valid YAML"),
-        ({"modes": [dict(GOOD_MODE, name="a\nb")]}, r"mode #1: name 'a\\nb' must be non-empty printable text"),
+        (
+            {"modes": [dict(GOOD_MODE, name="a\nb")]},
+            r"mode #1: name 'a\\nb' must be non-empty printable text",
+        ),
     ],
 )
 def test_malformed_files_name_file_mode_and_field(tmp_path, document, message):
@@ -74,9 +99,18 @@ def test_missing_file_says_where_it_looked():
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.dictionaries(st.sampled_from(["name", "natural_frequency_hz", "damping", "phi_y", "phi_z", "extra"]),
-                       st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=5), st.none(),
-                                 st.lists(st.floats(), max_size=3), st.booleans())))
+@given(
+    st.dictionaries(
+        st.sampled_from(["name", "natural_frequency_hz", "damping", "phi_y", "phi_z", "extra"]),
+        st.one_of(
+            st.floats(allow_nan=True, allow_infinity=True),
+            st.text(max_size=5),
+            st.none(),
+            st.lists(st.floats(), max_size=3),
+            st.booleans(),
+        ),
+    )
+)
 def test_random_modes_load_or_fail_cleanly(tmp_path_factory, mode):
     path = write(tmp_path_factory.mktemp("w"), {"modes": [mode]})
     try:

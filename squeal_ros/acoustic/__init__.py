@@ -6,7 +6,15 @@ frequency and level; :mod:`.frames` checks incoming audio frames and names what 
 with them; :class:`~.live.LiveListener` is the node's side (one call per message). The offline
 replay and the node use the same classes.
 """
-from .detector import AcousticEpisode, DetectorSettings, FrameResults, SquealDetector, critical_bandwidth_hz, prominence_criterion_db
+
+from .detector import (
+    AcousticEpisode,
+    DetectorSettings,
+    FrameResults,
+    SquealDetector,
+    critical_bandwidth_hz,
+    prominence_criterion_db,
+)
 from .frames import AudioCheck, check_frame
 from .live import LiveListener
 

@@ -48,6 +48,7 @@ sine, AES17).
 ``min_duration_s``: an episode runs from the start of its first frame's hop to the end of its
 last; its frequency is the median of its frames' and its level their energetic mean.
 """
+
 from __future__ import annotations
 
 import math
@@ -56,8 +57,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import get_window, spectrogram
 
-__all__ = ["AcousticEpisode", "DetectorSettings", "FrameResults", "SquealDetector", "critical_bandwidth_hz",
-           "prominence_criterion_db"]
+__all__ = [
+    "AcousticEpisode",
+    "DetectorSettings",
+    "FrameResults",
+    "SquealDetector",
+    "critical_bandwidth_hz",
+    "prominence_criterion_db",
+]
 
 PA_REFERENCE = 20e-6  # Pa: sound pressure level reference
 FULL_SCALE_SINE_MS = 0.5  # mean square of a full-scale sine: 0 dBFS (AES17)
@@ -88,7 +95,9 @@ def _band_around(centre_hz):
 def _adjacent_edge(edge_hz, direction: int):
     """The far edge of the critical band adjoining ``edge_hz`` (below for -1, above for +1)."""
     far = edge_hz + direction * critical_bandwidth_hz(edge_hz)
-    for _ in range(20):  # fixed point of |far - edge| = Δf_c(√(far · edge)); converges in a few steps
+    for _ in range(
+        20
+    ):  # fixed point of |far - edge| = Δf_c(√(far · edge)); converges in a few steps
         far = edge_hz + direction * critical_bandwidth_hz(np.sqrt(np.maximum(far, 1e-9) * edge_hz))
     return far
 
@@ -109,16 +118,26 @@ class DetectorSettings:
         if not (math.isfinite(self.sample_rate_hz) and self.sample_rate_hz > 0):
             raise ValueError(f"sample rate {self.sample_rate_hz!r} Hz must be positive")
         if round(self.frame_s * self.sample_rate_hz) < 16:
-            raise ValueError(f"frame_s = {self.frame_s} s is shorter than 16 samples at {self.sample_rate_hz:g} Hz")
+            raise ValueError(
+                f"frame_s = {self.frame_s} s is shorter than 16 samples at {self.sample_rate_hz:g} Hz"
+            )
         if not self.band_low_hz < min(self.band_high_hz, self.sample_rate_hz / 2):
-            raise ValueError(f"band [{self.band_low_hz:g}, {self.band_high_hz:g}] Hz is empty below Nyquist "
-                             f"({self.sample_rate_hz / 2:g} Hz)")
+            raise ValueError(
+                f"band [{self.band_low_hz:g}, {self.band_high_hz:g}] Hz is empty below Nyquist "
+                f"({self.sample_rate_hz / 2:g} Hz)"
+            )
 
     @classmethod
-    def from_parameters(cls, values: dict, sample_rate_hz: float | None = None) -> "DetectorSettings":
+    def from_parameters(
+        cls, values: dict, sample_rate_hz: float | None = None
+    ) -> DetectorSettings:
         """From the parameter dictionary; ``sample_rate_hz`` overrides ``validation.audio.sample_rate_hz`` (a WAV's rate)."""
-        settings = {name: values[f"validation.audio.{name}"] for name in cls.__dataclass_fields__}  # the same names
-        return cls(**dict(settings, sample_rate_hz=float(sample_rate_hz or settings["sample_rate_hz"])))
+        settings = {
+            name: values[f"validation.audio.{name}"] for name in cls.__dataclass_fields__
+        }  # the same names
+        return cls(
+            **dict(settings, sample_rate_hz=float(sample_rate_hz or settings["sample_rate_hz"]))
+        )
 
     @property
     def window_samples(self) -> int:
@@ -131,7 +150,9 @@ class DetectorSettings:
     @property
     def level_reference(self) -> float:
         """Mean square (sample units²) of 0 dB: (20 µPa / pa_per_unit)², or a full-scale sine's."""
-        return (PA_REFERENCE / self.pa_per_unit) ** 2 if self.pa_per_unit > 0 else FULL_SCALE_SINE_MS
+        return (
+            (PA_REFERENCE / self.pa_per_unit) ** 2 if self.pa_per_unit > 0 else FULL_SCALE_SINE_MS
+        )
 
     @property
     def level_unit(self) -> str:
@@ -165,7 +186,12 @@ class AcousticEpisode:
     level_db: float
 
     def to_dict(self) -> dict:
-        return {"start_s": self.start_s, "end_s": self.end_s, "frequency_hz": self.frequency_hz, "level_db": self.level_db}
+        return {
+            "start_s": self.start_s,
+            "end_s": self.end_s,
+            "frequency_hz": self.frequency_hz,
+            "level_db": self.level_db,
+        }
 
 
 @dataclass
@@ -190,18 +216,26 @@ class SquealDetector:
         self.settings = s = settings
         self.window, self.hop = s.window_samples, s.hop_samples
         self.bin_hz = s.sample_rate_hz / self.window
-        self._hann = get_window("hann", self.window)  # periodic Hann, made once (spectrogram would remake it per call)
+        self._hann = get_window(
+            "hann", self.window
+        )  # periodic Hann, made once (spectrogram would remake it per call)
         nyquist = s.sample_rate_hz / 2
         frequency = np.arange(self.window // 2 + 1) * self.bin_hz
         f1, f2 = _band_around(np.maximum(frequency, self.bin_hz))
         low, high = _adjacent_edge(f1, -1), _adjacent_edge(f2, +1)
-        usable = ((frequency >= s.band_low_hz) & (frequency <= s.band_high_hz) & (low >= self.bin_hz)
-                  & (high <= nyquist - self.bin_hz))
+        usable = (
+            (frequency >= s.band_low_hz)
+            & (frequency <= s.band_high_hz)
+            & (low >= self.bin_hz)
+            & (high <= nyquist - self.bin_hz)
+        )
         usable[[0, -1]] = False
         self.candidates = np.flatnonzero(usable)  # bins that may hold a tone
         if not len(self.candidates):
-            raise ValueError(f"no frequency in [{s.band_low_hz:g}, {s.band_high_hz:g}] Hz has its critical bands below "
-                             f"Nyquist ({nyquist:g} Hz) at a frame of {s.frame_s:g} s")
+            raise ValueError(
+                f"no frequency in [{s.band_low_hz:g}, {s.band_high_hz:g}] Hz has its critical bands below "
+                f"Nyquist ({nyquist:g} Hz) at a frame of {s.frame_s:g} s"
+            )
         self.band_high_hz = float(frequency[self.candidates[-1]])  # the effective upper limit
         # band edges in cumulative-power coordinates: bin k covers [(k - 1/2), (k + 1/2)) bin widths
         self._edges = [e[self.candidates] / self.bin_hz + 0.5 for e in (low, f1, f2, high)]
@@ -224,7 +258,9 @@ class SquealDetector:
         """Time (s) the next sample is expected at (None before the first chunk)."""
         if self._stretch_s is None:
             return None
-        return self._stretch_s + (self._consumed + len(self._buffer)) / self.settings.sample_rate_hz
+        return (
+            self._stretch_s + (self._consumed + len(self._buffer)) / self.settings.sample_rate_hz
+        )
 
     def push(self, samples, end_time_s: float | None = None) -> FrameResults:
         """Take a chunk of samples (sample units, full scale 1.0) whose last sample is at ``end_time_s``
@@ -264,20 +300,40 @@ class SquealDetector:
         parts.append(self._take(pending))
         if len(parts) == 1:
             return parts[0]
-        return FrameResults(*(np.concatenate([getattr(part, name) for part in parts]) for name in FrameResults.__dataclass_fields__))
+        return FrameResults(
+            *(
+                np.concatenate([getattr(part, name) for part in parts])
+                for name in FrameResults.__dataclass_fields__
+            )
+        )
 
     def _take(self, chunks) -> FrameResults:
         """Append contiguous chunks to the buffer; the frames completed."""
         rate = self.settings.sample_rate_hz
         self._buffer = np.concatenate((self._buffer, *chunks))
-        count = 0 if len(self._buffer) < self.window else 1 + (len(self._buffer) - self.window) // self.hop
+        count = (
+            0
+            if len(self._buffer) < self.window
+            else 1 + (len(self._buffer) - self.window) // self.hop
+        )
         if not count:
             return self._analyse(np.zeros((0, self.window // 2 + 1)), np.zeros(0))
         used = (count - 1) * self.hop + self.window
-        _f, _t, density = spectrogram(self._buffer[:used], rate, window=self._hann, nperseg=self.window,
-                                      noverlap=self.window - self.hop, detrend=False, scaling="density", mode="psd")
-        times = self._stretch_s + (self._consumed + np.arange(count) * self.hop + 0.5 * (self.window - 1)) / rate
-        self._buffer = self._buffer[count * self.hop:]
+        _f, _t, density = spectrogram(
+            self._buffer[:used],
+            rate,
+            window=self._hann,
+            nperseg=self.window,
+            noverlap=self.window - self.hop,
+            detrend=False,
+            scaling="density",
+            mode="psd",
+        )
+        times = (
+            self._stretch_s
+            + (self._consumed + np.arange(count) * self.hop + 0.5 * (self.window - 1)) / rate
+        )
+        self._buffer = self._buffer[count * self.hop :]
         self._consumed += count * self.hop
         return self._analyse(density.T * self.bin_hz, times)
 
@@ -300,7 +356,9 @@ class SquealDetector:
         (a tone is a peak), the rest only for the frames holding a prominent one."""
         count = len(power)
         k = self.candidates
-        frame, column = np.nonzero((power[:, k] >= power[:, k - 1]) & (power[:, k] > power[:, k + 1]))
+        frame, column = np.nonzero(
+            (power[:, k] >= power[:, k - 1]) & (power[:, k] > power[:, k + 1])
+        )
         cumulative = np.concatenate((np.zeros((count, 1)), np.cumsum(power, axis=1)), axis=1)
 
         def below(edges):  # power below fractional bin-edge positions, at the peaks
@@ -312,11 +370,21 @@ class SquealDetector:
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio_db = 10.0 * np.log10((f2 - f1) / (0.5 * ((f1 - low) + (high - f2))))
         keep = ratio_db > self._criterion[column]
-        frame, column, ratio_db, middle = frame[keep], column[keep], ratio_db[keep], (f2 - f1)[keep]
+        frame, column, ratio_db, middle = (
+            frame[keep],
+            column[keep],
+            ratio_db[keep],
+            (f2 - f1)[keep],
+        )
         tonal = np.zeros(count, bool)
         tonal[frame] = True
         nan = np.full(count, np.nan)
-        frequency, level, prominence, band_power = nan.copy(), nan.copy(), nan.copy(), np.zeros(count)
+        frequency, level, prominence, band_power = (
+            nan.copy(),
+            nan.copy(),
+            nan.copy(),
+            np.zeros(count),
+        )
         if len(frame):
             rows = np.flatnonzero(tonal)
             prominent = np.zeros((len(rows), len(k)), bool)
@@ -377,5 +445,8 @@ class SquealDetector:
         run, self._run = self._run, None
         if run is not None and self._run_frames >= self._min_frames:
             level = 10.0 * math.log10(run.power_sum / len(run.frequencies) / self._level_reference)
-            self.episodes.append(AcousticEpisode(float(run.start_s), float(run.end_s),
-                                                 float(np.median(run.frequencies)), level))
+            self.episodes.append(
+                AcousticEpisode(
+                    float(run.start_s), float(run.end_s), float(np.median(run.frequencies)), level
+                )
+            )

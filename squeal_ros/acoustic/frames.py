@@ -5,6 +5,7 @@ NaN or infinity, comes at another sample rate than the configured one, or cannot
 the time it would have covered is then a gap for the detector. A frame that reaches full scale
 is *clipped*: it is kept (a clipped squeal is still a tone) and counted.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -13,18 +14,36 @@ import numpy as np
 
 __all__ = ["AudioCheck", "PROBLEMS", "check_frame"]
 
-PROBLEMS = ("empty", "non_finite", "wrong_rate", "undecodable", "out_of_order", "clipped")  # names in the counts
-DROPPED = frozenset(PROBLEMS) - {"clipped", "out_of_order"}  # the detector drops out-of-order chunks itself
+PROBLEMS = (
+    "empty",
+    "non_finite",
+    "wrong_rate",
+    "undecodable",
+    "out_of_order",
+    "clipped",
+)  # names in the counts
+DROPPED = frozenset(PROBLEMS) - {
+    "clipped",
+    "out_of_order",
+}  # the detector drops out-of-order chunks itself
 
 
-def check_frame(samples: np.ndarray, full_scale: float = 1.0, sample_rate_hz: float | None = None,
-                expected_rate_hz: float | None = None) -> list[str]:
+def check_frame(
+    samples: np.ndarray,
+    full_scale: float = 1.0,
+    sample_rate_hz: float | None = None,
+    expected_rate_hz: float | None = None,
+) -> list[str]:
     """The problems of one frame (names from :data:`PROBLEMS`; empty list when it is good).
 
     ``samples`` in the message's own unit with ``full_scale`` its largest magnitude (1.0 for
     float PCM, 32768 for int16); ``sample_rate_hz`` is the rate the frame declares, when it does.
     """
-    if expected_rate_hz is not None and sample_rate_hz is not None and sample_rate_hz != expected_rate_hz:
+    if (
+        expected_rate_hz is not None
+        and sample_rate_hz is not None
+        and sample_rate_hz != expected_rate_hz
+    ):
         return ["wrong_rate"]
     if not len(samples):
         return ["empty"]
@@ -52,5 +71,11 @@ class AudioCheck:
         return not DROPPED.intersection(problems)
 
     def to_dict(self) -> dict:
-        return {"frames": self.frames, "samples": self.samples, **self.counts,
-                "first_problem_s": {name: self.first_s[name] for name in PROBLEMS if name in self.first_s}}
+        return {
+            "frames": self.frames,
+            "samples": self.samples,
+            **self.counts,
+            "first_problem_s": {
+                name: self.first_s[name] for name in PROBLEMS if name in self.first_s
+            },
+        }

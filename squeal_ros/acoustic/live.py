@@ -9,6 +9,7 @@ time of its last sample, s); it publishes :attr:`LiveListener.observed` on ``squ
 :meth:`LiveListener.diagnostics` to its /diagnostics status. One call costs one short-time
 spectrum per half frame of audio (see ``bench/bench_acoustic.py``).
 """
+
 from __future__ import annotations
 
 import math
@@ -59,6 +60,9 @@ class LiveListener:
             "audio_frames": str(self.check.frames),
             "audio_gaps": str(self.detector.gaps),
         }
-        counts = dict(self.check.counts, out_of_order=self.check.counts["out_of_order"] + self.detector.out_of_order)
+        counts = dict(
+            self.check.counts,
+            out_of_order=self.check.counts["out_of_order"] + self.detector.out_of_order,
+        )
         values.update({f"audio_{name}": str(count) for name, count in counts.items()})
         return values

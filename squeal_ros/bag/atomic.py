@@ -1,5 +1,6 @@
 """Files that appear whole or not at all: written under a temporary name beside the target
 and renamed onto it when complete; a failed or interrupted write leaves neither."""
+
 from __future__ import annotations
 
 import os
@@ -43,10 +44,18 @@ class AtomicFile:
     As a context manager it commits on success and aborts on any exception.
     """
 
-    def __init__(self, path: str | os.PathLike, what: str, *, binary: bool = False, fsync: bool = True):
+    def __init__(
+        self, path: str | os.PathLike, what: str, *, binary: bool = False, fsync: bool = True
+    ):
         self.path, self.what, self._fsync, self._done = Path(path), what, fsync, False
-        descriptor, self.temporary = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
-        self.file = os.fdopen(descriptor, "wb") if binary else os.fdopen(descriptor, "w", encoding="utf-8", newline="")
+        descriptor, self.temporary = tempfile.mkstemp(
+            dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp"
+        )
+        self.file = (
+            os.fdopen(descriptor, "wb")
+            if binary
+            else os.fdopen(descriptor, "w", encoding="utf-8", newline="")
+        )
 
     def write(self, data) -> None:
         try:
@@ -55,7 +64,9 @@ class AtomicFile:
             raise self._error(error) from None
 
     def _error(self, error: OSError) -> OutputError:
-        return OutputError(error.errno, f"cannot write {self.path} ({self.what}): {error.strerror or error}")
+        return OutputError(
+            error.errno, f"cannot write {self.path} ({self.what}): {error.strerror or error}"
+        )
 
     def commit(self) -> None:
         """Flush, sync and rename onto ``path``."""

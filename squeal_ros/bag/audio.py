@@ -20,6 +20,7 @@ definition with its dependencies), so no ROS installation is needed; ``header`` 
 (a frame's time is its log time). CDR as in :mod:`.messages`: little-endian, alignment
 relative to the end of the 4-byte encapsulation header.
 """
+
 from __future__ import annotations
 
 import re
@@ -32,14 +33,28 @@ from .errors import BagTopicError
 from .messages import CDR_HEADER, PRIMITIVES, Field, normalize_type, parse_msg
 from .reader import BagInfo, iter_messages
 
-__all__ = ["AUDIO_MESSAGE_TYPES", "AudioFrame", "decode_cdr", "iter_audio_frames", "schema_definitions"]
+__all__ = [
+    "AUDIO_MESSAGE_TYPES",
+    "AudioFrame",
+    "decode_cdr",
+    "iter_audio_frames",
+    "schema_definitions",
+]
 
 AUDIO_MESSAGE_TYPES = (
-    "std_msgs/msg/Int16MultiArray", "std_msgs/msg/Float32MultiArray", "audio_common_msgs/msg/AudioData",
-    "audio_common_msgs/msg/AudioStamped", "audio_common_msgs/msg/AudioDataStamped",
+    "std_msgs/msg/Int16MultiArray",
+    "std_msgs/msg/Float32MultiArray",
+    "audio_common_msgs/msg/AudioData",
+    "audio_common_msgs/msg/AudioStamped",
+    "audio_common_msgs/msg/AudioDataStamped",
 )
-_TYPED_ARRAYS = (("float32_data", 1.0, 0.0), ("int32_data", 2.0**31, 0.0), ("int16_data", 32768.0, 0.0),
-                 ("int8_data", 128.0, 0.0), ("uint8_data", 128.0, 128.0))  # field, full scale, offset
+_TYPED_ARRAYS = (
+    ("float32_data", 1.0, 0.0),
+    ("int32_data", 2.0**31, 0.0),
+    ("int16_data", 32768.0, 0.0),
+    ("int8_data", 128.0, 0.0),
+    ("uint8_data", 128.0, 128.0),
+)  # field, full scale, offset
 _SECTION = re.compile(r"^={10,}\s*\nMSG: *(\S+)\s*\n", re.MULTILINE)
 
 
@@ -74,7 +89,10 @@ def _align(position: int, size: int) -> int:
 
 def _decode(buffer, position: int, type_name: str, definitions) -> tuple[dict, int]:
     if type_name == "builtin_interfaces/msg/Time" and type_name not in definitions:
-        definitions = {**definitions, type_name: (Field("int32", "sec", None), Field("uint32", "nanosec", None))}
+        definitions = {
+            **definitions,
+            type_name: (Field("int32", "sec", None), Field("uint32", "nanosec", None)),
+        }
     try:
         fields = definitions[type_name]
     except KeyError:
@@ -84,7 +102,11 @@ def _decode(buffer, position: int, type_name: str, definitions) -> tuple[dict, i
         count = 1 if f.array is None else f.array
         if f.array == -1:
             position = _align(position, 4)
-            count = int(np.frombuffer(buffer, "<u4", 1, position)[0]) if position + 4 <= len(buffer) else -1
+            count = (
+                int(np.frombuffer(buffer, "<u4", 1, position)[0])
+                if position + 4 <= len(buffer)
+                else -1
+            )
             if count < 0:
                 raise ValueError("message cut short")
             position += 4
@@ -100,10 +122,18 @@ def _decode(buffer, position: int, type_name: str, definitions) -> tuple[dict, i
             texts = []
             for _ in range(count):
                 position = _align(position, 4)
-                length = int(np.frombuffer(buffer, "<u4", 1, position)[0]) if position + 4 <= len(buffer) else -1
+                length = (
+                    int(np.frombuffer(buffer, "<u4", 1, position)[0])
+                    if position + 4 <= len(buffer)
+                    else -1
+                )
                 if length < 0 or position + 4 + length > len(buffer):
                     raise ValueError("message cut short")
-                texts.append(bytes(buffer[position + 4:position + 4 + max(length - 1, 0)]).decode("utf-8", "replace"))
+                texts.append(
+                    bytes(buffer[position + 4 : position + 4 + max(length - 1, 0)]).decode(
+                        "utf-8", "replace"
+                    )
+                )
                 position += 4 + length
             message[f.name] = texts if f.array is not None else texts[0]
         else:
@@ -149,8 +179,10 @@ def iter_audio_frames(info: BagInfo, topic: str) -> Iterator[AudioFrame]:
     BagTopicError before anything is read when the topic is missing or not an audio type."""
     found = info.topics.get(topic)
     if found is None or found.type not in AUDIO_MESSAGE_TYPES:
-        raise BagTopicError(f"audio topic {topic} is {'missing' if found is None else f'of type {found.type}'}; "
-                            f"supported audio types: {', '.join(AUDIO_MESSAGE_TYPES)}")
+        raise BagTopicError(
+            f"audio topic {topic} is {'missing' if found is None else f'of type {found.type}'}; "
+            f"supported audio types: {', '.join(AUDIO_MESSAGE_TYPES)}"
+        )
     return _frames(info, topic, found.type)
 
 
@@ -159,7 +191,12 @@ def _frames(info: BagInfo, topic: str, type_name: str) -> Iterator[AudioFrame]:
     for scan in info._scans:
         for name, schema_id, _encoding in scan.channels.values():
             schema, encoding, text = scan.schemas.get(schema_id, ("", "", b""))
-            if definitions is None and name == topic and schema == type_name and encoding == "ros2msg":
+            if (
+                definitions is None
+                and name == topic
+                and schema == type_name
+                and encoding == "ros2msg"
+            ):
                 definitions = schema_definitions(type_name, text.decode("utf-8", "replace"))
     for message in iter_messages(info.path):
         if message.topic != topic:
@@ -167,7 +204,9 @@ def _frames(info: BagInfo, topic: str, type_name: str) -> Iterator[AudioFrame]:
         samples, rate = None, None
         if definitions is not None:
             try:
-                samples, rate = audio_samples(decode_cdr(message.data, type_name, definitions), type_name)
+                samples, rate = audio_samples(
+                    decode_cdr(message.data, type_name, definitions), type_name
+                )
             except (ValueError, KeyError, TypeError, IndexError):
                 samples = None
         yield AudioFrame(message.log_time_ns, samples, rate)

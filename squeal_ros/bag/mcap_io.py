@@ -5,16 +5,43 @@ from __future__ import annotations
 import struct
 
 MAGIC = b"\x89MCAP0\r\n"
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = (
+    0x01,
+    0x02,
+    0x03,
+    0x04,
+    0x05,
+    0x06,
+)
 OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_ATTACHMENT, OP_ATTACHMENT_INDEX = 0x07, 0x08, 0x09, 0x0A
-OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = 0x0B, 0x0C, 0x0D, 0x0E, 0x0F
-OP_NAMES = {1: "Header", 2: "Footer", 3: "Schema", 4: "Channel", 5: "Message", 6: "Chunk",
-            7: "MessageIndex", 8: "ChunkIndex", 9: "Attachment", 10: "AttachmentIndex",
-            11: "Statistics", 12: "Metadata", 13: "MetadataIndex", 14: "SummaryOffset", 15: "DataEnd"}
+OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = (
+    0x0B,
+    0x0C,
+    0x0D,
+    0x0E,
+    0x0F,
+)
+OP_NAMES = {
+    1: "Header",
+    2: "Footer",
+    3: "Schema",
+    4: "Channel",
+    5: "Message",
+    6: "Chunk",
+    7: "MessageIndex",
+    8: "ChunkIndex",
+    9: "Attachment",
+    10: "AttachmentIndex",
+    11: "Statistics",
+    12: "Metadata",
+    13: "MetadataIndex",
+    14: "SummaryOffset",
+    15: "DataEnd",
+}
 
-RECORD_HEAD = struct.Struct("<BQ")          # opcode, content length
-MESSAGE_HEAD = struct.Struct("<BQHIQQ")     # + channel_id, sequence, log_time, publish_time
-CHUNK_HEAD = struct.Struct("<QQQI")         # start, end, uncompressed_size, uncompressed_crc
+RECORD_HEAD = struct.Struct("<BQ")  # opcode, content length
+MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # + channel_id, sequence, log_time, publish_time
+CHUNK_HEAD = struct.Struct("<QQQI")  # start, end, uncompressed_size, uncompressed_crc
 FOOTER = struct.Struct("<QQI")
 U16, U32, U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
 
@@ -49,8 +76,12 @@ def schema_record(sid: int, name: str, encoding: str, data: bytes) -> bytes:
     return record(OP_SCHEMA, U16.pack(sid) + s(name) + s(encoding) + b32(data))
 
 
-def channel_record(cid: int, sid: int, topic: str, encoding: str, metadata: dict[str, str]) -> bytes:
-    return record(OP_CHANNEL, struct.pack("<HH", cid, sid) + s(topic) + s(encoding) + str_map(metadata))
+def channel_record(
+    cid: int, sid: int, topic: str, encoding: str, metadata: dict[str, str]
+) -> bytes:
+    return record(
+        OP_CHANNEL, struct.pack("<HH", cid, sid) + s(topic) + s(encoding) + str_map(metadata)
+    )
 
 
 # ---------------------------------------------------------------- decoding
@@ -65,7 +96,7 @@ class Cursor:
             raise ValueError("field runs past the end of its record")
         p = self.pos
         self.pos = p + n
-        return self.buf[p:p + n]
+        return self.buf[p : p + n]
 
     def u16(self) -> int:
         return U16.unpack(self.take(2))[0]
@@ -118,9 +149,11 @@ def compressor(name: str, level: int | None = None):
         return bytes
     if name == "zstd":
         import zstandard
+
         return zstandard.ZstdCompressor(level=1 if level is None else level).compress
     if name == "lz4":
         import lz4.frame
+
         return lambda data: lz4.frame.compress(data, compression_level=level or 0)
     raise ValueError(f"unsupported chunk compression {name!r} (use 'zstd', 'lz4' or '')")
 
@@ -131,6 +164,7 @@ def decompress(name: str, data, size: int, partial: bool = False) -> bytes:
         return bytes(data)
     if name == "zstd":
         import zstandard
+
         if partial:
             try:
                 return zstandard.ZstdDecompressor().decompressobj().decompress(bytes(data))
@@ -139,6 +173,7 @@ def decompress(name: str, data, size: int, partial: bool = False) -> bytes:
         return zstandard.ZstdDecompressor().decompress(bytes(data), max_output_size=size)
     if name == "lz4":
         import lz4.frame
+
         if partial:
             dec = lz4.frame.LZ4FrameDecompressor()
             try:
@@ -153,6 +188,7 @@ def decompress_whole(name: str, data) -> bytes:
     """One standalone zstd/lz4 frame of unknown size (rosbag2 message compression); ValueError if cut short."""
     if name == "zstd":
         import zstandard
+
         decompressor = zstandard.ZstdDecompressor().decompressobj()
         out = decompressor.decompress(bytes(data))
         if not decompressor.eof:
@@ -160,6 +196,7 @@ def decompress_whole(name: str, data) -> bytes:
         return out
     if name == "lz4":
         import lz4.frame
+
         return lz4.frame.decompress(bytes(data))
     raise ValueError(f"unsupported compression {name!r}")
 
@@ -170,6 +207,7 @@ def decompress_file(name: str, source, target) -> str | None:
     if name != "zstd":
         return f"unsupported file compression {name!r} (rosbag2 writes 'zstd')"
     import zstandard
+
     decompressor, in_frame, read = zstandard.ZstdDecompressor().decompressobj(), False, 0
     try:
         while block := source.read(1 << 20):

@@ -13,7 +13,7 @@ import re
 import struct
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import lru_cache, partial
+from functools import cache, partial
 from numbers import Number
 
 import numpy as np
@@ -22,20 +22,36 @@ from .msgdefs import MSG_FILES
 
 CDR_HEADER = b"\x00\x01\x00\x00"
 SUPPORTED_INPUT_TYPES = (
-    "std_msgs/msg/Float64", "std_msgs/msg/Float32", "std_msgs/msg/Bool",
-    "geometry_msgs/msg/Vector3Stamped", "geometry_msgs/msg/TwistStamped",
-    "geometry_msgs/msg/WrenchStamped", "nav_msgs/msg/Odometry", "sensor_msgs/msg/NavSatFix",
+    "std_msgs/msg/Float64",
+    "std_msgs/msg/Float32",
+    "std_msgs/msg/Bool",
+    "geometry_msgs/msg/Vector3Stamped",
+    "geometry_msgs/msg/TwistStamped",
+    "geometry_msgs/msg/WrenchStamped",
+    "nav_msgs/msg/Odometry",
+    "sensor_msgs/msg/NavSatFix",
 )
 SUPPORTED_OUTPUT_TYPES = SUPPORTED_INPUT_TYPES + (
-    "std_msgs/msg/String", "std_msgs/msg/Float64MultiArray", "diagnostic_msgs/msg/DiagnosticArray",
-    "std_msgs/msg/Float32MultiArray", "std_msgs/msg/Int16MultiArray",  # microphone audio (make-bag --audio)
+    "std_msgs/msg/String",
+    "std_msgs/msg/Float64MultiArray",
+    "diagnostic_msgs/msg/DiagnosticArray",
+    "std_msgs/msg/Float32MultiArray",
+    "std_msgs/msg/Int16MultiArray",  # microphone audio (make-bag --audio)
 )
 # name -> (size, struct code, numpy dtype)
 PRIMITIVES = {
-    "bool": (1, "?", "u1"), "byte": (1, "B", "u1"), "char": (1, "B", "u1"),
-    "int8": (1, "b", "i1"), "uint8": (1, "B", "u1"), "int16": (2, "h", "<i2"),
-    "uint16": (2, "H", "<u2"), "int32": (4, "i", "<i4"), "uint32": (4, "I", "<u4"),
-    "int64": (8, "q", "<i8"), "uint64": (8, "Q", "<u8"), "float32": (4, "f", "<f4"),
+    "bool": (1, "?", "u1"),
+    "byte": (1, "B", "u1"),
+    "char": (1, "B", "u1"),
+    "int8": (1, "b", "i1"),
+    "uint8": (1, "B", "u1"),
+    "int16": (2, "h", "<i2"),
+    "uint16": (2, "H", "<u2"),
+    "int32": (4, "i", "<i4"),
+    "uint32": (4, "I", "<u4"),
+    "int64": (8, "q", "<i8"),
+    "uint64": (8, "Q", "<u8"),
+    "float32": (4, "f", "<f4"),
     "float64": (8, "d", "<f8"),
 }
 _STRINGS = ("string", "wstring")
@@ -44,9 +60,9 @@ _DELIMITER = "=" * 80 + "\n"
 
 @dataclass(frozen=True)
 class Field:
-    type: str            # a PRIMITIVES key, "string", or a full message name "pkg/msg/Type"
+    type: str  # a PRIMITIVES key, "string", or a full message name "pkg/msg/Type"
     name: str
-    array: int | None    # None: scalar, N: fixed array, -1: sequence (bounded or not)
+    array: int | None  # None: scalar, N: fixed array, -1: sequence (bounded or not)
     default: str | None = None
 
 
@@ -97,12 +113,14 @@ def parse_msg(text: str, package: str) -> tuple[Field, ...]:
     return tuple(fields)
 
 
-@lru_cache(maxsize=None)
+@cache
 def definition(type_name: str) -> tuple[Field, ...]:
     """Fields of a known message type (see :data:`SUPPORTED_OUTPUT_TYPES` and their parts)."""
     name = normalize_type(type_name)
     if name not in MSG_FILES:
-        raise ValueError(f"unknown message type {type_name!r}; known: {', '.join(sorted(MSG_FILES))}")
+        raise ValueError(
+            f"unknown message type {type_name!r}; known: {', '.join(sorted(MSG_FILES))}"
+        )
     return parse_msg(MSG_FILES[name], name.split("/")[0])
 
 
@@ -112,11 +130,13 @@ _PRIM_WORDS = set(PRIMITIVES) | {"string"}
 
 
 def _text_deps(text: str, package: str) -> list[str]:
-    deps = {t if "/" in t else f"{package}/{t}" for t in _DEP_RE.findall(text) if t not in _PRIM_WORDS}
+    deps = {
+        t if "/" in t else f"{package}/{t}" for t in _DEP_RE.findall(text) if t not in _PRIM_WORDS
+    }
     return sorted(deps)
 
 
-@lru_cache(maxsize=None)
+@cache
 def schema_text(type_name: str) -> str:
     """ros2msg schema text, byte-identical to rosbag2's LocalMessageDefinitionSource output."""
     seen: set[str] = set()
@@ -155,9 +175,12 @@ def schema_mismatch(type_name: str, text: str) -> str | None:
         except ValueError as exc:
             return f"schema for {name} does not parse ({exc})"
         ours = definition(name)
-        if [(f.type, f.name, f.array) for f in theirs] != [(f.type, f.name, f.array) for f in ours]:
-            return (f"schema for {name} declares fields ({_fmt(theirs)}), "
-                    f"Jazzy's are ({_fmt(ours)})")
+        if [(f.type, f.name, f.array) for f in theirs] != [
+            (f.type, f.name, f.array) for f in ours
+        ]:
+            return (
+                f"schema for {name} declares fields ({_fmt(theirs)}), Jazzy's are ({_fmt(ours)})"
+            )
     return None
 
 
@@ -165,6 +188,7 @@ def _fmt(fields: tuple[Field, ...]) -> str:
     def one(f: Field) -> str:
         suffix = "" if f.array is None else ("[]" if f.array < 0 else f"[{f.array}]")
         return f"{f.type}{suffix} {f.name}"
+
     return ", ".join(one(f) for f in fields)
 
 
@@ -172,8 +196,9 @@ def _fmt(fields: tuple[Field, ...]) -> str:
 def _check_input_type(type_name: str) -> str:
     name = normalize_type(type_name)
     if name not in SUPPORTED_INPUT_TYPES:
-        raise ValueError(f"unsupported input type {type_name!r}; "
-                         f"supported: {', '.join(SUPPORTED_INPUT_TYPES)}")
+        raise ValueError(
+            f"unsupported input type {type_name!r}; supported: {', '.join(SUPPORTED_INPUT_TYPES)}"
+        )
     return name
 
 
@@ -199,7 +224,9 @@ def validate_field_path(type_name: str, path: str) -> str:
     name = _check_input_type(type_name)
     valid = numeric_field_paths(name)
     if path not in valid:
-        raise ValueError(f"{path!r} is not a numeric field of {name}; valid fields: {', '.join(valid)}")
+        raise ValueError(
+            f"{path!r} is not a numeric field of {name}; valid fields: {', '.join(valid)}"
+        )
     return path
 
 
@@ -213,17 +240,31 @@ def gather(buf: np.ndarray, pos: np.ndarray, dtype: str) -> np.ndarray:
     n = len(pos)
     if n > 2:  # equally spaced records (fixed-size messages): a strided view, no index arrays
         first, step = int(pos[0]), int(pos[1] - pos[0])
-        if step > 0 and first + step * (n - 1) + dt.itemsize <= len(buf) and (np.diff(pos) == step).all():
+        if (
+            step > 0
+            and first + step * (n - 1) + dt.itemsize <= len(buf)
+            and (np.diff(pos) == step).all()
+        ):
             return np.ndarray((n,), dt, buffer=buf, offset=first, strides=(step,))
     return buf[pos[:, None] + _AR[dt.itemsize]].view(dt).reshape(-1)
 
 
 # representation identifier (first two bytes of a payload) -> (name, big-endian, largest alignment);
 # the plain encodings of ROS 2's final structs.  ROS 2 Jazzy writes CDR_LE.
-ENCAPSULATIONS = {0x0000: ("CDR_BE", True, 8), 0x0001: ("CDR_LE", False, 8),
-                  0x0006: ("CDR2_BE", True, 4), 0x0007: ("CDR2_LE", False, 4)}
-_OTHER_ENCAPSULATIONS = {0x0002: "PL_CDR_BE", 0x0003: "PL_CDR_LE", 0x0008: "D_CDR2_BE",
-                         0x0009: "D_CDR2_LE", 0x000A: "PL_CDR2_BE", 0x000B: "PL_CDR2_LE"}
+ENCAPSULATIONS = {
+    0x0000: ("CDR_BE", True, 8),
+    0x0001: ("CDR_LE", False, 8),
+    0x0006: ("CDR2_BE", True, 4),
+    0x0007: ("CDR2_LE", False, 4),
+}
+_OTHER_ENCAPSULATIONS = {
+    0x0002: "PL_CDR_BE",
+    0x0003: "PL_CDR_LE",
+    0x0008: "D_CDR2_BE",
+    0x0009: "D_CDR2_LE",
+    0x000A: "PL_CDR2_BE",
+    0x000B: "PL_CDR2_LE",
+}
 
 
 def encapsulation_problem(payload_head: bytes) -> str | None:
@@ -234,19 +275,22 @@ def encapsulation_problem(payload_head: bytes) -> str | None:
     if kind in ENCAPSULATIONS:
         return None
     name = _OTHER_ENCAPSULATIONS.get(kind, "unknown")
-    return (f"uses CDR encapsulation 0x{kind:04x} ({name}), which is not decoded "
-            f"(decoded: {', '.join(f'0x{k:04x} {v[0]}' for k, v in ENCAPSULATIONS.items())})")
+    return (
+        f"uses CDR encapsulation 0x{kind:04x} ({name}), which is not decoded "
+        f"(decoded: {', '.join(f'0x{k:04x} {v[0]}' for k, v in ENCAPSULATIONS.items())})"
+    )
 
 
 @dataclass(frozen=True)
 class FieldDecoder:
     """Decodes ``(header.stamp in ns or None, float(field))`` from CDR payloads of one type, in
     any encapsulation of :data:`ENCAPSULATIONS` (XCDR1 and plain XCDR2, either byte order)."""
+
     type_name: str
     field_path: str
-    steps: tuple            # ("fix", align, nbytes) | ("str",) -- fields before the target
-    align: int              # target alignment == size
-    dtype: str              # target numpy dtype, little-endian
+    steps: tuple  # ("fix", align, nbytes) | ("str",) -- fields before the target
+    align: int  # target alignment == size
+    dtype: str  # target numpy dtype, little-endian
     has_stamp: bool
 
     def decode_many(self, buf: np.ndarray, start: np.ndarray, size: np.ndarray):
@@ -270,14 +314,18 @@ class FieldDecoder:
             for code, (_name, big, max_align) in ENCAPSULATIONS.items():
                 pick = np.flatnonzero(kind == code)
                 if len(pick):
-                    part_stamp, values[pick], ok[pick] = self._decode(buf, start[pick], size[pick], big, max_align)
+                    part_stamp, values[pick], ok[pick] = self._decode(
+                        buf, start[pick], size[pick], big, max_align
+                    )
                     if stamp is not None:
                         stamp[pick] = part_stamp
         ok &= size >= 4
         n_ok = len(start) if ok.all() else int(np.argmin(ok))
         return stamp, values, n_ok
 
-    def _decode(self, buf: np.ndarray, start: np.ndarray, size: np.ndarray, big: bool, max_align: int):
+    def _decode(
+        self, buf: np.ndarray, start: np.ndarray, size: np.ndarray, big: bool, max_align: int
+    ):
         """(stamps or None, values, ok) of payloads of one encapsulation (byte order, largest alignment)."""
         order = ">" if big else "<"
         limit = len(buf)
@@ -305,21 +353,24 @@ class FieldDecoder:
         stamp = None
         if self.has_stamp:
             bpos = np.where(ok, body, 0)
-            stamp = (gather(buf, bpos, order + "i4").astype(np.int64) * 1_000_000_000
-                     + gather(buf, bpos + 4, order + "u4").astype(np.int64))
+            stamp = gather(buf, bpos, order + "i4").astype(np.int64) * 1_000_000_000 + gather(
+                buf, bpos + 4, order + "u4"
+            ).astype(np.int64)
         return stamp, values, ok
 
     def decode(self, payload: bytes) -> tuple[int | None, float]:
         """Decode one CDR payload; ValueError if it is malformed or of an encapsulation not decoded."""
         buf = np.frombuffer(bytes(payload) + bytes(16), np.uint8)  # padding keeps gathers in range
-        stamp, values, n_ok = self.decode_many(buf, np.zeros(1, np.int64), np.array([len(payload)]))
+        stamp, values, n_ok = self.decode_many(
+            buf, np.zeros(1, np.int64), np.array([len(payload)])
+        )
         if n_ok < 1:
             why = encapsulation_problem(bytes(payload[:4])) or f"malformed ({len(payload)} bytes)"
             raise ValueError(f"{self.type_name} CDR payload {why}")
         return (None if stamp is None else int(stamp[0])), float(values[0])
 
 
-@lru_cache(maxsize=None)
+@cache
 def field_decoder(type_name: str, field_path: str) -> FieldDecoder:
     """Compile the decoder of ``field_path`` (validated) for input type ``type_name``."""
     name = _check_input_type(type_name)
@@ -352,7 +403,9 @@ def field_decoder(type_name: str, field_path: str) -> FieldDecoder:
             fused[-1] = ("fix", s[1], fused[-1][2] + s[2])
         else:
             fused.append(s)
-    return FieldDecoder(name, field_path, tuple(fused), size, dt, definition(name)[0].name == "header")
+    return FieldDecoder(
+        name, field_path, tuple(fused), size, dt, definition(name)[0].name == "header"
+    )
 
 
 # ---------------------------------------------------------------- encoding
@@ -401,11 +454,13 @@ def _prim_encoder(tname: str, array: int | None):
         if len(arr):
             out += _PAD[-(len(out) - 4) & mask]
             out += arr.tobytes()
+
     return enc_array
 
 
 def _string_encoder(array: int | None):
     """Encoder of a fixed array (``array`` = N) or sequence (-1) of strings."""
+
     def one(out: bytearray, x) -> None:
         data = ("" if x is None else str(x)).encode("utf-8")
         out += _PAD[-(len(out) - 4) & 3]
@@ -420,6 +475,7 @@ def _string_encoder(array: int | None):
             out += _U32.pack(len(xs))
         for x in xs:
             one(out, x)
+
     return many
 
 
@@ -463,7 +519,9 @@ class _EncoderSource:
             self.line(depth + 1, f"out += {pack}(int(get('sec', 0)), int(get('nanosec', 0)))")
             return
         fields = definition(type_name)
-        if any(f.name == "data" for f in fields):  # e.g. a float for Float64, a list for *MultiArray
+        if any(
+            f.name == "data" for f in fields
+        ):  # e.g. a float for Float64, a list for *MultiArray
             self.line(depth, f"if _is_plain({var}):")
             self.line(depth + 1, f"{var} = {{'data': {var}}}")
         get = self.fresh("get")
@@ -471,13 +529,19 @@ class _EncoderSource:
         for f in fields:
             x = self.fresh("x")
             default = _literal(f)
-            self.line(depth, f"{x} = {get}({f.name!r}, {'None' if default is None else self.constant(default)})")
+            self.line(
+                depth,
+                f"{x} = {get}({f.name!r}, {'None' if default is None else self.constant(default)})",
+            )
             self.field(f, x, depth)
 
     def field(self, f: Field, x: str, depth: int) -> None:
         if f.type in PRIMITIVES and f.array is None:
             size, code, _ = PRIMITIVES[f.type]
-            self.line(depth, f"out += {self.pack(size, code)}({_CASTS.get(f.type, 'int')}(0 if {x} is None else {x}))")
+            self.line(
+                depth,
+                f"out += {self.pack(size, code)}({_CASTS.get(f.type, 'int')}(0 if {x} is None else {x}))",
+            )
         elif f.type in PRIMITIVES:
             self.line(depth, f"{self.constant(_prim_encoder(f.type, f.array))}(out, {x})")
         elif f.type in _STRINGS and f.array is None:
@@ -497,25 +561,32 @@ class _EncoderSource:
                 self.line(depth, f"out += {self.pack(4, 'I')}(len({items}))")
             else:
                 self.line(depth, f"if len({items}) != {f.array}:")
-                self.line(depth + 1, f"raise ValueError(f'{f.type}[{f.array}] needs {f.array} elements, got {{len({items})}}')")
+                self.line(
+                    depth + 1,
+                    f"raise ValueError(f'{f.type}[{f.array}] needs {f.array} elements, got {{len({items})}}')",
+                )
             self.line(depth, f"for {item} in {items}:")
             self.message(f.type, item, depth + 1)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _message_encoder(type_name: str):
     """The compiled encoder ``(out: bytearray, value) -> None`` of ``type_name``."""
     source = _EncoderSource()
     source.message(type_name, "value", 1)
     name = "encode_" + type_name.replace("/", "_")
-    exec(compile("\n".join([f"def {name}(out, value):", *source.lines]), f"<{name}>", "exec"), source.names)
+    exec(
+        compile("\n".join([f"def {name}(out, value):", *source.lines]), f"<{name}>", "exec"),
+        source.names,
+    )
     return source.names[name]
 
 
 def _is_plain(v) -> bool:
     """A bare value (number, string, sequence, array), not a message object or mapping."""
-    return (isinstance(v, (str, bytes, Number, np.ndarray, np.generic, list, tuple))
-            and not hasattr(v, "_fields"))
+    return isinstance(
+        v, (str, bytes, Number, np.ndarray, np.generic, list, tuple)
+    ) and not hasattr(v, "_fields")
 
 
 def encode(type_name: str, value) -> bytes:
@@ -531,7 +602,7 @@ def encode(type_name: str, value) -> bytes:
     return bytes(out)
 
 
-@lru_cache(maxsize=None)
+@cache
 def fixed_layout(type_name: str) -> np.dtype | None:
     """Packed numpy dtype of the whole CDR payload if the type has one scalar primitive field
     (Float64, Float32, Bool), else None -- used for bulk encoding."""

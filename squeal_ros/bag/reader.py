@@ -29,13 +29,27 @@ import yaml
 
 from . import mcap_io as mc
 from .container import Damage, FileScan, decompress_messages, load_segment, scan_file, walk_records
-from .errors import BagCorruptError, BagEmptyError, BagError, BagNotFoundError, BagNotMcapError, BagTopicError
-from .messages import (SUPPORTED_INPUT_TYPES, FieldDecoder, encapsulation_problem, field_decoder, gather,
-                       normalize_type, schema_mismatch)
+from .errors import (
+    BagCorruptError,
+    BagEmptyError,
+    BagError,
+    BagNotFoundError,
+    BagNotMcapError,
+    BagTopicError,
+)
+from .messages import (
+    SUPPORTED_INPUT_TYPES,
+    FieldDecoder,
+    encapsulation_problem,
+    field_decoder,
+    gather,
+    normalize_type,
+    schema_mismatch,
+)
 
-NO_STAMP = np.iinfo(np.int64).min   # SampleBatch.stamp_ns for types without a header
+NO_STAMP = np.iinfo(np.int64).min  # SampleBatch.stamp_ns for types without a header
 _OTHER_FILES_READ = "; the bag's other files were read"  # ends the damage of a file of a split bag
-_KEY_SHIFT = 1 << 40                # order key = segment number * _KEY_SHIFT + record position
+_KEY_SHIFT = 1 << 40  # order key = segment number * _KEY_SHIFT + record position
 
 
 class Sample(NamedTuple):
@@ -56,13 +70,14 @@ class TopicInfo(NamedTuple):
 @dataclass(frozen=True)
 class BagInfo:
     """What :func:`open_bag` found; pass it to the iterators to avoid scanning twice."""
+
     path: str
     files: tuple[str, ...]
     topics: dict[str, TopicInfo]
     message_count: int
     start_ns: int | None
     end_ns: int | None
-    problem: str | None          # first damage known at open time (iteration will raise there)
+    problem: str | None  # first damage known at open time (iteration will raise there)
     _scans: tuple[FileScan, ...] = field(repr=False, compare=False, default=())
 
     def describe_topics(self) -> str:
@@ -72,11 +87,12 @@ class BagInfo:
 @dataclass
 class SampleBatch:
     """Samples of one stretch of the bag, in log-time order; arrays of equal length."""
-    names: tuple[str, ...]       # input names; input_index points into this
-    input_index: np.ndarray      # int32
-    log_time_ns: np.ndarray      # int64
-    stamp_ns: np.ndarray         # int64, NO_STAMP where the type has no header
-    value: np.ndarray            # float64
+
+    names: tuple[str, ...]  # input names; input_index points into this
+    input_index: np.ndarray  # int32
+    log_time_ns: np.ndarray  # int64
+    stamp_ns: np.ndarray  # int64, NO_STAMP where the type has no header
+    value: np.ndarray  # float64
 
     def __len__(self) -> int:
         return len(self.log_time_ns)
@@ -94,25 +110,31 @@ class SampleBatch:
             obj[missing] = None
             stamps = obj.tolist()
         # tuple.__new__ skips NamedTuple's Python-level __new__: 2.5x faster per sample
-        return map(tuple.__new__, repeat(Sample),
-                   zip(names, self.log_time_ns.tolist(), stamps, self.value.tolist()))
+        return map(
+            tuple.__new__,
+            repeat(Sample),
+            zip(names, self.log_time_ns.tolist(), stamps, self.value.tolist()),
+        )
 
 
 # ---------------------------------------------------------------- opening
 @dataclass(frozen=True)
 class _Layout:
     """The files of a bag and how rosbag2 compressed them (metadata.yaml compression_mode/format)."""
+
     files: tuple[str, ...]
     directory: bool
-    file_compression: str = ""      # compression_mode FILE: each file compressed whole
-    message_compression: str = ""   # compression_mode MESSAGE: each payload compressed
+    file_compression: str = ""  # compression_mode FILE: each file compressed whole
+    message_compression: str = ""  # compression_mode MESSAGE: each payload compressed
 
 
 def _regular_file(path: str) -> str:
     """``path`` if it is a regular file; a named pipe, socket or device is bad usage (it would block)."""
     if not os.path.isfile(path):
-        raise BagError(f"{path} is not a regular file (a named pipe, socket or device?); give a .mcap file "
-                       "or a rosbag2 directory")
+        raise BagError(
+            f"{path} is not a regular file (a named pipe, socket or device?); give a .mcap file "
+            "or a rosbag2 directory"
+        )
     return path
 
 
@@ -128,7 +150,9 @@ def _metadata(meta: str) -> dict:
         raise BagError(f"{meta}: {where}not valid YAML ({what})") from None
     info = document.get("rosbag2_bagfile_information") if isinstance(document, dict) else None
     if not isinstance(info, dict) or "relative_file_paths" not in info:
-        raise BagError(f"{meta} is not rosbag2 metadata (no rosbag2_bagfile_information.relative_file_paths)")
+        raise BagError(
+            f"{meta} is not rosbag2 metadata (no rosbag2_bagfile_information.relative_file_paths)"
+        )
     return info
 
 
@@ -142,10 +166,14 @@ def _resolve_files(path: str) -> _Layout:
         info = _metadata(meta)
         storage = info.get("storage_identifier", "mcap")
         if storage != "mcap":
-            raise BagError(f"{path} is a {storage} bag; only MCAP bags are supported "
-                           "(convert with `ros2 bag convert`)")
+            raise BagError(
+                f"{path} is a {storage} bag; only MCAP bags are supported "
+                "(convert with `ros2 bag convert`)"
+            )
         mode = str(info.get("compression_mode") or "").upper()
-        compression = str(info.get("compression_format") or "") if mode in ("FILE", "MESSAGE") else ""
+        compression = (
+            str(info.get("compression_format") or "") if mode in ("FILE", "MESSAGE") else ""
+        )
         files = []
         for rel in info["relative_file_paths"] or ():
             cand = [os.path.join(path, rel), os.path.join(path, os.path.basename(rel))]
@@ -154,8 +182,12 @@ def _resolve_files(path: str) -> _Layout:
                 raise BagNotFoundError(f"{path}: metadata.yaml lists {rel}, which is missing")
             files.append(_regular_file(found))
         if files:
-            return _Layout(tuple(files), True, compression if mode == "FILE" else "",
-                           compression if mode == "MESSAGE" else "")
+            return _Layout(
+                tuple(files),
+                True,
+                compression if mode == "FILE" else "",
+                compression if mode == "MESSAGE" else "",
+            )
     files = sorted(glob.glob(os.path.join(path, "*.mcap")))
     if not files:
         raise BagNotFoundError(f"{path} is a directory without .mcap files")
@@ -174,7 +206,9 @@ def _scan_one(path: str, layout: _Layout) -> FileScan:
         if not layout.directory:
             raise
         why = str(error).removeprefix(f"{path}: ").removeprefix(f"{path} ")
-        scan = FileScan(path, os.path.getsize(path), path, damage=(0, f"the file is damaged: {why}"))
+        scan = FileScan(
+            path, os.path.getsize(path), path, damage=(0, f"the file is damaged: {why}")
+        )
     scan.message_compression = layout.message_compression
     return scan
 
@@ -187,7 +221,11 @@ def _scan_decompressed(path: str, compression: str) -> FileScan:
         with open(path, "rb") as source, copy:
             problem = mc.decompress_file(compression, source, copy)
         if os.path.getsize(copy.name) == 0:
-            raise BagCorruptError(f"{path}: {compression} file compression: {problem or 'decompresses to 0 bytes'}", path, 0)
+            raise BagCorruptError(
+                f"{path}: {compression} file compression: {problem or 'decompresses to 0 bytes'}",
+                path,
+                0,
+            )
         scan = scan_file(path, copy.name)
     except BaseException:
         os.remove(copy.name)
@@ -250,9 +288,16 @@ def open_bag(path: str | os.PathLike) -> BagInfo:
             n = scan.counts.get(cid, 0) + (old.message_count if old else 0)
             topics[topic] = TopicInfo(topic, old.type if old else name, n, enc, senc)
     total = sum(t.message_count for t in topics.values())
-    info = BagInfo(path, tuple(s.path for s in scans), topics, total,
-                   min(t[0] for t in times) if times else None,
-                   max(t[1] for t in times) if times else None, problem, scans)
+    info = BagInfo(
+        path,
+        tuple(s.path for s in scans),
+        topics,
+        total,
+        min(t[0] for t in times) if times else None,
+        max(t[1] for t in times) if times else None,
+        problem,
+        scans,
+    )
     if total == 0:
         if problem:
             raise BagCorruptError(f"no readable message; {problem}", path, None)
@@ -275,13 +320,17 @@ def _resolve(info: BagInfo, selections: Mapping[str, tuple]) -> list[_Sel]:
         topic, type_name, path = spec
         t = info.topics.get(topic)
         if t is None:
-            raise BagTopicError(f"input {name!r}: topic {topic!r} is not in {info.path}; "
-                                f"the bag has: {info.describe_topics()}")
+            raise BagTopicError(
+                f"input {name!r}: topic {topic!r} is not in {info.path}; "
+                f"the bag has: {info.describe_topics()}"
+            )
         wanted = normalize_type(type_name) if type_name else t.type
         if t.type not in SUPPORTED_INPUT_TYPES or wanted != t.type:
-            raise BagTopicError(f"input {name!r}: topic {topic} has type {t.type or '(none)'} in the "
-                                f"bag{'' if wanted == t.type else f', not {wanted}'}; supported input "
-                                f"types: {', '.join(SUPPORTED_INPUT_TYPES)}")
+            raise BagTopicError(
+                f"input {name!r}: topic {topic} has type {t.type or '(none)'} in the "
+                f"bag{'' if wanted == t.type else f', not {wanted}'}; supported input "
+                f"types: {', '.join(SUPPORTED_INPUT_TYPES)}"
+            )
         sels.append(_Sel(len(sels), name, topic, field_decoder(t.type, path)))
     return sels
 
@@ -326,8 +375,12 @@ def _indexed_positions(f, seg, arr: np.ndarray, wanted) -> dict[int, np.ndarray]
         if pos[0] < 0 or pos[-1] + 31 > len(arr):
             return None
         length = gather(arr, pos + 1, "<u8").astype(np.int64)
-        if not ((arr[pos] == 5).all() and (gather(arr, pos + 9, "<u2") == cid).all()
-                and (length >= 22).all() and (pos + 9 + length <= len(arr)).all()):
+        if not (
+            (arr[pos] == 5).all()
+            and (gather(arr, pos + 9, "<u2") == cid).all()
+            and (length >= 22).all()
+            and (pos + 9 + length <= len(arr)).all()
+        ):
             return None
         out[cid] = pos
     return out
@@ -350,8 +403,11 @@ def _decode_segment(f, scan: FileScan, seg, k: int, wanted: dict):
     use_index = seg.indexed and scan.damage is None and not scan.message_compression
     by_cid = _indexed_positions(f, seg, arr, wanted) if use_index else None
     if by_cid is None and use_index:
-        soft = Damage(seg.offset, f"the message index of the chunk at offset {seg.offset} does not "
-                      "match the chunk (the chunk itself was read)")
+        soft = Damage(
+            seg.offset,
+            f"the message index of the chunk at offset {seg.offset} does not "
+            "match the chunk (the chunk itself was read)",
+        )
     if by_cid is None:
         pos, walk_damage = walk_records(buf, scan, seg)
         damage = damage or walk_damage
@@ -370,9 +426,20 @@ def _decode_segment(f, scan: FileScan, seg, k: int, wanted: dict):
                 bad, what = 0, problem
             else:
                 stamp, value, bad = sel.decoder.decode_many(arr, pos + 31, length - 22)
-                what = None if bad == len(pos) else _payload_problem(arr, int(pos[bad]), int(length[bad]), seg, sel)
-                parts.append((lt, k * _KEY_SHIFT + pos, np.full(len(pos), sel.index, np.int32),
-                              np.full(len(pos), NO_STAMP, np.int64) if stamp is None else stamp, value))
+                what = (
+                    None
+                    if bad == len(pos)
+                    else _payload_problem(arr, int(pos[bad]), int(length[bad]), seg, sel)
+                )
+                parts.append(
+                    (
+                        lt,
+                        k * _KEY_SHIFT + pos,
+                        np.full(len(pos), sel.index, np.int32),
+                        np.full(len(pos), NO_STAMP, np.int64) if stamp is None else stamp,
+                        value,
+                    )
+                )
             if bad < len(pos) and (cut is None or pos[bad] < cut):
                 cut, cut_what = int(pos[bad]), what
     if cut is not None:
@@ -386,14 +453,16 @@ def _decode_segment(f, scan: FileScan, seg, k: int, wanted: dict):
 
 def _payload_problem(arr: np.ndarray, pos: int, length: int, seg, sel: _Sel) -> str:
     """Why the message record at ``pos`` of a segment's records gives no value."""
-    payload_head = arr[pos + 31:pos + 31 + min(4, length - 22)].tobytes()
-    why = encapsulation_problem(payload_head) or (f"is not a valid {sel.decoder.type_name} CDR payload "
-                                                  f"for {sel.decoder.field_path}")
+    payload_head = arr[pos + 31 : pos + 31 + min(4, length - 22)].tobytes()
+    why = encapsulation_problem(payload_head) or (
+        f"is not a valid {sel.decoder.type_name} CDR payload for {sel.decoder.field_path}"
+    )
     return f"message at byte {pos} of the {seg.where} ({sel.topic}) {why}"
 
 
-def iter_sample_batches(bag: str | os.PathLike | BagInfo,
-                        selections: Mapping[str, tuple]) -> Iterator[SampleBatch]:
+def iter_sample_batches(
+    bag: str | os.PathLike | BagInfo, selections: Mapping[str, tuple]
+) -> Iterator[SampleBatch]:
     """Like :func:`iter_samples`, but yields :class:`SampleBatch` arrays (about one per chunk)."""
     info = bag if isinstance(bag, BagInfo) else open_bag(bag)
     sels = _resolve(info, selections)  # errors in the selections surface here, not on next()
@@ -410,14 +479,19 @@ def _batches(info: BagInfo, sels: list[_Sel]) -> Iterator[SampleBatch]:
                 if sel.topic == topic:
                     wanted.setdefault(cid, []).append((sel, _channel_problem(scan, cid, sel)))
         plan += [(scan, seg, wanted) for seg in scan.segments] + [(scan, None, wanted)]
-    starts = np.array([seg.start_time if seg and _may_hold(sc, seg, w) else 2**63 - 1
-                       for sc, seg, w in plan] + [2**63 - 1], dtype=np.uint64)
+    starts = np.array(
+        [seg.start_time if seg and _may_hold(sc, seg, w) else 2**63 - 1 for sc, seg, w in plan]
+        + [2**63 - 1],
+        dtype=np.uint64,
+    )
     horizon = np.minimum.accumulate(starts[::-1])[::-1]  # earliest start of any later segment
     pending, soft, first_damage, broken = _EMPTY, None, None, set()
     f, fpath = None, None
     try:
         for k, (scan, seg, wanted) in enumerate(plan):
-            if id(scan) in broken:  # the rest of a damaged file; the bag's other files are still read
+            if (
+                id(scan) in broken
+            ):  # the rest of a damaged file; the bag's other files are still read
                 continue
             if seg is None:  # end of a file: report damage found by the scan
                 damage = Damage(*scan.damage) if scan.damage else None
@@ -439,8 +513,11 @@ def _batches(info: BagInfo, sels: list[_Sel]) -> Iterator[SampleBatch]:
                 broken.add(id(scan))
                 first_damage = first_damage or (scan.path, damage)
             limit = int(horizon[k + 1])
-            ready = len(pending[0]) if limit >= 2**63 - 1 else int(
-                np.searchsorted(pending[0], limit, side="right"))
+            ready = (
+                len(pending[0])
+                if limit >= 2**63 - 1
+                else int(np.searchsorted(pending[0], limit, side="right"))
+            )
             if ready:
                 out = tuple(a[:ready] for a in pending)
                 pending = tuple(a[ready:] for a in pending)
@@ -473,8 +550,9 @@ def _merge(pending: tuple, new: tuple) -> tuple:
     return tuple(a[order] for a in both)
 
 
-def iter_samples(bag: str | os.PathLike | BagInfo,
-                 selections: Mapping[str, tuple]) -> Iterator[Sample]:
+def iter_samples(
+    bag: str | os.PathLike | BagInfo, selections: Mapping[str, tuple]
+) -> Iterator[Sample]:
     """Yield :class:`Sample` ``(input_name, log_time_ns, stamp_ns, value)`` in log-time order.
 
     ``selections`` maps an input name to ``(topic, type, field_path)``; ``type`` may be None
@@ -489,6 +567,7 @@ def iter_samples(bag: str | os.PathLike | BagInfo,
 # ---------------------------------------------------------------- raw messages
 class Message(NamedTuple):
     """One Message record as stored: its channel's topic, and the record's fields."""
+
     topic: str
     sequence: int
     log_time_ns: int
@@ -509,7 +588,11 @@ def iter_messages(path: str | os.PathLike) -> Iterator[Message]:
     scans = _open_scans(os.fspath(path))
     first_damage = None
     for scan in scans:
-        found = (yield from _file_messages(scan)) or (Damage(*scan.damage) if scan.damage else None) or (Damage(*scan.note) if scan.note else None)
+        found = (
+            (yield from _file_messages(scan))
+            or (Damage(*scan.damage) if scan.damage else None)
+            or (Damage(*scan.note) if scan.note else None)
+        )
         if found is not None and first_damage is None:
             first_damage = (scan.path, found)
     if first_damage is not None:
@@ -531,12 +614,23 @@ def _file_messages(scan: FileScan):
                 buf, damage = decompress_messages(buf, scan.message_compression, seg)
             positions, walk_damage = walk_records(buf, scan, seg)
             for pos in positions.tolist():
-                _op, length, cid, sequence, log_time, publish_time = mc.MESSAGE_HEAD.unpack_from(buf, pos)
+                _op, length, cid, sequence, log_time, publish_time = mc.MESSAGE_HEAD.unpack_from(
+                    buf, pos
+                )
                 channel = scan.channels.get(cid)
                 if channel is None:
-                    return Damage(seg.offset, f"message at byte {pos} of the {seg.where} refers to channel {cid}, "
-                                  "which the file does not define before it")
-                yield Message(channel[0], sequence, log_time, publish_time, bytes(buf[pos + 31:pos + 9 + length]))
+                    return Damage(
+                        seg.offset,
+                        f"message at byte {pos} of the {seg.where} refers to channel {cid}, "
+                        "which the file does not define before it",
+                    )
+                yield Message(
+                    channel[0],
+                    sequence,
+                    log_time,
+                    publish_time,
+                    bytes(buf[pos + 31 : pos + 9 + length]),
+                )
             if damage or (walk_damage and not seg.truncated):
                 return damage or walk_damage
     return None

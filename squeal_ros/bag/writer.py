@@ -26,18 +26,39 @@ import yaml
 from . import mcap_io as mc
 from .atomic import AtomicFile, apply_default_mode, signals_deferred
 from .errors import BagError
-from .messages import CDR_HEADER, SUPPORTED_OUTPUT_TYPES, encode, fixed_layout, gather, normalize_type, schema_text
+from .messages import (
+    CDR_HEADER,
+    SUPPORTED_OUTPUT_TYPES,
+    encode,
+    fixed_layout,
+    gather,
+    normalize_type,
+    schema_text,
+)
 
 _INF = {"sec": 9223372036, "nsec": 854775807}
 # What `ros2 bag record` stores for a default (reliable, volatile) publisher in Jazzy.
-DEFAULT_QOS = [{"history": "unknown", "depth": 0, "reliability": "reliable",
-                "durability": "volatile", "deadline": _INF, "lifespan": _INF,
-                "liveliness": "automatic", "liveliness_lease_duration": _INF,
-                "avoid_ros_namespace_conventions": False}]
-_MESSAGE_HEAD = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("lt", "<u8"), ("pt", "<u8")])
+DEFAULT_QOS = [
+    {
+        "history": "unknown",
+        "depth": 0,
+        "reliability": "reliable",
+        "durability": "volatile",
+        "deadline": _INF,
+        "lifespan": _INF,
+        "liveliness": "automatic",
+        "liveliness_lease_duration": _INF,
+        "avoid_ros_namespace_conventions": False,
+    }
+]
+_MESSAGE_HEAD = np.dtype(
+    [("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("lt", "<u8"), ("pt", "<u8")]
+)
 _HEAD = _MESSAGE_HEAD.itemsize  # bytes of a Message record before its CDR payload
 _NO_TIME = 2**63 - 1
-_BLOCK_BYTES = 1 << 19  # records of rows built at a time (bytes): fewer, larger numpy calls, bounded memory
+_BLOCK_BYTES = (
+    1 << 19
+)  # records of rows built at a time (bytes): fewer, larger numpy calls, bounded memory
 _RUN_ROWS = 32  # mean length (rows) of the runs of rows of one record layout from which runs are copied whole
 
 
@@ -46,7 +67,9 @@ class _Topic:
 
     def __init__(self, cid: int, type_name: str, qos: list):
         self.cid, self.type, self.qos = cid, type_name, qos
-        self.layout = fixed_layout(type_name)  # the CDR payload's dtype of Float64/Float32/Bool, else None
+        self.layout = fixed_layout(
+            type_name
+        )  # the CDR payload's dtype of Float64/Float32/Bool, else None
         # pack(log_time, publish_time, CDR_HEADER, value) -> whole Message record
         self.pack = partial(_pack_generic, type_name, cid)
         if self.layout is not None:  # a single struct.pack per message
@@ -58,6 +81,7 @@ class _Topic:
 class _RowLayout:
     """One row of Message records (channel ids, payload widths in bytes): their heads (times 0),
     sizes and starts in the row (bytes)."""
+
     __slots__ = ("heads", "widths", "starts", "width")
 
     def __init__(self, cids: list[int], payload_widths: list[int]):
@@ -65,12 +89,20 @@ class _RowLayout:
         self.starts = np.cumsum(self.widths) - self.widths
         self.width = int(self.widths.sum())
         self.heads = np.zeros(len(cids), _MESSAGE_HEAD)  # sequence 0
-        self.heads["op"], self.heads["len"], self.heads["ch"] = mc.OP_MESSAGE, self.widths - 9, cids
+        self.heads["op"], self.heads["len"], self.heads["ch"] = (
+            mc.OP_MESSAGE,
+            self.widths - 9,
+            cids,
+        )
 
 
-def _pack_generic(type_name: str, cid: int, log_time: int, publish_time: int, _hdr, value) -> bytes:
+def _pack_generic(
+    type_name: str, cid: int, log_time: int, publish_time: int, _hdr, value
+) -> bytes:
     data = encode(type_name, value)
-    return mc.MESSAGE_HEAD.pack(mc.OP_MESSAGE, 22 + len(data), cid, 0, log_time, publish_time) + data
+    return (
+        mc.MESSAGE_HEAD.pack(mc.OP_MESSAGE, 22 + len(data), cid, 0, log_time, publish_time) + data
+    )
 
 
 def _fixed_payloads(layout: np.dtype, values: np.ndarray) -> np.ndarray:
@@ -97,7 +129,9 @@ class PayloadChoices:
         encoded = [encode(type_name, value) for value in values]
         self.lengths = np.array([len(payload) for payload in encoded], np.int64)
         width = int(self.lengths.max())
-        self.payloads = np.array([np.frombuffer(payload.ljust(width, b"\0"), np.uint8) for payload in encoded])
+        self.payloads = np.array(
+            [np.frombuffer(payload.ljust(width, b"\0"), np.uint8) for payload in encoded]
+        )
 
     def pick(self, index) -> tuple[np.ndarray, np.ndarray]:
         """(R, width) payloads and (R,) their lengths (bytes) of the messages at ``index``."""
@@ -110,12 +144,14 @@ class TailPayloads:
 
     def __init__(self, type_name: str, template, tail_bytes: int):
         payload = encode(type_name, template)
-        self.prefix = np.frombuffer(payload[:len(payload) - tail_bytes], np.uint8)
+        self.prefix = np.frombuffer(payload[: len(payload) - tail_bytes], np.uint8)
         self.tail_bytes = tail_bytes
 
     def __call__(self, tails: np.ndarray) -> np.ndarray:
         """(R, prefix + tail_bytes) payloads from (R, tail_bytes) uint8 tails."""
-        return np.concatenate([np.broadcast_to(self.prefix, (len(tails), self.prefix.size)), tails], axis=1)
+        return np.concatenate(
+            [np.broadcast_to(self.prefix, (len(tails), self.prefix.size)), tails], axis=1
+        )
 
 
 def _spans(buf: np.ndarray, size: int) -> np.ndarray:
@@ -123,15 +159,23 @@ def _spans(buf: np.ndarray, size: int) -> np.ndarray:
     return np.ndarray((len(buf) - size + 1,), f"V{size}", buffer=buf, strides=(1,))
 
 
-def _copy_spans(dst: np.ndarray, dst_starts: np.ndarray, src: np.ndarray, src_starts: np.ndarray,
-                sizes: np.ndarray) -> None:
+def _copy_spans(
+    dst: np.ndarray,
+    dst_starts: np.ndarray,
+    src: np.ndarray,
+    src_starts: np.ndarray,
+    sizes: np.ndarray,
+) -> None:
     """``dst[dst_starts[i]:][:sizes[i]] = src[src_starts[i]:][:sizes[i]]`` for every i (uint8
     arrays), one vectorised copy of void items per distinct size; spans of size 0 are skipped."""
     ordered = np.sort(sizes)
     if ordered[0] == ordered[-1]:
         groups = [(int(ordered[0]), slice(None))]
     else:  # (np.unique is many times slower than this)
-        groups = [(size, sizes == size) for size in ordered[np.flatnonzero(np.diff(ordered, prepend=-1))].tolist()]
+        groups = [
+            (size, sizes == size)
+            for size in ordered[np.flatnonzero(np.diff(ordered, prepend=-1))].tolist()
+        ]
     for size, pick in groups:
         if size:
             _spans(dst, size)[dst_starts[pick]] = _spans(src, size)[src_starts[pick]]
@@ -146,9 +190,16 @@ class ResultsWriter:
     ...     w.write_batch("/squeal/level", t_ns_array, values_array)
     """
 
-    def __init__(self, path: str | os.PathLike, *, compression: str = "zstd",
-                 chunk_size: int = 1 << 20, chunk_crc: bool = True, fsync: bool = True,
-                 library: str = "squeal_ros.bag"):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        compression: str = "zstd",
+        chunk_size: int = 1 << 20,
+        chunk_crc: bool = True,
+        fsync: bool = True,
+        library: str = "squeal_ros.bag",
+    ):
         self.path = os.fspath(path)
         self._compress = mc.compressor(compression)
         self._compression, self._chunk_size, self._chunk_crc = compression, chunk_size, chunk_crc
@@ -172,10 +223,14 @@ class ResultsWriter:
         known = self._topics.get(topic)
         if known is not None:
             if known.type != type_name:
-                raise BagError(f"topic {topic} already registered as {known.type}, not {type_name}")
+                raise BagError(
+                    f"topic {topic} already registered as {known.type}, not {type_name}"
+                )
             return
         if type_name not in SUPPORTED_OUTPUT_TYPES:
-            raise ValueError(f"cannot write {type_name}; supported: {', '.join(SUPPORTED_OUTPUT_TYPES)}")
+            raise ValueError(
+                f"cannot write {type_name}; supported: {', '.join(SUPPORTED_OUTPUT_TYPES)}"
+            )
         sid = self._schemas.get(type_name)
         if sid is None:
             sid = self._schemas[type_name] = len(self._schemas) + 1
@@ -183,15 +238,19 @@ class ResultsWriter:
             self._summary_schemas.append(rec)
             self._prefix += rec
         t = _Topic(len(self._topics) + 1, type_name, qos_profiles or DEFAULT_QOS)
-        meta = {"offered_qos_profiles": yaml.safe_dump(t.qos, sort_keys=False).rstrip("\n"),
-                "topic_type_hash": ""}
+        meta = {
+            "offered_qos_profiles": yaml.safe_dump(t.qos, sort_keys=False).rstrip("\n"),
+            "topic_type_hash": "",
+        }
         rec = mc.channel_record(t.cid, sid, topic, "cdr", meta)
         self._summary_channels.append(rec)
         self._prefix += rec
         self._topics[topic] = t
         self._counts[t.cid] = 0
 
-    def write(self, topic: str, log_time_ns: int, value, publish_time_ns: int | None = None) -> None:
+    def write(
+        self, topic: str, log_time_ns: int, value, publish_time_ns: int | None = None
+    ) -> None:
         """Write one message; ``value`` as accepted by :func:`squeal_ros.bag.messages.encode`."""
         try:
             t = self._topics[topic]
@@ -199,15 +258,21 @@ class ResultsWriter:
             raise BagError(f"topic {topic} is not registered; call add_topic() first") from None
         pt = log_time_ns if publish_time_ns is None else publish_time_ns
         pack = t.pack
-        if isinstance(value, Mapping):  # {"data": x}: the generic path (struct would take a dict as True)
+        if isinstance(
+            value, Mapping
+        ):  # {"data": x}: the generic path (struct would take a dict as True)
             pack = partial(_pack_generic, t.type, t.cid)
         try:
             rec = pack(log_time_ns, pt, CDR_HEADER, value)
-        except struct.error:  # e.g. a string for a Float64 topic: the generic path says what is wrong
+        except (
+            struct.error
+        ):  # e.g. a string for a Float64 topic: the generic path says what is wrong
             try:
                 rec = _pack_generic(t.type, t.cid, log_time_ns, pt, None, value)
             except struct.error as exc:
-                raise ValueError(f"cannot write to {topic} at log time {log_time_ns!r}: {exc}") from None
+                raise ValueError(
+                    f"cannot write to {topic} at log time {log_time_ns!r}: {exc}"
+                ) from None
         buf = self._buf
         self._off_append(len(buf))
         buf += rec
@@ -241,12 +306,16 @@ class ResultsWriter:
                 raise BagError(f"topic {topic} is not registered; call add_topic() first")
             payloads = np.asarray(payloads, dtype=np.uint8)
             if payloads.shape[:1] != lt.shape:
-                raise ValueError(f"{topic}: payloads must have one row per log time ({len(lt)}), got shape {payloads.shape}")
+                raise ValueError(
+                    f"{topic}: payloads must have one row per log time ({len(lt)}), got shape {payloads.shape}"
+                )
             if lengths is not None and len(lt):
                 lengths = np.asarray(lengths, np.int64)
                 shortest, longest = int(lengths.min()), int(lengths.max())
                 if shortest < 0 or longest > payloads.shape[1]:
-                    raise ValueError(f"{topic}: lengths must be between 0 and {payloads.shape[1]} bytes (the payloads' width)")
+                    raise ValueError(
+                        f"{topic}: lengths must be between 0 and {payloads.shape[1]} bytes (the payloads' width)"
+                    )
                 if shortest == longest:  # all of one length: cut the payloads to it
                     payloads, lengths = payloads[:, :shortest], None
             present = np.asarray(present, bool)
@@ -254,7 +323,9 @@ class ResultsWriter:
         interleaved = list(interleaved)
         cuts = [row for row, *_ in interleaved]
         if cuts and (cuts != sorted(cuts) or cuts[0] < 0 or cuts[-1] > len(lt)):
-            raise ValueError(f"interleaved messages must come at non-decreasing rows between 0 and {len(lt)}")
+            raise ValueError(
+                f"interleaved messages must come at non-decreasing rows between 0 and {len(lt)}"
+            )
         for _, topic, *_ in interleaved:
             if topic not in self._topics:
                 raise BagError(f"topic {topic} is not registered; call add_topic() first")
@@ -263,8 +334,11 @@ class ResultsWriter:
     def write_batches(self, batches: Mapping[str, tuple]) -> None:
         """Write ``{topic: (log_times_ns, values)}`` for several topics, merged in log-time order
         (so consecutive chunks do not overlap in time, as with one write() per message)."""
-        cols = [c for topic, (lt, v) in batches.items()
-                if (c := self._columns(topic, lt, v, None)) is not None]
+        cols = [
+            c
+            for topic, (lt, v) in batches.items()
+            if (c := self._columns(topic, lt, v, None)) is not None
+        ]
         if not cols:
             return
         if len({t.layout for t, *_ in cols}) > 1:  # payloads of different sizes: topic by topic
@@ -276,7 +350,9 @@ class ResultsWriter:
         ch = np.repeat([c[0].cid for c in cols], [len(c[1]) for c in cols])
         vals = np.concatenate([c[3] for c in cols])
         lt = lt[order]
-        self._write_columns(lt, lt, [(ch[order], None, _fixed_payloads(cols[0][0].layout, vals[order]), None)])
+        self._write_columns(
+            lt, lt, [(ch[order], None, _fixed_payloads(cols[0][0].layout, vals[order]), None)]
+        )
 
     def _columns(self, topic: str, log_times_ns, values, publish_times_ns):
         """Validated ``(topic, log times, publish times, values)`` of a fixed-layout topic;
@@ -300,7 +376,9 @@ class ResultsWriter:
             raise ValueError("log and publish times must be >= 0 ns")
         return t, lt, pt, vals
 
-    def _write_columns(self, lt: np.ndarray, pt: np.ndarray, columns: list, interleaved: list = ()) -> None:
+    def _write_columns(
+        self, lt: np.ndarray, pt: np.ndarray, columns: list, interleaved: list = ()
+    ) -> None:
         """Write R rows of Message records: row r holds, column by column, a record logged at
         ``lt[r]`` and published at ``pt[r]`` (int64 ns) wherever the column's message is present;
         the ``interleaved`` messages (as for :meth:`write_rows`) go before their rows.
@@ -311,19 +389,31 @@ class ResultsWriter:
         interleaved = iter(interleaved)
         message = next(interleaved, None)
         if columns:
-            layout = self._row_layout([0 if isinstance(cid, np.ndarray) else cid for cid, *_ in columns],
-                                      [payloads.shape[1] for _, _, payloads, _ in columns])
+            layout = self._row_layout(
+                [0 if isinstance(cid, np.ndarray) else cid for cid, *_ in columns],
+                [payloads.shape[1] for _, _, payloads, _ in columns],
+            )
             step = max(1, _BLOCK_BYTES // layout.width)
             for start in range(0, len(lt), step):
                 rows = slice(start, start + step)
                 data, offsets, log_times, channels, row_firsts = self._records(
-                    layout, lt[rows], pt[rows], [[x[rows] if isinstance(x, np.ndarray) else x for x in column]
-                                                 for column in columns])
+                    layout,
+                    lt[rows],
+                    pt[rows],
+                    [
+                        [x[rows] if isinstance(x, np.ndarray) else x for x in column]
+                        for column in columns
+                    ],
+                )
                 done = 0
-                while message is not None and message[0] < start + step:  # the records before it, then it
+                while (
+                    message is not None and message[0] < start + step
+                ):  # the records before it, then it
                     upto = int(row_firsts[message[0] - start])
                     end = offsets[upto] if upto < len(offsets) else len(data)
-                    self._append(data[:end], offsets[done:upto], log_times[done:upto], channels[done:upto])
+                    self._append(
+                        data[:end], offsets[done:upto], log_times[done:upto], channels[done:upto]
+                    )
                     self.write(*message[1:])
                     done, message = upto, next(interleaved, None)
                 self._append(data, offsets[done:], log_times[done:], channels[done:])
@@ -346,7 +436,9 @@ class ResultsWriter:
         head_bytes = np.repeat(layout.heads.view(np.uint8)[None, :], rows, axis=0)
         heads = head_bytes.view(_MESSAGE_HEAD)
         heads["lt"], heads["pt"] = lt[:, None], pt[:, None]
-        sizes = np.repeat(layout.widths[None, :], rows, axis=0)  # (R, K) record sizes, 0 where absent
+        sizes = np.repeat(
+            layout.widths[None, :], rows, axis=0
+        )  # (R, K) record sizes, 0 where absent
         changes = np.zeros(max(rows - 1, 0), bool)  # between rows: the sizes of the records change
         for k, (cid, present, _, lengths) in enumerate(columns):
             if isinstance(cid, np.ndarray):
@@ -365,28 +457,61 @@ class ResultsWriter:
         if (len(runs) - 1) * _RUN_ROWS <= rows:
             for first, stop in zip(runs, runs[1:]):
                 row = sizes[first].tolist()
-                blocks = [part for k, size in enumerate(row) if size for part in
-                          (head_bytes[first:stop, _HEAD * k:_HEAD * (k + 1)], columns[k][2][first:stop, :size - _HEAD])]
+                blocks = [
+                    part
+                    for k, size in enumerate(row)
+                    if size
+                    for part in (
+                        head_bytes[first:stop, _HEAD * k : _HEAD * (k + 1)],
+                        columns[k][2][first:stop, : size - _HEAD],
+                    )
+                ]
                 if blocks:
                     start = int(offsets[first * count])
-                    np.concatenate(blocks, axis=1, out=data[start:start + (stop - first) * sum(row)].reshape(stop - first, -1))
+                    np.concatenate(
+                        blocks,
+                        axis=1,
+                        out=data[start : start + (stop - first) * sum(row)].reshape(
+                            stop - first, -1
+                        ),
+                    )
         else:
-            matrix = np.concatenate([part for k, (_, _, payloads, _) in enumerate(columns)
-                                     for part in (head_bytes[:, _HEAD * k:_HEAD * (k + 1)], payloads)], axis=1)
+            matrix = np.concatenate(
+                [
+                    part
+                    for k, (_, _, payloads, _) in enumerate(columns)
+                    for part in (head_bytes[:, _HEAD * k : _HEAD * (k + 1)], payloads)
+                ],
+                axis=1,
+            )
             complete = [present is None and lengths is None for _, present, _, lengths in columns]
-            starts, row_starts, first = offsets.reshape(rows, -1), np.arange(0, matrix.size, layout.width), 0
+            starts, row_starts, first = (
+                offsets.reshape(rows, -1),
+                np.arange(0, matrix.size, layout.width),
+                0,
+            )
             for k, is_complete in enumerate(complete):
                 if not is_complete or k == count - 1:  # columns first..k: one span per row
-                    _copy_spans(data, starts[:, first], matrix.reshape(-1), row_starts + layout.starts[first],
-                                sizes[:, first:k + 1].sum(axis=1))
+                    _copy_spans(
+                        data,
+                        starts[:, first],
+                        matrix.reshape(-1),
+                        row_starts + layout.starts[first],
+                        sizes[:, first : k + 1].sum(axis=1),
+                    )
                     first = k + 1
         log_times, channels = np.repeat(lt, count), np.ascontiguousarray(heads["ch"]).reshape(-1)
         if all(present is None for _, present, _, _ in columns):
             return data, offsets, log_times, channels, np.arange(0, (rows + 1) * count, count)
         kept = sizes > 0
         flat = kept.reshape(-1)
-        return (data, offsets[flat], log_times[flat], channels[flat],
-                np.concatenate([[0], np.cumsum(kept.sum(axis=1))]))
+        return (
+            data,
+            offsets[flat],
+            log_times[flat],
+            channels[flat],
+            np.concatenate([[0], np.cumsum(kept.sum(axis=1))]),
+        )
 
     def _row_layout(self, cids: list[int], payload_widths: list[int]) -> _RowLayout:
         key = (*cids, *payload_widths)
@@ -395,7 +520,9 @@ class ResultsWriter:
             layout = self._row_layouts[key] = _RowLayout(cids, payload_widths)
         return layout
 
-    def _append(self, data: np.ndarray, offsets: np.ndarray, log_times: np.ndarray, channels: np.ndarray) -> None:
+    def _append(
+        self, data: np.ndarray, offsets: np.ndarray, log_times: np.ndarray, channels: np.ndarray
+    ) -> None:
         """Append whole Message records, chunk by chunk: those starting at (int64) ``offsets`` of
         the uint8 ``data``, the last one ending with it; their log times (8-byte integers) and
         their uint16 channel ids."""
@@ -405,9 +532,14 @@ class ResultsWriter:
             end = max(done + 1, int(np.searchsorted(offsets, offsets[done] + room, side="left")))
             stop = offsets[end] if end < len(offsets) else len(data)
             self._seal_singles()
-            self._parts.append((offsets[done:end] + (len(self._buf) - offsets[done]),
-                               log_times[done:end].view(np.uint64), channels[done:end]))
-            self._buf.extend(data[offsets[done]:stop])  # (+= would be numpy's elementwise add)
+            self._parts.append(
+                (
+                    offsets[done:end] + (len(self._buf) - offsets[done]),
+                    log_times[done:end].view(np.uint64),
+                    channels[done:end],
+                )
+            )
+            self._buf.extend(data[offsets[done] : stop])  # (+= would be numpy's elementwise add)
             done = end
             if len(self._buf) >= self._chunk_size:
                 self._flush_chunk()
@@ -416,8 +548,12 @@ class ResultsWriter:
     def topics(self) -> dict[str, tuple[str, int]]:
         """topic -> (type, messages written so far)."""
         counts = dict(self._counts)
-        singles = gather(np.frombuffer(self._buf, np.uint8), np.frombuffer(self._off, np.int64) + 9, "<u2")
-        pending = np.bincount(np.concatenate([singles, *(channels for _, _, channels in self._parts)]))
+        singles = gather(
+            np.frombuffer(self._buf, np.uint8), np.frombuffer(self._off, np.int64) + 9, "<u2"
+        )
+        pending = np.bincount(
+            np.concatenate([singles, *(channels for _, _, channels in self._parts)])
+        )
         for cid in np.flatnonzero(pending).tolist():
             counts[cid] += int(pending[cid])
         return {name: (t.type, counts[t.cid]) for name, t in self._topics.items()}
@@ -455,9 +591,9 @@ class ResultsWriter:
         self._pos += len(data)
 
     def _new_chunk(self) -> None:
-        self._prefix = bytearray()   # schema/channel records, kept ahead of the messages
-        self._buf = bytearray()      # message records
-        self._parts = []             # (offsets in _buf, log times (ns), channel ids) of its records, part by part
+        self._prefix = bytearray()  # schema/channel records, kept ahead of the messages
+        self._buf = bytearray()  # message records
+        self._parts = []  # (offsets in _buf, log times (ns), channel ids) of its records, part by part
         self._start_singles()
 
     def _start_singles(self) -> None:
@@ -468,9 +604,17 @@ class ResultsWriter:
         """Make the records of the single writes so far a part of the chunk's records: their log
         times and channels read from them at once (cheaper than keeping them write by write)."""
         if self._off:
-            offsets, records = np.frombuffer(self._off, np.int64), np.frombuffer(self._buf, np.uint8)
-            self._parts.append((offsets, gather(records, offsets + 15, "<u8").copy(),
-                                gather(records, offsets + 9, "<u2").copy()))
+            offsets, records = (
+                np.frombuffer(self._off, np.int64),
+                np.frombuffer(self._buf, np.uint8),
+            )
+            self._parts.append(
+                (
+                    offsets,
+                    gather(records, offsets + 15, "<u8").copy(),
+                    gather(records, offsets + 9, "<u2").copy(),
+                )
+            )
             self._start_singles()
 
     def _flush_chunk(self) -> None:
@@ -494,27 +638,42 @@ class ResultsWriter:
         start, end = int(lt[0]), int(lt[-1])
         data = self._compress(records)
         crc = zlib.crc32(records) if self._chunk_crc else 0
-        content = (mc.CHUNK_HEAD.pack(start, end, len(records), crc) + mc.s(self._compression)
-                   + mc.U64.pack(len(data)))
+        content = (
+            mc.CHUNK_HEAD.pack(start, end, len(records), crc)
+            + mc.s(self._compression)
+            + mc.U64.pack(len(data))
+        )
         chunk_start = self._pos
         self._emit(mc.RECORD_HEAD.pack(mc.OP_CHUNK, len(content) + len(data)) + content)
         self._emit(data)
         chunk_len = self._pos - chunk_start
-        entries = np.empty((len(ch), 2), "<u8")  # (log time, offset in the chunk's records) by channel
+        entries = np.empty(
+            (len(ch), 2), "<u8"
+        )  # (log time, offset in the chunk's records) by channel
         by_channel = np.argsort(ch, kind="stable")
         entries[:, 0], entries[:, 1] = lt[by_channel], off[by_channel] + len(self._prefix)
         indexes, index_offsets, first = bytearray(), {}, 0
         for cid in cids:
             n = int(counts[cid])
             index_offsets[cid] = self._pos + len(indexes)
-            indexes += mc.RECORD_HEAD.pack(mc.OP_MESSAGE_INDEX, 6 + 16 * n) + mc.U16.pack(cid) + mc.U32.pack(16 * n)
-            indexes.extend(entries[first:first + n])
+            indexes += (
+                mc.RECORD_HEAD.pack(mc.OP_MESSAGE_INDEX, 6 + 16 * n)
+                + mc.U16.pack(cid)
+                + mc.U32.pack(16 * n)
+            )
+            indexes.extend(entries[first : first + n])
             first += n
         self._emit(indexes)
-        self._chunk_indexes.append(mc.record(mc.OP_CHUNK_INDEX, struct.pack(
-            "<QQQQ", start, end, chunk_start, chunk_len) + mc.u16_u64_map(index_offsets)
-            + mc.U64.pack(len(indexes)) + mc.s(self._compression)
-            + struct.pack("<QQ", len(data), len(records))))
+        self._chunk_indexes.append(
+            mc.record(
+                mc.OP_CHUNK_INDEX,
+                struct.pack("<QQQQ", start, end, chunk_start, chunk_len)
+                + mc.u16_u64_map(index_offsets)
+                + mc.U64.pack(len(indexes))
+                + mc.s(self._compression)
+                + struct.pack("<QQ", len(data), len(records)),
+            )
+        )
         self._start, self._end = min(self._start, start), max(self._end, end)
         self._chunks += 1
         self._new_chunk()
@@ -524,54 +683,102 @@ class ResultsWriter:
         if self._prefix:  # topics that never got a message: keep their records in the data section
             self._emit(bytes(self._prefix))
         total = sum(self._counts.values())
-        meta_yaml = yaml.safe_dump(rosbag2_metadata(
-            [os.path.basename(self.path)], self._topic_list(), self._start, self._end, total),
-            sort_keys=False)
+        meta_yaml = yaml.safe_dump(
+            rosbag2_metadata(
+                [os.path.basename(self.path)], self._topic_list(), self._start, self._end, total
+            ),
+            sort_keys=False,
+        )
         meta_offset = self._pos
-        meta = mc.record(mc.OP_METADATA, mc.s("rosbag2") + mc.str_map({"serialized_metadata": meta_yaml}))
+        meta = mc.record(
+            mc.OP_METADATA, mc.s("rosbag2") + mc.str_map({"serialized_metadata": meta_yaml})
+        )
         self._emit(meta)
         self._emit(mc.record(mc.OP_DATA_END, mc.U32.pack(self._crc)))
         summary_start = self._pos
         counts = {cid: n for cid, n in self._counts.items() if n}
-        stats = mc.record(mc.OP_STATISTICS, struct.pack(
-            "<QHIIIIQQ", total, len(self._schemas), len(self._topics), 0, 1, self._chunks,
-            self._start if total else 0, self._end) + mc.u16_u64_map(counts))
-        meta_index = mc.record(mc.OP_METADATA_INDEX, struct.pack("<QQ", meta_offset, len(meta))
-                               + mc.s("rosbag2"))
-        groups = [(mc.OP_SCHEMA, b"".join(self._summary_schemas)),
-                  (mc.OP_CHANNEL, b"".join(self._summary_channels)), (mc.OP_STATISTICS, stats),
-                  (mc.OP_CHUNK_INDEX, b"".join(self._chunk_indexes)), (mc.OP_METADATA_INDEX, meta_index)]
+        stats = mc.record(
+            mc.OP_STATISTICS,
+            struct.pack(
+                "<QHIIIIQQ",
+                total,
+                len(self._schemas),
+                len(self._topics),
+                0,
+                1,
+                self._chunks,
+                self._start if total else 0,
+                self._end,
+            )
+            + mc.u16_u64_map(counts),
+        )
+        meta_index = mc.record(
+            mc.OP_METADATA_INDEX, struct.pack("<QQ", meta_offset, len(meta)) + mc.s("rosbag2")
+        )
+        groups = [
+            (mc.OP_SCHEMA, b"".join(self._summary_schemas)),
+            (mc.OP_CHANNEL, b"".join(self._summary_channels)),
+            (mc.OP_STATISTICS, stats),
+            (mc.OP_CHUNK_INDEX, b"".join(self._chunk_indexes)),
+            (mc.OP_METADATA_INDEX, meta_index),
+        ]
         summary, offsets, pos = bytearray(), bytearray(), summary_start
         for op, data in groups:
             if data:
                 offsets += mc.record(mc.OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, pos, len(data)))
                 summary += data
                 pos += len(data)
-        tail = bytes(summary) + bytes(offsets) + mc.RECORD_HEAD.pack(mc.OP_FOOTER, 20) + struct.pack(
-            "<QQ", summary_start, summary_start + len(summary))
+        tail = (
+            bytes(summary)
+            + bytes(offsets)
+            + mc.RECORD_HEAD.pack(mc.OP_FOOTER, 20)
+            + struct.pack("<QQ", summary_start, summary_start + len(summary))
+        )
         self._emit(tail + mc.U32.pack(zlib.crc32(tail)) + mc.MAGIC)
 
     def _topic_list(self) -> list[tuple[str, str, int, list]]:
         return [(name, t.type, self._counts[t.cid], t.qos) for name, t in self._topics.items()]
 
 
-def rosbag2_metadata(files: list[str], topics: list[tuple[str, str, int, list]], start: int,
-                     end: int, count: int) -> dict:
+def rosbag2_metadata(
+    files: list[str], topics: list[tuple[str, str, int, list]], start: int, end: int, count: int
+) -> dict:
     """rosbag2 BagMetadata (version 9, Jazzy) as a plain dict, one file per entry of ``files``."""
     start = start if count else _NO_TIME
     duration = {"nanoseconds": max(0, end - start) if count else 0}
     return {
-        "version": 9, "storage_identifier": "mcap", "duration": duration,
-        "starting_time": {"nanoseconds_since_epoch": start}, "message_count": count,
+        "version": 9,
+        "storage_identifier": "mcap",
+        "duration": duration,
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": count,
         "topics_with_message_count": [
-            {"topic_metadata": {"name": n, "type": ty, "serialization_format": "cdr",
-                                "offered_qos_profiles": q, "type_description_hash": ""},
-             "message_count": c} for n, ty, c, q in topics],
-        "compression_format": "", "compression_mode": "",
+            {
+                "topic_metadata": {
+                    "name": n,
+                    "type": ty,
+                    "serialization_format": "cdr",
+                    "offered_qos_profiles": q,
+                    "type_description_hash": "",
+                },
+                "message_count": c,
+            }
+            for n, ty, c, q in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
         "relative_file_paths": list(files),
-        "files": [{"path": f, "starting_time": {"nanoseconds_since_epoch": start},
-                   "duration": duration, "message_count": count} for f in files],
-        "custom_data": {}, "ros_distro": "jazzy",
+        "files": [
+            {
+                "path": f,
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "duration": duration,
+                "message_count": count,
+            }
+            for f in files
+        ],
+        "custom_data": {},
+        "ros_distro": "jazzy",
     }
 
 
@@ -580,17 +787,30 @@ class Rosbag2Writer(ResultsWriter):
     ``ros2 bag record -s mcap`` does: uncompressed 768 KiB chunks without chunk CRCs by default.
     The directory appears (atomically renamed) only on a successful close."""
 
-    def __init__(self, path: str | os.PathLike, *, compression: str = "",
-                 chunk_size: int = 768 * 1024, chunk_crc: bool = False, **kwargs):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        compression: str = "",
+        chunk_size: int = 768 * 1024,
+        chunk_crc: bool = False,
+        **kwargs,
+    ):
         self.bag_dir = os.path.abspath(os.fspath(path))
         if os.path.exists(self.bag_dir):
             raise FileExistsError(f"bag directory {self.bag_dir} already exists")
         name = os.path.basename(self.bag_dir.rstrip(os.sep))
-        self._tmp_dir = tempfile.mkdtemp(dir=os.path.dirname(self.bag_dir), prefix=f".{name}.",
-                                         suffix=".tmp")
+        self._tmp_dir = tempfile.mkdtemp(
+            dir=os.path.dirname(self.bag_dir), prefix=f".{name}.", suffix=".tmp"
+        )
         try:
-            super().__init__(os.path.join(self._tmp_dir, f"{name}_0.mcap"), compression=compression,
-                             chunk_size=chunk_size, chunk_crc=chunk_crc, **kwargs)
+            super().__init__(
+                os.path.join(self._tmp_dir, f"{name}_0.mcap"),
+                compression=compression,
+                chunk_size=chunk_size,
+                chunk_crc=chunk_crc,
+                **kwargs,
+            )
         except BaseException:
             shutil.rmtree(self._tmp_dir, ignore_errors=True)
             raise
@@ -601,8 +821,9 @@ class Rosbag2Writer(ResultsWriter):
         super().close()
         try:
             total = sum(self._counts.values())
-            info = rosbag2_metadata([os.path.basename(self.path)], self._topic_list(),
-                                    self._start, self._end, total)
+            info = rosbag2_metadata(
+                [os.path.basename(self.path)], self._topic_list(), self._start, self._end, total
+            )
             with open(os.path.join(self._tmp_dir, "metadata.yaml"), "w") as f:
                 yaml.safe_dump({"rosbag2_bagfile_information": info}, f, sort_keys=False)
             with signals_deferred():

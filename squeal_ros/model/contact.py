@@ -12,6 +12,7 @@ two coefficients ``K(1 N)`` and ``δ_s(1 N)``.
 
 Units: SI throughout (m, N, Pa).
 """
+
 from __future__ import annotations
 
 import math
@@ -83,7 +84,10 @@ def _pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         harmonic = (w1 + w2) / (w1 / secant[:-1] + w2 / secant[1:])
     slopes[1:-1] = np.where(same_sign, harmonic, 0.0)
-    for end, (h0, h1, m0, m1) in ((0, (h[0], h[1], secant[0], secant[1])), (-1, (h[-1], h[-2], secant[-1], secant[-2]))):
+    for end, (h0, h1, m0, m1) in (
+        (0, (h[0], h[1], secant[0], secant[1])),
+        (-1, (h[-1], h[-2], secant[-1], secant[-2])),
+    ):
         d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
         if np.sign(d) != np.sign(m0):
             d = 0.0
@@ -98,8 +102,12 @@ def _pchip(x: np.ndarray, y: np.ndarray, slopes: np.ndarray, at: float) -> float
     k = min(max(int(np.searchsorted(x, at, side="right")) - 1, 0), len(x) - 2)
     h = x[k + 1] - x[k]
     t = (at - x[k]) / h
-    return float((2 * t**3 - 3 * t**2 + 1) * y[k] + (t**3 - 2 * t**2 + t) * h * slopes[k]
-                 + (-2 * t**3 + 3 * t**2) * y[k + 1] + (t**3 - t**2) * h * slopes[k + 1])
+    return float(
+        (2 * t**3 - 3 * t**2 + 1) * y[k]
+        + (t**3 - 2 * t**2 + t) * h * slopes[k]
+        + (-2 * t**3 + 3 * t**2) * y[k + 1]
+        + (t**3 - t**2) * h * slopes[k + 1]
+    )
 
 
 _LOG_AOB, _C22_TABLE = _kalker_table()
@@ -244,7 +252,12 @@ class HertzContact:
     @property
     def creep_coefficient_n(self) -> float:
         """K = G a b C22 (N per unit creepage), the slope of eq. (5) at ξ_y = 0."""
-        return self.shear_modulus_pa * self.semi_axis_longitudinal_m * self.semi_axis_lateral_m * self.c22
+        return (
+            self.shear_modulus_pa
+            * self.semi_axis_longitudinal_m
+            * self.semi_axis_lateral_m
+            * self.c22
+        )
 
 
 def hertz_contact(geometry: ContactGeometry, load_n: float) -> HertzContact:
@@ -261,8 +274,12 @@ def hertz_contact(geometry: ContactGeometry, load_n: float) -> HertzContact:
         raise ValueError(f"young_modulus_pa = {geometry.young_modulus_pa!r} must be positive")
     if not (load_n > 0 and math.isfinite(load_n)):
         raise ValueError(f"load = {load_n!r} N must be positive and finite")
-    curv_a = 0.5 * (1.0 / geometry.wheel_rolling_radius_m + 1.0 / geometry.rail_longitudinal_radius_m)  # (A.3)
-    curv_b = 0.5 * (1.0 / geometry.wheel_transverse_radius_m + 1.0 / geometry.rail_transverse_radius_m)  # (A.4)
+    curv_a = 0.5 * (
+        1.0 / geometry.wheel_rolling_radius_m + 1.0 / geometry.rail_longitudinal_radius_m
+    )  # (A.3)
+    curv_b = 0.5 * (
+        1.0 / geometry.wheel_transverse_radius_m + 1.0 / geometry.rail_transverse_radius_m
+    )  # (A.4)
     if not (curv_a > 0 and curv_b > 0):
         raise ValueError(
             f"curvature sums A = {curv_a:.4g} 1/m and B = {curv_b:.4g} 1/m must both be positive "
@@ -272,7 +289,9 @@ def hertz_contact(geometry: ContactGeometry, load_n: float) -> HertzContact:
     nu = geometry.poisson_ratio
     theta = math.acos(min(1.0, abs(curv_b - curv_a) / total))  # (A.2)
     if theta == 0.0:
-        raise ValueError("contact is a line (one curvature sum is zero): Hertz's ellipse is undefined")
+        raise ValueError(
+            "contact is a line (one curvature sum is zero): Hertz's ellipse is undefined"
+        )
     m, n, r = hertz_coefficients(theta)
     compliance = 1.5 * load_n * (1.0 - nu * nu) / geometry.young_modulus_pa
     penetration = r * (compliance * compliance * total) ** (1.0 / 3.0)  # (A.1)
@@ -302,14 +321,14 @@ class ContactLaw:
     penetration_unit: float
 
     @classmethod
-    def from_geometry(cls, geometry: ContactGeometry) -> "ContactLaw":
+    def from_geometry(cls, geometry: ContactGeometry) -> ContactLaw:
         unit = hertz_contact(geometry, 1.0)
         return cls(unit.creep_coefficient_n, unit.static_penetration_m)
 
     @classmethod
     def from_reference(
         cls, creep_coefficient_n: float, static_penetration_m: float, reference_load_n: float
-    ) -> "ContactLaw":
+    ) -> ContactLaw:
         """From a known creep coefficient K (N) and penetration δ_s (m) at one load (N)."""
         for name, value in (
             ("creep_coefficient_n", creep_coefficient_n),
@@ -324,7 +343,9 @@ class ContactLaw:
     def creep_coefficient(self, normal_force_n):
         """K(f_z) = G a b C22 in N (array-friendly)."""
         root = np.cbrt(normal_force_n)
-        return self.creep_coefficient_unit * (root * root)  # not root ** 2: on a scalar that is pow(), on an array a product
+        return self.creep_coefficient_unit * (
+            root * root
+        )  # not root ** 2: on a scalar that is pow(), on an array a product
 
     def static_penetration(self, load_n):
         """δ_s(N) in m, eq. (A.1)."""

@@ -8,6 +8,7 @@ The friction coefficient μ = μ_s + γ V_x |ξ_y| (eq. 7) is floored at zero (a
 velocity-weakening friction never turns into propulsion); the monitor and CLI reject
 operating points where μ(α) ≤ 0.
 """
+
 from __future__ import annotations
 
 import math
@@ -72,7 +73,9 @@ class ContactLinearisation:
     creep_force: np.ndarray
 
 
-def linearise(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw) -> ContactLinearisation:
+def linearise(
+    alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw
+) -> ContactLinearisation:
     """Analytic derivatives of eq. (4)–(7) at u_z = 0, v_y = 0 (eq. 11–13) and T_y (eq. 8).
 
     With x = K|α|/(μN), K = K(N) and μ = μ(α) (μ > 0 assumed):
@@ -85,7 +88,9 @@ def linearise(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw
     speed = np.asarray(speed_m_s, dtype=float)
     load = np.asarray(load_n, dtype=float)
     creep_coefficient = contact.creep_coefficient(load)
-    mu, minus_x = _friction_state(np.abs(alpha), speed, load, mu_s, gamma_s_per_m, creep_coefficient)
+    mu, minus_x = _friction_state(
+        np.abs(alpha), speed, load, mu_s, gamma_s_per_m, creep_coefficient
+    )
     decay = np.exp(minus_x)
     saturated = -np.expm1(minus_x)
     sign = np.sign(alpha)
@@ -93,7 +98,9 @@ def linearise(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw
     k_zz = 1.5 * load / contact.static_penetration(load)
     creep_force = sign * mu * load * saturated
     c_yy = _damping(mu, decay, speed, load, mu_s, gamma_s_per_m, creep_coefficient)
-    return ContactLinearisation(k_zz=k_zz, c_yy=c_yy, k_yz=k_zz * slope_normal, creep_force=creep_force)
+    return ContactLinearisation(
+        k_zz=k_zz, c_yy=c_yy, k_yz=k_zz * slope_normal, creep_force=creep_force
+    )
 
 
 def _friction_state(magnitude, speed, load, mu_s, gamma_s_per_m, creep_coefficient):
@@ -145,10 +152,16 @@ def critical_creepage(speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLa
     α_c does not depend on α; the law is symmetric, so |α| > α_c is the condition.
     Returns a float for scalar inputs, else an array.
     """
-    speed, load, mu_s_arr, gamma = (np.asarray(v, dtype=float) for v in (speed_m_s, load_n, mu_s, gamma_s_per_m))
+    speed, load, mu_s_arr, gamma = (
+        np.asarray(v, dtype=float) for v in (speed_m_s, load_n, mu_s, gamma_s_per_m)
+    )
     weakening = -gamma * speed * load  # |γ| V_x N (N s/m · m/s)
     if not (speed.ndim or load.ndim or mu_s_arr.ndim or gamma.ndim):  # a scalar: no lanes to mask
-        return float(_critical_creepage(weakening, load, mu_s_arr, contact)) if weakening > 0 else math.nan
+        return (
+            float(_critical_creepage(weakening, load, mu_s_arr, contact))
+            if weakening > 0
+            else math.nan
+        )
     with np.errstate(all="ignore"):  # lanes without a root (weakening <= 0) are masked below
         alpha_c = _critical_creepage(weakening, load, mu_s_arr, contact)
     return np.where(weakening > 0, alpha_c, np.nan)

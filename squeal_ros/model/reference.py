@@ -4,6 +4,7 @@ These constants are the one source of the physical defaults: the parameter
 declarations (:mod:`squeal_ros.parameters`), the CLI and the tests take them from here.
 SI units: rad, m/s, N, s/m, m.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

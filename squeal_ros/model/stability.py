@@ -13,6 +13,7 @@
 
 Growth rates Re(λ) are in 1/s; :func:`growth_rate_db_s` gives Δ = 10 Re(λ)/ln 10 (dB/s).
 """
+
 from __future__ import annotations
 
 import threading
@@ -72,7 +73,9 @@ def state_matrix(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z) -> 
     fields of shape (...) and ``phi_y``/``phi_z`` of shape (..., n) give a stack.
     """
     n = wheel.size
-    c_yy, k_zz, k_yz = (np.asarray(v, dtype=float)[..., None, None] for v in (lin.c_yy, lin.k_zz, lin.k_yz))
+    c_yy, k_zz, k_yz = (
+        np.asarray(v, dtype=float)[..., None, None] for v in (lin.c_yy, lin.k_zz, lin.k_yz)
+    )
     phi_y, phi_z = np.asarray(phi_y, dtype=float), np.asarray(phi_z, dtype=float)
     damping = c_yy * (phi_y[..., :, None] * phi_y[..., None, :])
     stiffness = (k_zz * phi_z[..., :, None] + k_yz * phi_y[..., :, None]) * phi_z[..., None, :]
@@ -130,7 +133,11 @@ def _assignments(costs) -> np.ndarray:
             b = np.flatnonzero(searching)
             used[b, free[b]] = True
             current = row_of[b, free[b]]
-            reduced = costs[b, current - 1, :] - row_potential[b, current][:, None] - column_potential[b, 1:]
+            reduced = (
+                costs[b, current - 1, :]
+                - row_potential[b, current][:, None]
+                - column_potential[b, 1:]
+            )
             open_ = ~used[b, 1:]
             better = open_ & (reduced < slack[b, 1:])
             slack[b, 1:] = np.where(better, reduced, slack[b, 1:])
@@ -196,7 +203,9 @@ def _per_mode(roots, owner):
     arrays of shape (..., n).
     """
     order = np.argsort(owner, axis=-1, kind="stable")
-    pairs = (roots[order] if roots.ndim == 1 else np.take_along_axis(roots, order, axis=-1)).reshape(roots.shape[:-1] + (-1, 2))
+    pairs = (
+        roots[order] if roots.ndim == 1 else np.take_along_axis(roots, order, axis=-1)
+    ).reshape(roots.shape[:-1] + (-1, 2))
     return pairs.real.max(axis=-1), np.abs(pairs.imag).max(axis=-1)
 
 
@@ -212,7 +221,9 @@ def coupled_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi
     n = wheel.size
     roots, vectors = np.linalg.eig(state_matrix(wheel, lin, phi_y, phi_z))
     stack = tuple(range(vectors.ndim - 2))
-    modal = vectors[..., :n, :].transpose((vectors.ndim - 2,) + stack + (vectors.ndim - 1,))  # (n modes, ..., 2n roots)
+    modal = vectors[..., :n, :].transpose(
+        (vectors.ndim - 2,) + stack + (vectors.ndim - 1,)
+    )  # (n modes, ..., 2n roots)
     return _per_mode(roots, _assign_owners(_modal_shares(modal, roots, wheel.omega)))
 
 
@@ -225,12 +236,18 @@ def coupled_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi
 # from the tabulated roots interpolated to its c. P is real, so of each conjugate pair
 # only the root in the upper half-plane is iterated; real (overdamped) roots stay real.
 
-_LOCUS_DECADES = 10  # starting nodes |c| = 10^(k / _LOCUS_PER_DECADE) N s/m from 1 to 10^10, both signs, and 0
+_LOCUS_DECADES = (
+    10  # starting nodes |c| = 10^(k / _LOCUS_PER_DECADE) N s/m from 1 to 10^10, both signs, and 0
+)
 _LOCUS_PER_DECADE = 10
-_LOCUS_TOL = 1e-8  # relative error of the interpolated roots aimed at, checked at each interval's midpoint
+_LOCUS_TOL = (
+    1e-8  # relative error of the interpolated roots aimed at, checked at each interval's midpoint
+)
 _LOCUS_MIN_WIDTH = 1e-6  # relative width under which an interval still missing is left to dense eig (a point falls there with a chance of ~1e-6)
 _NEWTON_TOL = 1e-7  # last step ≤ this × |s|: quadratic convergence leaves an error ~ 1e-14 |s|
-_VIETA_TOL = 1e-9  # Σ roots = −trace C within this × max |root| (catches two roots converged onto one)
+_VIETA_TOL = (
+    1e-9  # Σ roots = −trace C within this × max |root| (catches two roots converged onto one)
+)
 _LOCUS_CACHE: dict = {}  # (f, η, Φ_y row) bytes → _RootLocus or None, least recently used first
 _LOCUS_CACHE_SIZE = 8
 _LOCUS_LOCK = threading.Lock()
@@ -263,7 +280,9 @@ def _locus_polish(d, w2, u, c, roots, iterations=8):
             converged[active[done]] = True
             active = active[~done]
         trace = np.sum(d) + c * np.sum(u**2)
-        vieta = np.abs(x.sum(axis=0) + trace) + np.abs(y.sum(axis=0)) <= 1e-12 * (np.abs(x) + np.abs(y)).sum(axis=0)
+        vieta = np.abs(x.sum(axis=0) + trace) + np.abs(y.sum(axis=0)) <= 1e-12 * (
+            np.abs(x) + np.abs(y)
+        ).sum(axis=0)
     return (x + 1j * y).T, converged & vieta
 
 
@@ -320,9 +339,12 @@ class _Intervals:
     members: np.ndarray  # (K, 2n) roots owned at the midpoint: mode 0's two, mode 1's two, …
     prices: np.ndarray  # (K, n) dual prices of those owners (:func:`_owner_prices`)
 
-    def merged(self, other: "_Intervals") -> "_Intervals":
+    def merged(self, other: _Intervals) -> _Intervals:
         """Both sets of intervals together, ascending."""
-        parts = {name: np.concatenate([getattr(self, name), getattr(other, name)]) for name in self.__dataclass_fields__}
+        parts = {
+            name: np.concatenate([getattr(self, name), getattr(other, name)])
+            for name in self.__dataclass_fields__
+        }
         by_c = np.argsort(parts["left"])
         return _Intervals(**{name: part[by_c] for name, part in parts.items()})
 
@@ -340,7 +362,9 @@ class _LocusTable:
     coefficients: np.ndarray  # (4, 2, R, K) real and imaginary coefficients of t⁰ … t³
     single: np.ndarray  # (R, K) the representative is one root (real) or padding, not a pair
     expand: np.ndarray  # (2n, K) the 2n roots as indices into [representatives, their conjugates]
-    members: np.ndarray  # (2n, K) representatives of mode 0's two roots, mode 1's, … at the midpoint
+    members: (
+        np.ndarray
+    )  # (2n, K) representatives of mode 0's two roots, mode 1's, … at the midpoint
     pair_modes: np.ndarray  # (2n, 1) the mode of each member: 0, 0, 1, 1, …
     prices: np.ndarray  # (n, K) dual prices of those owners
     modes: tuple  # 2ΞΩ, Ω², Φ_y² of the coupled modes, each (n, 1, 1)
@@ -349,17 +373,23 @@ class _LocusTable:
     alone: tuple  # growth and ω_d of every mode on its own (1/s, rad/s)
 
     @classmethod
-    def of(cls, intervals: _Intervals, locus: "_RootLocus") -> "_LocusTable":
+    def of(cls, intervals: _Intervals, locus: _RootLocus) -> _LocusTable:
         n = locus.d.size
         representatives, expand, single, size = _representatives(intervals, n)
         cubic = np.take_along_axis(intervals.cubic, representatives[:, None, :], 2)  # (K, 4, R)
         return cls(
             left=intervals.left,
-            scale=np.where(intervals.interpolated, 1.0 / (intervals.right - intervals.left), np.nan),
-            coefficients=np.ascontiguousarray(np.stack([cubic.real, cubic.imag]).transpose(2, 0, 3, 1)),
+            scale=np.where(
+                intervals.interpolated, 1.0 / (intervals.right - intervals.left), np.nan
+            ),
+            coefficients=np.ascontiguousarray(
+                np.stack([cubic.real, cubic.imag]).transpose(2, 0, 3, 1)
+            ),
             single=np.ascontiguousarray((single | (cubic[:, 0].imag == 0)).T),
             expand=np.ascontiguousarray(expand.T),
-            members=np.ascontiguousarray((np.take_along_axis(expand, intervals.members, 1) % size).T),
+            members=np.ascontiguousarray(
+                (np.take_along_axis(expand, intervals.members, 1) % size).T
+            ),
             pair_modes=np.repeat(np.arange(n), 2)[:, None],
             prices=np.ascontiguousarray(intervals.prices.T),
             modes=tuple(v[:, None, None] for v in (locus.d, locus.w2, locus.u**2)),
@@ -374,7 +404,9 @@ class _LocusTable:
         k = self.left.searchsorted(c, side="right") - 1  # −1 below the first: t < 0 in the last
         t = (c - self.left[k]) * self.scale[k]
         usable = (t >= 0.0) & (t <= 1.0)  # False for NaN
-        p = self.coefficients.take(k, axis=-1)  # take, not [..., k]: keeps the points axis contiguous
+        p = self.coefficients.take(
+            k, axis=-1
+        )  # take, not [..., k]: keeps the points axis contiguous
         s = ((p[3] * t + p[2]) * t + p[1]) * t + p[0]
         return s[0], s[1], k, usable
 
@@ -427,7 +459,14 @@ class _Nodes:
         return _Nodes(self.c[mask], self.roots[mask], self.slopes[mask])
 
     def then(self, other):
-        return _Nodes(*(np.concatenate([a, b]) for a, b in zip((self.c, self.roots, self.slopes), (other.c, other.roots, other.slopes))))
+        return _Nodes(
+            *(
+                np.concatenate([a, b])
+                for a, b in zip(
+                    (self.c, self.roots, self.slopes), (other.c, other.roots, other.slopes)
+                )
+            )
+        )
 
 
 def _locus_intervals(d, w2, u, c0, c1) -> _Intervals:
@@ -441,17 +480,33 @@ def _locus_intervals(d, w2, u, c0, c1) -> _Intervals:
     left, right = _Nodes.at(d, w2, u, c0), _Nodes.at(d, w2, u, c1)
     kept = []
     while left.c.size:
-        cubic, partner, continued = _hermite(left.c, left.roots, left.slopes, right.c, right.roots, right.slopes)
+        cubic, partner, continued = _hermite(
+            left.c, left.roots, left.slopes, right.c, right.roots, right.slopes
+        )
         middle = 0.5 * (left.c + right.c)
         guess = cubic[0] + cubic[1] / 2 + cubic[2] / 4 + cubic[3] / 8
         exact, polished = _locus_polish(d, w2, u, middle, guess)
         exact[~polished] = _locus_roots(d, w2, u, middle[~polished])
         with np.errstate(invalid="ignore"):
-            good = continued & np.all(np.isfinite(cubic), axis=(0, 2)) & (_miss(guess, exact) <= _LOCUS_TOL)
+            good = (
+                continued
+                & np.all(np.isfinite(cubic), axis=(0, 2))
+                & (_miss(guess, exact) <= _LOCUS_TOL)
+            )
         narrow = right.c - left.c <= _LOCUS_MIN_WIDTH * np.maximum(np.abs(left.c), np.abs(right.c))
         keep = good | narrow
         members, prices = _midpoint_owners(d, w2, u, guess[keep], good[keep])
-        kept.append(_Intervals(left.c[keep], right.c[keep], cubic[:, keep].swapaxes(0, 1), partner[keep], good[keep], members, prices))
+        kept.append(
+            _Intervals(
+                left.c[keep],
+                right.c[keep],
+                cubic[:, keep].swapaxes(0, 1),
+                partner[keep],
+                good[keep],
+                members,
+                prices,
+            )
+        )
         split = ~keep
         half = _Nodes.at(d, w2, u, middle[split], exact[split])
         left, right = left.pick(split).then(half), half.then(right.pick(split))
@@ -465,7 +520,11 @@ def _midpoint_owners(d, w2, u, roots, interpolated):
     """Owners of the roots (M, 2n) at the midpoints of M intervals, as :func:`_Intervals`'s
     ``members`` and ``prices``, which :func:`_optimal_owners` checks point by point."""
     with np.errstate(all="ignore"):
-        energy = u**2 * (w2 + np.abs(roots[..., None]) ** 2) / np.abs((roots[..., None] + d) * roots[..., None] + w2) ** 2
+        energy = (
+            u**2
+            * (w2 + np.abs(roots[..., None]) ** 2)
+            / np.abs((roots[..., None] + d) * roots[..., None] + w2) ** 2
+        )
     share = np.where(interpolated[:, None, None], energy / energy.sum(axis=-1, keepdims=True), 1.0)
     owners = _assign_owners(share)
     return np.argsort(owners, axis=1, kind="stable"), _owner_prices(share, owners)
@@ -479,7 +538,9 @@ class _Built:
     intervals: _Intervals | None
     table: _LocusTable | None
     segments: np.ndarray  # (segments,) built
-    ready: np.ndarray  # (nodes,) by searchsorted in the segment starts: below them, then each segment built
+    ready: (
+        np.ndarray
+    )  # (nodes,) by searchsorted in the segment starts: below them, then each segment built
     complete: bool = False  # every segment built: nothing left to check
 
 
@@ -497,7 +558,9 @@ class _RootLocus:
     def __init__(self, d, w2, u):
         self.coupled, self.alone = u != 0, (-0.5 * d, np.sqrt(w2 - 0.25 * d * d))
         self.d, self.w2, self.u = d[self.coupled], w2[self.coupled], u[self.coupled]
-        magnitudes = 10.0 ** (np.arange(_LOCUS_DECADES * _LOCUS_PER_DECADE + 1) / _LOCUS_PER_DECADE)
+        magnitudes = 10.0 ** (
+            np.arange(_LOCUS_DECADES * _LOCUS_PER_DECADE + 1) / _LOCUS_PER_DECADE
+        )
         self.nodes = np.concatenate([-magnitudes[::-1], [0.0], magnitudes])
         ready = np.zeros(self.nodes.size, dtype=bool)
         ready[0] = True  # nothing to build below the first node
@@ -518,14 +581,18 @@ class _RootLocus:
         if not built.ready[place].all():
             with self._lock:
                 built = self._built
-                missing = np.flatnonzero(~built.segments & np.isin(np.arange(1, self.nodes.size), place))
+                missing = np.flatnonzero(
+                    ~built.segments & np.isin(np.arange(1, self.nodes.size), place)
+                )
                 if missing.size:
                     built = self._built = self._add(built, missing)
         return built.table
 
     def _add(self, built: _Built, segments) -> _Built:
         """``built`` with the segments (indices) added."""
-        intervals = _locus_intervals(self.d, self.w2, self.u, self.nodes[segments], self.nodes[segments + 1])
+        intervals = _locus_intervals(
+            self.d, self.w2, self.u, self.nodes[segments], self.nodes[segments + 1]
+        )
         if built.intervals is not None:
             intervals = built.intervals.merged(intervals)
         done, ready = built.segments.copy(), built.ready.copy()
@@ -545,7 +612,11 @@ def _root_locus(wheel: ModalBasis, row: int):
     """The locus of wheel table row ``row`` (Φ_z = 0), whose segments are built where
     points need them (a few loci are cached); None where there is none (no mode with
     Φ_y ≠ 0, or repeated modes)."""
-    key = (wheel.natural_frequency_hz.tobytes(), wheel.damping.tobytes(), wheel.phi_y[row].tobytes())
+    key = (
+        wheel.natural_frequency_hz.tobytes(),
+        wheel.damping.tobytes(),
+        wheel.phi_y[row].tobytes(),
+    )
     with _LOCUS_LOCK:
         if key in _LOCUS_CACHE:
             locus = _LOCUS_CACHE.pop(key)
@@ -591,7 +662,9 @@ def _newton_step(x, y, d, w2, u2, c):
     li = y * t
     q = 1.0 / (lr * lr + li * li)
     w = u2 * q
-    terms = np.empty(lr.shape[:1] + (6,) + lr.shape[1:])  # modes first: the fold adds contiguous halves
+    terms = np.empty(
+        lr.shape[:1] + (6,) + lr.shape[1:]
+    )  # modes first: the fold adds contiguous halves
     gr = np.multiply(t * lr + y2 * li, q, out=terms[:, 0])  # Λ'/Λ = gr + j gi
     gi = np.multiply(y2 * lr - t * li, q, out=terms[:, 1])
     np.multiply(w, lr, out=terms[:, 2])  # u²/Λ = w (lr − j li)
@@ -625,7 +698,9 @@ def _move_lengths(share, owners):
     n = share.shape[-1]
     log = np.log(np.maximum(share, 1e-300))
     loss = np.take_along_axis(log, owners[..., None], -1) - log  # (..., 2n roots, n modes)
-    by_mode = np.argsort(owners, axis=-1, kind="stable")[..., None]  # mode 0's two roots, mode 1's, …
+    by_mode = np.argsort(owners, axis=-1, kind="stable")[
+        ..., None
+    ]  # mode 0's two roots, mode 1's, …
     return np.take_along_axis(loss, by_mode, -2).reshape(loss.shape[:-2] + (n, 2, n)).min(axis=-2)
 
 
@@ -672,31 +747,48 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
             if active.size == 0:
                 break
             every = active.size == points  # all points (the first step, mostly): no copies
-            xa, ya = (x, y) if every else (x.take(active, axis=1), y.take(active, axis=1))  # take, not [:, active]: contiguous
+            xa, ya = (
+                (x, y) if every else (x.take(active, axis=1), y.take(active, axis=1))
+            )  # take, not [:, active]: contiguous
             sx, sy, w = _newton_step(xa, ya, *table.modes, c if every else c[active])
             # NaN counts as done here, and fails the checks below
-            done = ~(sx * sx + sy * sy > _NEWTON_TOL**2 * np.maximum(xa * xa + ya * ya, 1.0)).any(axis=0)
+            done = ~(sx * sx + sy * sy > _NEWTON_TOL**2 * np.maximum(xa * xa + ya * ya, 1.0)).any(
+                axis=0
+            )
             if every:
                 x, y, weights = xa - sx, ya - sy, w
             else:
                 x[:, active], y[:, active], weights[:, :, active] = xa - sx, ya - sy, w
             converged[active[done]] = True
             active = active[~done]
-        flat = table.members.take(k, axis=1) * points + np.arange(points)  # the representative of each of the 2n roots, by mode
+        flat = table.members.take(k, axis=1) * points + np.arange(
+            points
+        )  # the representative of each of the 2n roots, by mode
         owned_x = x.reshape(-1)[flat]
         trace = table.sums[0] + c * table.sums[1]  # Σ Re(roots), over all 2n whatever the padding
-        converged &= np.abs(_fold_sum(owned_x) + trace) <= _VIETA_TOL * (np.abs(x) + np.abs(y)).max(axis=0)
+        converged &= np.abs(_fold_sum(owned_x) + trace) <= _VIETA_TOL * (
+            np.abs(x) + np.abs(y)
+        ).max(axis=0)
         energy = weights * (table.modes[1] + (x * x + y * y))  # participation, not normalised
-        optimal, finite = _optimal_owners(energy, flat, table.pair_modes, table.prices.take(k, axis=1))
-        converged &= (((y > 0) | table.single.take(k, axis=1)) & finite).all(axis=0)  # pairs off the real axis, finite shares
-    pairs_x, pairs_y = owned_x.reshape(n, 2, points), np.abs(y.reshape(-1)[flat]).reshape(n, 2, points)
+        optimal, finite = _optimal_owners(
+            energy, flat, table.pair_modes, table.prices.take(k, axis=1)
+        )
+        converged &= (((y > 0) | table.single.take(k, axis=1)) & finite).all(
+            axis=0
+        )  # pairs off the real axis, finite shares
+    pairs_x, pairs_y = (
+        owned_x.reshape(n, 2, points),
+        np.abs(y.reshape(-1)[flat]).reshape(n, 2, points),
+    )
     growth = np.maximum(pairs_x[:, 0], pairs_x[:, 1]).T  # the larger of each mode's two roots
     omega_d = np.maximum(pairs_y[:, 0], pairs_y[:, 1]).T
     for j in (converged & ~optimal).nonzero()[0]:
         expand = table.expand[:, k[j]]
         roots = np.concatenate([x[:, j] + 1j * y[:, j], x[:, j] - 1j * y[:, j]])[expand]
         share = energy[:, expand % size, j].T
-        growth[j], omega_d[j] = _per_mode(roots, _assign_owners(share / share.sum(axis=1, keepdims=True)))
+        growth[j], omega_d[j] = _per_mode(
+            roots, _assign_owners(share / share.sum(axis=1, keepdims=True))
+        )
     if n < table.coupled.size:  # the modes without lateral amplitude, on their own
         full = [np.repeat(alone[None], points, axis=0) for alone in table.alone]
         full[0][:, table.coupled], full[1][:, table.coupled] = growth, omega_d
@@ -704,11 +796,17 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
     return growth, omega_d, converged
 
 
-_BLOCK = 256  # points per block of stacked dense eig: keeps the (points, 2n, 2n) temporaries in cache
-_LOCUS_BLOCK = 512  # points per block on a locus: (n, R, points) temporaries against per-call overhead
+_BLOCK = (
+    256  # points per block of stacked dense eig: keeps the (points, 2n, 2n) temporaries in cache
+)
+_LOCUS_BLOCK = (
+    512  # points per block on a locus: (n, R, points) temporaries against per-call overhead
+)
 
 
-def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z, max_iterations=30):
+def batch_eigenvalues(
+    wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z, max_iterations=30
+):
     """Eigenvalues of eq. (10) for P operating points at once.
 
     ``lin`` holds arrays of shape (P,), ``phi_y``/``phi_z`` shape (P, n). Points whose
@@ -736,7 +834,9 @@ def batch_eigenvalues(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z
         locus = _root_locus(wheel, row) if points.size else None
         for start in range(0, points.size if locus else 0, _LOCUS_BLOCK):
             block = points[start : start + _LOCUS_BLOCK]
-            growth[block], omega_d[block], solved[block] = _locus_eigenvalues(locus, c[block], max_iterations)
+            growth[block], omega_d[block], solved[block] = _locus_eigenvalues(
+                locus, c[block], max_iterations
+            )
     rest = (~solved).nonzero()[0]
     if rest.size:  # off the loci, or not solved on one
         kzz = np.broadcast_to(np.asarray(lin.k_zz, dtype=float), c.shape)
@@ -775,7 +875,9 @@ def loop_gains(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z, omega
     return h1 + h2, h1, h2
 
 
-def loop_gain_crossing(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z, mode: int, points=4001):
+def loop_gain_crossing(
+    wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z, mode: int, points=4001
+):
     """Circular frequency ω' (rad/s) near mode ``mode`` where Im H = 0 (Appendix B.3), or None.
 
     Searched between the geometric means of ω_mode and its neighbouring natural
@@ -865,7 +967,11 @@ class BatchStability:
     @cached_property
     def alpha_c_rad(self) -> np.ndarray:
         """(P,) critical creepage, NaN where there is none (computed when first asked for)."""
-        return np.atleast_1d(critical_creepage(self.speed_m_s, self.load_n, self.mu_s, self.gamma_s_per_m, self.contact))
+        return np.atleast_1d(
+            critical_creepage(
+                self.speed_m_s, self.load_n, self.mu_s, self.gamma_s_per_m, self.contact
+            )
+        )
 
     @property
     def unstable(self) -> np.ndarray:
@@ -915,10 +1021,14 @@ def _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver="dense"):
     if method == "approximate":
         growth = approximate_growth_rates(wheel, lin.c_yy, phi_y)
         return growth, np.broadcast_to(wheel.omega, growth.shape)
-    return (batch_eigenvalues if solver == "secular" else coupled_eigenvalues)(wheel, lin, phi_y, phi_z)
+    return (batch_eigenvalues if solver == "secular" else coupled_eigenvalues)(
+        wheel, lin, phi_y, phi_z
+    )
 
 
-def analyse(wheel: ModalBasis, contact: ContactLaw, point: OperatingPoint, method: str = "coupled") -> Stability:
+def analyse(
+    wheel: ModalBasis, contact: ContactLaw, point: OperatingPoint, method: str = "coupled"
+) -> Stability:
     """Stability of every mode at one operating point: eq. (14)–(15) or eq. (10)."""
     _check_method(method)
     p = point
@@ -966,7 +1076,10 @@ def analyse_batch(
     _check_method(method)
     if solver not in SOLVERS:
         raise ValueError(f"solver {solver!r} must be one of {', '.join(SOLVERS)}")
-    columns = [np.atleast_1d(np.asarray(a, dtype=float)) for a in (alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, lateral_offset_m)]
+    columns = [
+        np.atleast_1d(np.asarray(a, dtype=float))
+        for a in (alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, lateral_offset_m)
+    ]
     if len({column.shape for column in columns}) > 1:
         columns = [column.copy() for column in np.broadcast_arrays(*columns)]
     alpha, speed, load, mu, gamma, offset = columns

@@ -26,11 +26,12 @@ reported as one). Which mode wins the competition of Section 4.3 depends on the 
 conditions and, near the boundary between two outcomes, on the step. Levels are in dB re
 1e-9 m/s. SI units throughout.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
-from typing import Callable, Mapping, Sequence
 
 import numpy as np
 from scipy.linalg import expm
@@ -57,7 +58,9 @@ SETTLE_WINDOWS = 5  # successive settled windows needed, up to the end of the ru
 ANALYSIS_S = 0.5  # longest span analysed at the end of the run (s)
 FORCE_RTOL = 1e-4  # Newton stops when the law and its linearisation agree to FORCE_RTOL · N
 STEPS_PER_PERIOD = 8  # default step: this many per period of the highest mode, and at most
-MAX_TIME_STEP_S = 2.5e-5  # this, so that v_y crosses the creep zone (μ N V_x / K ≈ 0.013 m/s) in steps
+MAX_TIME_STEP_S = (
+    2.5e-5  # this, so that v_y crosses the creep zone (μ N V_x / K ≈ 0.013 m/s) in steps
+)
 MAX_HISTORY_POINTS = 2**16  # time histories longer than this are decimated
 MAX_HARMONICS = 10
 EQUILIBRIUM_FLOOR = 1e-12  # modal state norm (m/s kg^1/2) under which a run is at equilibrium
@@ -67,7 +70,9 @@ _RELATIVE_FD_STEP = 1e-8  # finite-difference steps: creepage, f_z/N and u_z/δ_
 
 def default_time_step(wheel: ModalBasis) -> float:
     """h = min(1 / (STEPS_PER_PERIOD · f_max), MAX_TIME_STEP_S) in s (accuracy: see the tests)."""
-    return min(1.0 / (STEPS_PER_PERIOD * float(np.max(wheel.natural_frequency_hz))), MAX_TIME_STEP_S)
+    return min(
+        1.0 / (STEPS_PER_PERIOD * float(np.max(wheel.natural_frequency_hz))), MAX_TIME_STEP_S
+    )
 
 
 def modal_propagator(wheel: ModalBasis, time_step_s: float):
@@ -123,13 +128,15 @@ def initial_velocities(wheel: ModalBasis, point: OperatingPoint, initial="paper"
     if initial == "paper":
         contribution = np.where(moving, target / max(int(moving.sum()), 1), 0.0)
     elif initial.startswith("mode:"):
-        index = wheel.index(initial[len("mode:"):])
+        index = wheel.index(initial[len("mode:") :])
         if not moving[index]:
             raise ValueError(f"mode {initial[5:]} has no lateral amplitude at the contact point")
         contribution = np.where(moving, 0.01 * target, 0.0)
         contribution[index] = target
     else:
-        raise ValueError(f"initial = {initial!r}: expected 'paper', 'mode:NAME' or modal velocities")
+        raise ValueError(
+            f"initial = {initial!r}: expected 'paper', 'mode:NAME' or modal velocities"
+        )
     return np.divide(contribution, phi_y, out=np.zeros(wheel.size), where=moving)
 
 
@@ -199,7 +206,10 @@ class SimulationResult:
             "vy_rms_m_s": number(self.vy_rms_m_s),
             "vy_level_db": number(self.vy_level_db),
             "mean_force_ratio": number(self.mean_force_ratio),
-            "harmonics": [{"frequency_hz": number(f), "level_db_re_peak": number(db)} for f, db in self.harmonics],
+            "harmonics": [
+                {"frequency_hz": number(f), "level_db_re_peak": number(db)}
+                for f, db in self.harmonics
+            ],
             "modal_rms": {name: number(v) for name, v in self.modal_rms.items()},
             "simulated_s": number(self.simulated_s),
             "time_step_s": number(self.time_step_s),
@@ -224,7 +234,9 @@ def simulate(
     ``progress(fraction)`` is called after every window.
     """
     initial = initial if isinstance(initial, str) else [initial]
-    return simulate_batch(wheel, contact, [point], duration_s, initial, vertical, time_step_s, progress)[0]
+    return simulate_batch(
+        wheel, contact, [point], duration_s, initial, vertical, time_step_s, progress
+    )[0]
 
 
 def simulate_batch(
@@ -267,8 +279,13 @@ def _as_points(points) -> list[OperatingPoint]:
         if unknown:
             raise ValueError(f"unknown operating point fields {sorted(unknown)}; expected {names}")
         keys = list(points)
-        columns = np.broadcast_arrays(*(np.atleast_1d(np.asarray(points[k], dtype=float)) for k in keys))
-        points = [OperatingPoint(**{k: float(c[i]) for k, c in zip(keys, columns)}) for i in range(columns[0].size)]
+        columns = np.broadcast_arrays(
+            *(np.atleast_1d(np.asarray(points[k], dtype=float)) for k in keys)
+        )
+        points = [
+            OperatingPoint(**{k: float(c[i]) for k, c in zip(keys, columns)})
+            for i in range(columns[0].size)
+        ]
     points = list(points)
     if not points:
         raise ValueError("no operating points to simulate")
@@ -276,7 +293,9 @@ def _as_points(points) -> list[OperatingPoint]:
         if not (p.speed_m_s > 0 and p.load_n > 0):
             raise ValueError(f"{p}: speed and load must be positive")
         if p.mu_s + p.gamma_s_per_m * p.speed_m_s * abs(p.alpha_rad) <= 0:
-            raise ValueError(f"{p}: the friction coefficient of eq. (7) is not positive at the equilibrium")
+            raise ValueError(
+                f"{p}: the friction coefficient of eq. (7) is not positive at the equilibrium"
+            )
     return points
 
 
@@ -313,13 +332,18 @@ def _integrate(wheel, contact, points, velocities, duration_s, h, vertical, prog
     mu_s, gamma = column("mu_s"), column("gamma_s_per_m")
     phi_y, phi_z = (np.array(a) for a in wheel.amplitudes(column("lateral_offset_m")))  # (B, n)
     propagator, beta0, beta1 = modal_propagator(wheel, h)
-    lateral0, lateral1 = np.tile(phi_y, 2) * beta0, np.tile(phi_y, 2) * beta1  # state per unit f_y − T_y
+    lateral0, lateral1 = (
+        np.tile(phi_y, 2) * beta0,
+        np.tile(phi_y, 2) * beta1,
+    )  # state per unit f_y − T_y
     creep_force_n = creep_force(load, alpha, speed, mu_s, gamma, contact)  # T_y, eq. (8)
     inverse_speed = 1.0 / speed
     dv = _RELATIVE_FD_STEP * speed  # a creepage step of _RELATIVE_FD_STEP
     tolerance = FORCE_RTOL * load  # (B,), N
 
-    shifted_alpha = alpha - np.stack([0.0 * dv, dv]) * inverse_speed  # (2, B): creepage at v_y and v_y + dv
+    shifted_alpha = (
+        alpha - np.stack([0.0 * dv, dv]) * inverse_speed
+    )  # (2, B): creepage at v_y and v_y + dv
 
     def lateral_law(v):
         """f_y − T_y and ∂/∂v_y at v_y (B,) with f_z = N."""
@@ -343,7 +367,9 @@ def _integrate(wheel, contact, points, velocities, duration_s, h, vertical, prog
     tail_f = np.zeros_like(tail_vy)
     decayed = np.zeros(count, dtype=bool)
 
-    state = np.zeros((window_steps + 1, count, 2 * n))  # one window of states [w, w'], row 0 = its start
+    state = np.zeros(
+        (window_steps + 1, count, 2 * n)
+    )  # one window of states [w, w'], row 0 = its start
     force = np.zeros((window_steps + 1, count))  # f_y − T_y at each of those steps
     normal = np.zeros((window_steps + 1, count))  # f_z − N at each of those steps
     state[0, :, n:] = velocities
@@ -357,15 +383,30 @@ def _integrate(wheel, contact, points, velocities, duration_s, h, vertical, prog
         penetration = contact.static_penetration(load)
         du, df = _RELATIVE_FD_STEP * penetration, _RELATIVE_FD_STEP * load
         shifted_u = np.stack([0.0 * du, du])  # (2, B): u_z and u_z + du
-        shifted_alpha3 = alpha - np.stack([0.0 * dv, dv, 0.0 * dv]) * inverse_speed  # v_y, v_y + dv, v_y
+        shifted_alpha3 = (
+            alpha - np.stack([0.0 * dv, dv, 0.0 * dv]) * inverse_speed
+        )  # v_y, v_y + dv, v_y
         shifted_load = np.stack([0.0 * df, 0.0 * df, df])  # f_z, f_z, f_z + df
 
         def coupled_law(u, v):
             """(f_z − N, ∂/∂u_z, f_y − T_y, ∂/∂u_z, ∂/∂v_y) at u_z, v_y (B,), eq. (4)–(7)."""
             f_z = normal_force(u + shifted_u, load, penetration)
             slope_z = (f_z[1] - f_z[0]) / du
-            f = creep_force(f_z[0] + shifted_load, shifted_alpha3 - v * inverse_speed, speed, mu_s, gamma, contact)
-            return f_z[0] - load, slope_z, f[0] - creep_force_n, (f[2] - f[0]) / df * slope_z, (f[1] - f[0]) / dv
+            f = creep_force(
+                f_z[0] + shifted_load,
+                shifted_alpha3 - v * inverse_speed,
+                speed,
+                mu_s,
+                gamma,
+                contact,
+            )
+            return (
+                f_z[0] - load,
+                slope_z,
+                f[0] - creep_force_n,
+                (f[2] - f[0]) / df * slope_z,
+                (f[1] - f[0]) / dv,
+            )
 
         u = np.zeros(count)
         contact_state = coupled_law(u, v)
@@ -382,12 +423,33 @@ def _integrate(wheel, contact, points, velocities, duration_s, h, vertical, prog
     for window in range(windows):
         if vertical:
             u, v, contact_state = _coupled_window(
-                state, force, normal, propagator, (lateral0, lateral1, vertical0, vertical1), phi_y, phi_z,
-                (a_yy, a_zz, a_zy, a_yz), u, v, contact_state, coupled_law, tolerance,
+                state,
+                force,
+                normal,
+                propagator,
+                (lateral0, lateral1, vertical0, vertical1),
+                phi_y,
+                phi_z,
+                (a_yy, a_zz, a_zy, a_yz),
+                u,
+                v,
+                contact_state,
+                coupled_law,
+                tolerance,
             )
         else:
             v, slope = _lateral_window(
-                state, force, propagator, lateral0, lateral1, phi_y, a_yy, v, slope, lateral_law, tolerance
+                state,
+                force,
+                propagator,
+                lateral0,
+                lateral1,
+                phi_y,
+                a_yy,
+                v,
+                slope,
+                lateral_law,
+                tolerance,
             )
         contributions = state[1:, :, n:] * phi_y  # (L, B, n) Φ_yi w'_i
         vy = contributions.sum(axis=-1)
@@ -398,10 +460,10 @@ def _integrate(wheel, contact, points, velocities, duration_s, h, vertical, prog
         index = np.arange(window * window_steps + 1, (window + 1) * window_steps + 1)
         keep = index % decimation == 0
         kept = int(keep.sum())
-        history_vy[history_count:history_count + kept] = vy[keep]
-        history_f[history_count:history_count + kept] = f_y[keep]
+        history_vy[history_count : history_count + kept] = vy[keep]
+        history_f[history_count : history_count + kept] = f_y[keep]
         if vertical:
-            history_z[history_count:history_count + kept] = normal[1:][keep] + load
+            history_z[history_count : history_count + kept] = normal[1:][keep] + load
         history_count += kept
         done = window + 1
         # at equilibrium: set the state to exactly zero (no denormals); stop when all runs are there
@@ -423,13 +485,24 @@ def _integrate(wheel, contact, points, velocities, duration_s, h, vertical, prog
             progress(done / windows)
         if decayed.all():
             break
-    order = np.roll(np.arange(tail_windows), -(done % tail_windows))[-min(done, tail_windows):]
+    order = np.roll(np.arange(tail_windows), -(done % tail_windows))[-min(done, tail_windows) :]
     return _Raw(
-        wheel=wheel, points=points, vertical=vertical, h=h, window_steps=window_steps, windows=done,
-        creep_force=np.asarray(creep_force_n), modal_ms=modal_ms[:done], total_ms=total_ms[:done],
-        history_t=np.arange(history_count) * decimation * h, history_vy=history_vy[:history_count],
-        history_f=history_f[:history_count], history_z=history_z[:history_count] if vertical else None,
-        tail_vy=tail_vy[order], tail_f=tail_f[order], decayed=decayed,
+        wheel=wheel,
+        points=points,
+        vertical=vertical,
+        h=h,
+        window_steps=window_steps,
+        windows=done,
+        creep_force=np.asarray(creep_force_n),
+        modal_ms=modal_ms[:done],
+        total_ms=total_ms[:done],
+        history_t=np.arange(history_count) * decimation * h,
+        history_vy=history_vy[:history_count],
+        history_f=history_f[:history_count],
+        history_z=history_z[:history_count] if vertical else None,
+        tail_vy=tail_vy[order],
+        tail_f=tail_f[order],
+        decayed=decayed,
     )
 
 
@@ -474,7 +547,21 @@ def _lateral_window(state, force, propagator, load0, load1, phi_y, a_yy, v, slop
     return v, slope
 
 
-def _coupled_window(state, force, normal, propagator, loads, phi_y, phi_z, gains, u, v, contact_state, law, tolerance):
+def _coupled_window(
+    state,
+    force,
+    normal,
+    propagator,
+    loads,
+    phi_y,
+    phi_z,
+    gains,
+    u,
+    v,
+    contact_state,
+    law,
+    tolerance,
+):
     """As :func:`_lateral_window` with vertical dynamics: 2-D Newton on (u_z, v_y).
 
     u_z(t+h) = u_free + a_zz (f_z − N) + a_zy (f_y − T_y),
@@ -503,7 +590,10 @@ def _coupled_window(state, force, normal, propagator, loads, phi_y, phi_z, gains
             trial = u_b + d_u, v_b + d_v
             trial = (*trial, g_b + g_u_b * d_u, f_b + f_u_b * d_u + f_v_b * d_v, *law(*trial))
             if pending is not None:
-                trial = [np.where(pending, t, old) for t, old in zip(trial, (u, v, g_end, f_end, g, g_u, f, f_u, f_v))]
+                trial = [
+                    np.where(pending, t, old)
+                    for t, old in zip(trial, (u, v, g_end, f_end, g, g_u, f, f_u, f_v))
+                ]
             u, v, g_end, f_end, g, g_u, f, f_u, f_v = trial
             pending = (np.abs(f - f_end) > tolerance) | (np.abs(g - g_end) > tolerance)
             if not pending.any():
@@ -524,7 +614,7 @@ def _level_db(rms):
 def _refine_peak(freq, level_db, k):
     """Parabolic interpolation of the spectral peak at bin k on the dB scale: (Hz, dB)."""
     if 0 < k < len(level_db) - 1:
-        left, centre, right = level_db[k - 1:k + 2]
+        left, centre, right = level_db[k - 1 : k + 2]
         curvature = left - 2.0 * centre + right
         if np.isfinite(curvature) and curvature < 0 and centre >= max(left, right):
             offset = 0.5 * (left - right) / curvature
@@ -563,7 +653,9 @@ def _analyse(raw: _Raw, b: int) -> SimulationResult:
     modal = np.sqrt(raw.modal_ms[:, b])
     window_time = np.arange(windows) * window_s + 0.5 * (steps + 1) * h
     with np.errstate(divide="ignore", invalid="ignore"):
-        change = np.maximum(np.abs(np.diff(total)), np.abs(np.diff(modal, axis=0)).max(axis=1, initial=0.0))
+        change = np.maximum(
+            np.abs(np.diff(total)), np.abs(np.diff(modal, axis=0)).max(axis=1, initial=0.0)
+        )
         change = change / total[1:]
     unsettled = np.flatnonzero(~(change <= SETTLE_TOLERANCE))  # NaN (v_y ≡ 0) is unsettled
     first = int(unsettled[-1]) + 1 if unsettled.size else 0  # first window of the settled run
@@ -576,8 +668,8 @@ def _analyse(raw: _Raw, b: int) -> SimulationResult:
 
     tail = raw.tail_vy.shape[0]
     start = max(first, windows - tail) if limit_cycle else windows - tail
-    vy = raw.tail_vy[start - (windows - tail):, :, b].ravel()
-    f_y = raw.tail_f[start - (windows - tail):, :, b].ravel()
+    vy = raw.tail_vy[start - (windows - tail) :, :, b].ravel()
+    f_y = raw.tail_f[start - (windows - tail) :, :, b].ravel()
     modal_rms = np.sqrt(raw.modal_ms[start:, b].mean(axis=0))
     rms = float(np.sqrt(np.mean(vy**2)))
     freq, psd, fundamental, harmonics = _spectrum(vy, h)
@@ -595,7 +687,9 @@ def _analyse(raw: _Raw, b: int) -> SimulationResult:
         vy_m_s=raw.history_vy[:, b],
         force_ratio=raw.history_f[:, b] / raw.points[b].load_n,
         normal_force_ratio=(
-            raw.history_z[:, b] / raw.points[b].load_n if raw.vertical else np.ones_like(raw.history_t)
+            raw.history_z[:, b] / raw.points[b].load_n
+            if raw.vertical
+            else np.ones_like(raw.history_t)
         ),
         window_time_s=window_time,
         level_db=level,

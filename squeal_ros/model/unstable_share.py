@@ -4,6 +4,7 @@ Eq. (14) makes mode i grow when η_i ω_i + Φ_yi² c_yy < 0, so some mode grows
 c_yy lies below the operating point's instability limit max_i(−η_i ω_i / Φ_yi²): the risk
 of many (μ_s, γ) draws needs c_yy per draw (eq. 12) and one comparison, not growth rates.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -26,7 +27,9 @@ def instability_limit(wheel: ModalBasis, phi_y) -> np.ndarray:
     """
     squared = np.asarray(phi_y, dtype=float) ** 2
     moving = squared != 0
-    return np.where(moving, -wheel.modal_damping / np.where(moving, squared, 1.0), -np.inf).max(axis=-1)
+    return np.where(moving, -wheel.modal_damping / np.where(moving, squared, 1.0), -np.inf).max(
+        axis=-1
+    )
 
 
 def _table_limits(wheel: ModalBasis) -> np.ndarray:
@@ -40,7 +43,16 @@ def _table_limits(wheel: ModalBasis) -> np.ndarray:
     return limits
 
 
-def unstable_share(wheel: ModalBasis, contact: ContactLaw, alpha_rad, speed_m_s, load_n, lateral_offset_m, mu_s, gamma_s_per_m):
+def unstable_share(
+    wheel: ModalBasis,
+    contact: ContactLaw,
+    alpha_rad,
+    speed_m_s,
+    load_n,
+    lateral_offset_m,
+    mu_s,
+    gamma_s_per_m,
+):
     """Share (P,) of the draws for which some mode is unstable by eq. (14), per operating point.
 
     ``alpha_rad``, ``speed_m_s``, ``load_n``, ``lateral_offset_m``: shape (P,) (SI); ``mu_s``
@@ -49,10 +61,15 @@ def unstable_share(wheel: ModalBasis, contact: ContactLaw, alpha_rad, speed_m_s,
     point alone, whatever the batch. Where the wheel's amplitudes do not depend on the
     offset, its one table row's limit serves every point (the offsets are not used).
     """
-    alpha, speed, load, offset = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (alpha_rad, speed_m_s, load_n, lateral_offset_m))
+    alpha, speed, load, offset = (
+        np.atleast_1d(np.asarray(v, dtype=float))
+        for v in (alpha_rad, speed_m_s, load_n, lateral_offset_m)
+    )
     mu_s, gamma = np.atleast_2d(mu_s), np.atleast_2d(gamma_s_per_m)
     draws = max(mu_s.shape[1], gamma.shape[1])  # they broadcast
-    if len(wheel.offsets_m) == 1:  # the amplitudes, so the limit, do not depend on the offset: one for all
+    if (
+        len(wheel.offsets_m) == 1
+    ):  # the amplitudes, so the limit, do not depend on the offset: one for all
         limit = _table_limits(wheel)[0]
     else:
         limit = instability_limit(wheel, wheel.amplitudes(offset)[0])[:, None]
@@ -60,8 +77,12 @@ def unstable_share(wheel: ModalBasis, contact: ContactLaw, alpha_rad, speed_m_s,
     for start in range(0, alpha.size, _POINTS_PER_BLOCK):
         block = slice(start, start + _POINTS_PER_BLOCK)
         c_yy = lateral_damping(
-            alpha[block, None], speed[block, None], load[block, None],
-            mu_s[block] if mu_s.shape[0] > 1 else mu_s, gamma[block] if gamma.shape[0] > 1 else gamma, contact,
+            alpha[block, None],
+            speed[block, None],
+            load[block, None],
+            mu_s[block] if mu_s.shape[0] > 1 else mu_s,
+            gamma[block] if gamma.shape[0] > 1 else gamma,
+            contact,
         )
         share[block] = (c_yy < (limit[block] if np.ndim(limit) else limit)).sum(axis=1) / draws
     return share

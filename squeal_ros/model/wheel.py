@@ -6,6 +6,7 @@ vertical amplitudes Φ_yi, Φ_zi (kg^-1/2) at the contact point. The amplitudes 
 tabulated against the lateral offset u_y+ of the contact point and are then
 interpolated linearly between table rows.
 """
+
 from __future__ import annotations
 
 import math
@@ -103,7 +104,9 @@ class ModalBasis:
         try:
             return self.names.index(name)
         except ValueError:
-            raise ValueError(f"unknown mode {name!r}; the wheel has {', '.join(self.names)}") from None
+            raise ValueError(
+                f"unknown mode {name!r}; the wheel has {', '.join(self.names)}"
+            ) from None
 
     def amplitudes(self, lateral_offset_m=0.0) -> tuple[np.ndarray, np.ndarray]:
         """(Φ_y, Φ_z) at the contact point for offset(s) u_y+ (m), eq. (2)–(3).
@@ -123,12 +126,20 @@ class ModalBasis:
             return self.phi_y[rows], self.phi_z[rows]
         low, high = self.offset_range_m
         offsets = np.asarray(lateral_offset_m, dtype=float)
-        if not (np.isfinite(offsets).all() and offsets.min(initial=low) >= low and offsets.max(initial=high) <= high):
+        if not (
+            np.isfinite(offsets).all()
+            and offsets.min(initial=low) >= low
+            and offsets.max(initial=high) <= high
+        ):
             raise ValueError(f"lateral offset must be within [{low}, {high}] m for this wheel")
         flat = offsets.reshape(-1)
-        upper = np.clip(np.searchsorted(self.offsets_m, flat, side="right"), 1, len(self.offsets_m) - 1)
+        upper = np.clip(
+            np.searchsorted(self.offsets_m, flat, side="right"), 1, len(self.offsets_m) - 1
+        )
         lower = upper - 1
-        weight = ((flat - self.offsets_m[lower]) / (self.offsets_m[upper] - self.offsets_m[lower]))[:, None]
+        weight = (
+            (flat - self.offsets_m[lower]) / (self.offsets_m[upper] - self.offsets_m[lower])
+        )[:, None]
         phi_y = (1 - weight) * self.phi_y[lower] + weight * self.phi_y[upper]
         phi_z = (1 - weight) * self.phi_z[lower] + weight * self.phi_z[upper]
         shape = offsets.shape + (self.size,)

@@ -3,6 +3,7 @@
 The ``squeal_monitor`` node and the offline replay both drive :class:`Monitor`, so
 identical samples give identical assessments. See :mod:`squeal_ros.monitor.monitor`.
 """
+
 from .monitor import Assessment, AssessmentColumns, Monitor, Sample
 from .status import Status
 

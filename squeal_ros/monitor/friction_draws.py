@@ -1,4 +1,5 @@
 """The fixed (mu_s, gamma) sample set of the squeal risk: scrambled Sobol points (2 dimensions)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,9 +23,15 @@ def _columns(dimension: int) -> list[int]:
 
 def _scrambled(columns: list[int], rng: np.random.Generator) -> list[int]:
     """Linear matrix scrambling: L·C mod 2 with L random lower-triangular with a unit diagonal."""
-    rows = [(1 << (_BITS - 1 - r)) | int(sum(int(bit) << (_BITS - 1 - q) for q, bit in enumerate(rng.integers(0, 2, r))))
-            for r in range(_BITS)]
-    return [sum(1 << (_BITS - 1 - r) for r, row in enumerate(rows) if bin(row & column).count("1") % 2) for column in columns]
+    rows = [
+        (1 << (_BITS - 1 - r))
+        | int(sum(int(bit) << (_BITS - 1 - q) for q, bit in enumerate(rng.integers(0, 2, r))))
+        for r in range(_BITS)
+    ]
+    return [
+        sum(1 << (_BITS - 1 - r) for r, row in enumerate(rows) if bin(row & column).count("1") % 2)
+        for column in columns
+    ]
 
 
 def unit_sobol(count: int, seed: int) -> np.ndarray:

@@ -1,4 +1,5 @@
 """The monitor's inputs: validation of their samples, the last good values and the counters."""
+
 from __future__ import annotations
 
 import math
@@ -35,7 +36,9 @@ class InputChannels:
     __slots__ = ("value", "stamp_s", "latest_stamp_s", "counts")
 
     def __init__(self, count: int):
-        self.counts = np.zeros((len(COUNTS), count), dtype=np.int64)  # per row of COUNTS, per input
+        self.counts = np.zeros(
+            (len(COUNTS), count), dtype=np.int64
+        )  # per row of COUNTS, per input
         self.clear()
 
     def clear(self) -> None:
@@ -43,9 +46,20 @@ class InputChannels:
         count = self.counts.shape[1]
         self.value = np.full(count, np.nan)  # last good value per input (SI), NaN: none yet
         self.stamp_s = np.full(count, np.nan)  # its stamp (s)
-        self.latest_stamp_s = np.full(count, -np.inf)  # latest valid stamp, in order, good value or not (s)
+        self.latest_stamp_s = np.full(
+            count, -np.inf
+        )  # latest valid stamp, in order, good value or not (s)
 
-    def take(self, stamp_s: float, input_: int, value: float, low: float, high: float, reference_s: float | None, max_future_s: float) -> bool:
+    def take(
+        self,
+        stamp_s: float,
+        input_: int,
+        value: float,
+        low: float,
+        high: float,
+        reference_s: float | None,
+        max_future_s: float,
+    ) -> bool:
         """Take one sample (the rules of :meth:`offer` without numpy): whether it is in order."""
         unset = stamp_s == 0.0
         future = reference_s is not None and stamp_s - reference_s > max_future_s
@@ -66,25 +80,43 @@ class InputChannels:
         return in_order
 
     @staticmethod
-    def valid_stamps(stamps_s: np.ndarray, reference_s: np.ndarray | None, max_future_s: float) -> tuple[np.ndarray, ...]:
+    def valid_stamps(
+        stamps_s: np.ndarray, reference_s: np.ndarray | None, max_future_s: float
+    ) -> tuple[np.ndarray, ...]:
         """Per sample: whether its stamp is valid, unset (0), and too far ahead of its reference (P,) each."""
         unset = stamps_s == 0.0
         with np.errstate(invalid="ignore"):
-            future = np.zeros(len(stamps_s), dtype=bool) if reference_s is None else stamps_s - reference_s > max_future_s
+            future = (
+                np.zeros(len(stamps_s), dtype=bool)
+                if reference_s is None
+                else stamps_s - reference_s > max_future_s
+            )
         return np.isfinite(stamps_s) & ~unset & ~future, unset, future
 
-    def latest_before(self, stamps_s: np.ndarray, index: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def latest_before(
+        self, stamps_s: np.ndarray, index: np.ndarray, valid: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(latest valid stamp of each sample's input before it (P,), the same per input after each sample (P + 1, C))."""
         count, inputs = len(stamps_s), len(self.value)
-        own = (np.arange(count) + 1) * inputs + index  # flat index of each sample's input in the row after it
+        own = (
+            np.arange(count) + 1
+        ) * inputs + index  # flat index of each sample's input in the row after it
         latest = np.full((count + 1, inputs), -np.inf)
         latest[0] = self.latest_stamp_s
         latest.put(own, np.where(valid, stamps_s, -np.inf))
         np.maximum.accumulate(latest, axis=0, out=latest)
         return latest.take(own - inputs), latest
 
-    def offer(self, stamps_s: np.ndarray, index: np.ndarray, values: np.ndarray, low: np.ndarray, high: np.ndarray,
-              reference_s: np.ndarray | None = None, max_future_s: float = np.inf):
+    def offer(
+        self,
+        stamps_s: np.ndarray,
+        index: np.ndarray,
+        values: np.ndarray,
+        low: np.ndarray,
+        high: np.ndarray,
+        reference_s: np.ndarray | None = None,
+        max_future_s: float = np.inf,
+    ):
         """Take P samples in arrival order (float arrays: stamp s, SI value; ``index`` their input;
         ``reference_s`` their reference times, s, or None).
 
@@ -101,7 +133,9 @@ class InputChannels:
         valid, unset, future = self.valid_stamps(stamps_s, reference_s, max_future_s)
         before, latest = self.latest_before(stamps_s, index, valid)
         in_order = valid & (stamps_s >= before)
-        good = in_order & (values >= low[index]) & (values <= high[index])  # finite bounds: NaN and ±inf fail
+        good = (
+            in_order & (values >= low[index]) & (values <= high[index])
+        )  # finite bounds: NaN and ±inf fail
         out_of_order = valid & ~in_order
         counts = np.zeros((len(COUNTS), count + 1, inputs), dtype=np.int64)
         counts[:, 0] = self.counts
@@ -114,7 +148,10 @@ class InputChannels:
         last_good[0] = np.arange(inputs)
         last_good.put(own, np.where(good, inputs + order, 0))
         np.maximum.accumulate(last_good, axis=0, out=last_good)
-        held_values, held_stamps = np.concatenate((self.value, values)), np.concatenate((self.stamp_s, stamps_s))
+        held_values, held_stamps = (
+            np.concatenate((self.value, values)),
+            np.concatenate((self.stamp_s, stamps_s)),
+        )
         self.value, self.stamp_s = held_values[last_good[-1]], held_stamps[last_good[-1]]
         self.latest_stamp_s, self.counts = latest[-1].copy(), counts[:, -1].copy()
         return in_order, held_values, held_stamps, last_good, counts

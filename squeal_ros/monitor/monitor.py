@@ -22,6 +22,7 @@ assessments, bit for bit, however they are batched:
 4. status: OK / WARN / ERROR from the risk with hysteresis; at once STALE (stale inputs),
    OK (stationary) or ERROR (outside the model).
 """
+
 from __future__ import annotations
 
 import math
@@ -32,10 +33,18 @@ from typing import Any
 import numpy as np
 
 from ..model.creep import critical_creepage
-from ..model.unstable_share import unstable_share
 from ..model.stability import analyse_batch, tabulate
+from ..model.unstable_share import unstable_share
 from ..model.wheel import ModalBasis
-from ..parameters import INPUTS, ParameterError, check_consistency, contact_law, defaults, spec, validate
+from ..parameters import (
+    INPUTS,
+    ParameterError,
+    check_consistency,
+    contact_law,
+    defaults,
+    spec,
+    validate,
+)
 from ..wheel_file import load_wheel
 from .friction_draws import FrictionDraws, unit_sobol
 from .inputs import FUTURE, OUT_OF_ORDER, REJECTED, UNSET, InputChannels, as_float
@@ -44,7 +53,11 @@ from .status import Status, StatusLatch, Thresholds
 __all__ = ["Assessment", "AssessmentColumns", "Monitor", "Sample"]
 
 # Parameters giving the optional inputs when they have no topic.
-_FALLBACK = {"lateral_offset": "operating.lateral_offset_m", "mu_s": "friction.mu_s", "gamma": "friction.gamma_s_per_m"}
+_FALLBACK = {
+    "lateral_offset": "operating.lateral_offset_m",
+    "mu_s": "friction.mu_s",
+    "gamma": "friction.gamma_s_per_m",
+}
 # The model divides by V_x: speeds below this (m/s) always count as stationary.
 _MIN_MODEL_SPEED_M_S = 1e-3
 # Risk draws per analyse_batch call for risk.method "coupled" (bounds memory).
@@ -96,9 +109,13 @@ class Assessment:
     max_growth_rate_db_s: float | None
     mode_names: tuple[str, ...]
     growth_rate_db_s: tuple[float, ...] | None
-    rejected: dict[str, int]  # samples with an invalid stamp (non-finite, unset, future) or value, per input
+    rejected: dict[
+        str, int
+    ]  # samples with an invalid stamp (non-finite, unset, future) or value, per input
     out_of_order: dict[str, int]  # samples older than the previous one, per input
-    future: dict[str, int]  # of the rejected: stamped more than monitor.max_future_s after their reference time
+    future: dict[
+        str, int
+    ]  # of the rejected: stamped more than monitor.max_future_s after their reference time
     unset: dict[str, int]  # of the rejected: stamp 0 (unset header.stamp)
     resets: int  # times time went back by more than monitor.time_jump_tolerance_s so far (each a reset)
 
@@ -128,7 +145,9 @@ _IMPOSED = np.array([-1, Status.STALE, Status.OK, Status.ERROR], dtype=np.int8)
 
 def _friction(inputs: Mapping[str, Any]):
     """μ_s + γ |V_x α| (eq. 7) of the inputs: the model needs it positive."""
-    return inputs["mu_s"] + inputs["gamma"] * abs(inputs["speed"]) * abs(inputs["alpha"])  # floats or arrays
+    return inputs["mu_s"] + inputs["gamma"] * abs(inputs["speed"]) * abs(
+        inputs["alpha"]
+    )  # floats or arrays
 
 
 def _optional(value: float) -> float | None:
@@ -151,7 +170,9 @@ class AssessmentColumns:
     input_names: tuple[str, ...]
     risk_samples: int
     stale_timeout_s: float
-    max_lead_s: float  # a held stamp further ahead of the assessment's time is stale (time went back)
+    max_lead_s: (
+        float  # a held stamp further ahead of the assessment's time is stale (time went back)
+    )
     stationary_limit_m_s: float
     trigger: np.ndarray
     stamp_s: np.ndarray
@@ -184,15 +205,44 @@ class AssessmentColumns:
 
     def row(self, k: int) -> Assessment:
         """The k-th assessment."""
-        counts = [dict(zip(self.input_names, column[k].tolist())) for column in (self.rejected, self.out_of_order, self.future, self.unset)]
-        return _assessment(self, self.stamp_s.item(k), self.status.item(k), self.condition.item(k),
-                           {name: column.item(k) for name, column in self.inputs.items()}, self.alpha_c_rad.item(k),
-                           self.unstable.item(k), self.risk.item(k), self.predicted_index.item(k), self.predicted_frequency_hz.item(k),
-                           self.growth_rate_db_s[k], counts, self.resets.item(k), self.age_s[k].tolist())
+        counts = [
+            dict(zip(self.input_names, column[k].tolist()))
+            for column in (self.rejected, self.out_of_order, self.future, self.unset)
+        ]
+        return _assessment(
+            self,
+            self.stamp_s.item(k),
+            self.status.item(k),
+            self.condition.item(k),
+            {name: column.item(k) for name, column in self.inputs.items()},
+            self.alpha_c_rad.item(k),
+            self.unstable.item(k),
+            self.risk.item(k),
+            self.predicted_index.item(k),
+            self.predicted_frequency_hz.item(k),
+            self.growth_rate_db_s[k],
+            counts,
+            self.resets.item(k),
+            self.age_s[k].tolist(),
+        )
 
 
-def _assessment(context, stamp_s: float, status: int, condition: int, inputs: dict[str, float], alpha_c: float, unstable: int,
-                risk: float, index: int, frequency_hz: float, growth: np.ndarray, counts: list[dict], resets: int, ages: list[float]) -> Assessment:
+def _assessment(
+    context,
+    stamp_s: float,
+    status: int,
+    condition: int,
+    inputs: dict[str, float],
+    alpha_c: float,
+    unstable: int,
+    risk: float,
+    index: int,
+    frequency_hz: float,
+    growth: np.ndarray,
+    counts: list[dict],
+    resets: int,
+    ages: list[float],
+) -> Assessment:
     """One :class:`Assessment` from plain values (NaN where None; ``unstable`` 1, 0 or −1), ``context`` giving
     the fields of :class:`AssessmentColumns` every row shares (mode and input names, ...)."""
     inputs = {name: _optional(value) for name, value in inputs.items()}
@@ -235,17 +285,27 @@ def _message(context, condition: int, inputs: dict, results: dict, ages: list[fl
     """The one-line message of an assessment (:func:`_assessment`'s arguments)."""
     if condition == STALE_INPUTS:
         stale = [
-            f"no valid {name} sample" if math.isinf(age) else f"{name} {age:.3g} s old" if age > 0 else f"{name} stamped {-age:.3g} s ahead"
+            f"no valid {name} sample"
+            if math.isinf(age)
+            else f"{name} {age:.3g} s old"
+            if age > 0
+            else f"{name} stamped {-age:.3g} s ahead"
             for name, age in zip(context.input_names, ages)
             if age > context.stale_timeout_s or age < -context.max_lead_s
         ]
         return f"stale: {'; '.join(stale)} (timeout {context.stale_timeout_s:g} s)"
     if condition == OUTSIDE:
-        return f"outside the model: friction mu_s + gamma |V_x alpha| = {_friction(inputs):.3g} <= 0"
+        return (
+            f"outside the model: friction mu_s + gamma |V_x alpha| = {_friction(inputs):.3g} <= 0"
+        )
     if condition == STATIONARY:
         return f"stationary: |V_x| = {abs(inputs['speed']):.3g} m/s below {context.stationary_limit_m_s:g} m/s"
     r = results
-    margin = "no alpha_c (gamma >= 0)" if r["margin_rad"] is None else f"|alpha| - alpha_c = {1e3 * r['margin_rad']:+.2f} mrad"
+    margin = (
+        "no alpha_c (gamma >= 0)"
+        if r["margin_rad"] is None
+        else f"|alpha| - alpha_c = {1e3 * r['margin_rad']:+.2f} mrad"
+    )
     if r["unstable"]:
         verdict = f"{r['predicted_mode']} unstable at {r['predicted_frequency_hz']:.0f} Hz, {r['max_growth_rate_db_s']:+.3g} dB/s"
     else:
@@ -260,9 +320,13 @@ def _concatenate(parts: list[tuple[int, AssessmentColumns]]) -> AssessmentColumn
     for field in fields(AssessmentColumns):
         items = [getattr(columns, field.name) for _, columns in parts]
         if field.name == "trigger":
-            joined["trigger"] = np.concatenate([start + columns.trigger for start, columns in parts])
+            joined["trigger"] = np.concatenate(
+                [start + columns.trigger for start, columns in parts]
+            )
         elif field.name == "inputs":
-            joined["inputs"] = {name: np.concatenate([item[name] for item in items]) for name in first.inputs}
+            joined["inputs"] = {
+                name: np.concatenate([item[name] for item in items]) for name in first.inputs
+            }
         elif isinstance(items[0], np.ndarray):
             joined[field.name] = np.concatenate(items)
         else:
@@ -277,7 +341,9 @@ class _Settings:
     mode_names: tuple[str, ...]
     input_names: tuple[str, ...]
     risk_samples: int
-    limits: tuple[np.ndarray, np.ndarray]  # the valid range of each input in use: low, high (finite)
+    limits: tuple[
+        np.ndarray, np.ndarray
+    ]  # the valid range of each input in use: low, high (finite)
     fallback: np.ndarray  # the parameter values of the inputs not in use (Monitor._unused)
     stale_timeout_s: float
     max_future_s: float
@@ -317,9 +383,15 @@ class Monitor:
         check_consistency(merged)
         self.wheel = wheel if wheel is not None else load_wheel(merged["wheel_file"])
         self._contact = contact_law(merged)
-        self._names = tuple(name for name, (*_, required) in INPUTS.items() if required or merged[f"inputs.{name}.topic"])
+        self._names = tuple(
+            name
+            for name, (*_, required) in INPUTS.items()
+            if required or merged[f"inputs.{name}.topic"]
+        )
         self._index = {name: k for k, name in enumerate(self._names)}
-        self._unused = tuple(name for name in INPUTS if name not in self._index)  # optional inputs without a topic
+        self._unused = tuple(
+            name for name in INPUTS if name not in self._index
+        )  # optional inputs without a topic
         self._channels = InputChannels(len(self._names))
         self._unit_points = unit_sobol(merged["risk.samples"], merged["risk.seed"])
         self._settings = self._derive(merged)
@@ -329,9 +401,14 @@ class Monitor:
         self._last_due_s = -math.inf
         self._resets = 0
         self._latch = StatusLatch()
-        self._last_alpha_c = np.full((4, 1), np.nan), np.full(1, np.nan)  # (V_x, N, μ_s, γ) and α_c of the last point modelled
+        self._last_alpha_c = (
+            np.full((4, 1), np.nan),
+            np.full(1, np.nan),
+        )  # (V_x, N, μ_s, γ) and α_c of the last point modelled
         self._last: AssessmentColumns | Assessment | None = None  # materialised when first read
-        self._no_growth = np.full(self.wheel.size, np.nan)  # the growth rates of an assessment without the model
+        self._no_growth = np.full(
+            self.wheel.size, np.nan
+        )  # the growth rates of an assessment without the model
 
     @property
     def values(self) -> dict[str, Any]:
@@ -376,20 +453,28 @@ class Monitor:
         """
         input_ = self._index.get(sample.name)
         if input_ is None:
-            raise ValueError(f"input {sample.name!r} is not in use; inputs in use: {', '.join(self._names)}")
+            raise ValueError(
+                f"input {sample.name!r} is not in use; inputs in use: {', '.join(self._names)}"
+            )
         s = self._settings
         stamp, value = as_float(sample.stamp_s), as_float(sample.value)
         reference = None if reference_s is None else as_float(reference_s)
         latest = self._channels.latest_stamp_s.item(input_)
         if reference is not None and reference < self._reference_s - s.jump_tolerance_s:
             self._reset()
-        elif (math.isfinite(stamp) and stamp != 0.0 and not (reference is not None and stamp - reference > s.max_future_s)
-              and stamp < latest - s.jump_tolerance_s):
+        elif (
+            math.isfinite(stamp)
+            and stamp != 0.0
+            and not (reference is not None and stamp - reference > s.max_future_s)
+            and stamp < latest - s.jump_tolerance_s
+        ):
             self._reset()
         if reference is not None and reference > self._reference_s:
             self._reference_s = reference
         low, high = s.limits
-        if not self._channels.take(stamp, input_, value, low.item(input_), high.item(input_), reference, s.max_future_s):
+        if not self._channels.take(
+            stamp, input_, value, low.item(input_), high.item(input_), reference, s.max_future_s
+        ):
             return None
         now = self._clock_s = max(self._clock_s, stamp)
         if s.min_period_s and not now - self._last_due_s >= s.min_period_s:
@@ -398,13 +483,19 @@ class Monitor:
         self._last = self._assess_one(now)
         return self._last
 
-    def process(self, samples: Iterable[Sample], reference_s: Iterable[float] | None = None) -> list[Assessment]:
+    def process(
+        self, samples: Iterable[Sample], reference_s: Iterable[float] | None = None
+    ) -> list[Assessment]:
         """Take many samples (and their reference times, s): exactly the assessments :meth:`update` would give one by one."""
         samples = list(samples)
-        columns, _ = self.process_arrays(*self._arrays(samples), reference_s=None if reference_s is None else list(reference_s))
+        columns, _ = self.process_arrays(
+            *self._arrays(samples), reference_s=None if reference_s is None else list(reference_s)
+        )
         return [columns.row(k) for k in range(len(columns))]
 
-    def process_arrays(self, stamps_s, input_index, values, probes=(), reference_s=None) -> tuple[AssessmentColumns, list[Assessment | None]]:
+    def process_arrays(
+        self, stamps_s, input_index, values, probes=(), reference_s=None
+    ) -> tuple[AssessmentColumns, list[Assessment | None]]:
         """Take samples as arrays in arrival order: stamp (s), input (index into :attr:`inputs`), SI value,
         and the reference time (s) at which each arrived (None: unknown).
 
@@ -416,21 +507,41 @@ class Monitor:
         stamps = np.asarray(stamps_s, dtype=float).reshape(-1)
         index = np.asarray(input_index, dtype=np.intp).reshape(-1)
         values = np.asarray(values, dtype=float).reshape(-1)
-        reference = None if reference_s is None else np.asarray(reference_s, dtype=float).reshape(-1)
-        if not len(stamps) == len(index) == len(values) == (len(stamps) if reference is None else len(reference)):
-            raise ValueError(f"{len(stamps)} stamps, {len(index)} input indices, {len(values)} values"
-                             f" and {'no' if reference is None else len(reference)} reference times")
-        if len(index) and index.view(np.uintp).max() >= len(self._names):  # negative ones too: huge as unsigned
-            raise ValueError(f"input indices must be within [0, {len(self._names) - 1}] (inputs {', '.join(self._names)})")
+        reference = (
+            None if reference_s is None else np.asarray(reference_s, dtype=float).reshape(-1)
+        )
+        if (
+            not len(stamps)
+            == len(index)
+            == len(values)
+            == (len(stamps) if reference is None else len(reference))
+        ):
+            raise ValueError(
+                f"{len(stamps)} stamps, {len(index)} input indices, {len(values)} values"
+                f" and {'no' if reference is None else len(reference)} reference times"
+            )
+        if len(index) and index.view(np.uintp).max() >= len(
+            self._names
+        ):  # negative ones too: huge as unsigned
+            raise ValueError(
+                f"input indices must be within [0, {len(self._names) - 1}] (inputs {', '.join(self._names)})"
+            )
         probes = [(int(k), float(now_s)) for k, now_s in probes]
         probed: list[Assessment | None] = [None] * len(probes)
         parts, start = [], 0
         while True:  # the samples between resets, one part at a time
-            stop = start + self._first_jump(stamps[start:], index[start:], None if reference is None else reference[start:])
+            stop = start + self._first_jump(
+                stamps[start:], index[start:], None if reference is None else reference[start:]
+            )
             mine = [j for j, (k, _) in enumerate(probes) if start < k <= stop or k == start == 0]
             part = slice(start, stop)
-            columns, got = self._process_part(stamps[part], index[part], values[part], None if reference is None else reference[part],
-                                              [(probes[j][0] - start, probes[j][1]) for j in mine])
+            columns, got = self._process_part(
+                stamps[part],
+                index[part],
+                values[part],
+                None if reference is None else reference[part],
+                [(probes[j][0] - start, probes[j][1]) for j in mine],
+            )
             for j, assessment in zip(mine, got):
                 probed[j] = assessment
             parts.append((start, columns))
@@ -453,16 +564,25 @@ class Monitor:
         try:
             index = [self._index[sample.name] for sample in samples]
         except KeyError as error:
-            raise ValueError(f"input {error.args[0]!r} is not in use; inputs in use: {', '.join(self._names)}") from None
+            raise ValueError(
+                f"input {error.args[0]!r} is not in use; inputs in use: {', '.join(self._names)}"
+            ) from None
         stamps = [as_float(sample.stamp_s) for sample in samples]
-        return np.array(stamps, dtype=float), np.array(index, dtype=np.intp), np.array([as_float(s.value) for s in samples], dtype=float)
+        return (
+            np.array(stamps, dtype=float),
+            np.array(index, dtype=np.intp),
+            np.array([as_float(s.value) for s in samples], dtype=float),
+        )
 
     def _assess_one(self, now: float) -> Assessment:
         """The assessment at monitor time ``now`` (s) from the inputs held: the rules of :meth:`_assess` for one."""
         s, channels = self._settings, self._channels
         inputs = dict(zip(self._unused, s.fallback.tolist()))
         inputs.update(zip(self._names, channels.value.tolist()))
-        ages = [math.inf if math.isnan(age) else age for age in (now - stamp for stamp in channels.stamp_s.tolist())]
+        ages = [
+            math.inf if math.isnan(age) else age
+            for age in (now - stamp for stamp in channels.stamp_s.tolist())
+        ]
         if any(age > s.stale_timeout_s or age < -s.max_lead_s for age in ages):
             condition = STALE_INPUTS
         elif abs(inputs["speed"]) < s.stationary_limit_m_s:
@@ -475,13 +595,33 @@ class Monitor:
         if condition == MODEL:
             columns = self._model([np.array([inputs[name]]) for name in _MODEL_INPUTS])
             alpha_c, growth, index, frequency, risk = (column[0] for column in columns)
-            alpha_c, index, frequency, risk = alpha_c.item(), index.item(), frequency.item(), risk.item()
+            alpha_c, index, frequency, risk = (
+                alpha_c.item(),
+                index.item(),
+                frequency.item(),
+                risk.item(),
+            )
             unstable = int(index >= 0)
         elif condition == STATIONARY:
             risk, unstable = 0.0, 0
         status = self._latch.step(int(_IMPOSED[condition]), risk, now, s.thresholds, s.hold_s)
         counts = [dict(zip(self._names, row)) for row in channels.counts.tolist()]
-        return _assessment(s, now, status, condition, inputs, alpha_c, unstable, risk, index, frequency, growth, counts, self._resets, ages)
+        return _assessment(
+            s,
+            now,
+            status,
+            condition,
+            inputs,
+            alpha_c,
+            unstable,
+            risk,
+            index,
+            frequency,
+            growth,
+            counts,
+            self._resets,
+            ages,
+        )
 
     def _first_jump(self, stamps, index, reference) -> int:
         """Index of the first sample at which time goes back by more than the tolerance (len: none):
@@ -489,7 +629,9 @@ class Monitor:
         s = self._settings
         first = len(stamps)
         if reference is not None:
-            latest = np.fmax.accumulate(np.concatenate(([self._reference_s], reference)))[:-1]  # NaN: no reference
+            latest = np.fmax.accumulate(np.concatenate(([self._reference_s], reference)))[
+                :-1
+            ]  # NaN: no reference
             back = (reference < latest - s.jump_tolerance_s).nonzero()[0]
             first = int(back[0]) if len(back) else first
         valid, *_ = InputChannels.valid_stamps(stamps, reference, s.max_future_s)
@@ -504,19 +646,31 @@ class Monitor:
         self._latch = StatusLatch()
         self._resets += 1
 
-    def _process_part(self, stamps, index, values, reference, probes) -> tuple[AssessmentColumns, list[Assessment | None]]:
+    def _process_part(
+        self, stamps, index, values, reference, probes
+    ) -> tuple[AssessmentColumns, list[Assessment | None]]:
         """:meth:`process_arrays` for samples without a reset among them (probes' k into these samples)."""
         before = self._last
-        in_order, clock, (held_values, held_stamps, last_good, counts) = self._ingest(stamps, index, values, reference)
+        in_order, clock, (held_values, held_stamps, last_good, counts) = self._ingest(
+            stamps, index, values, reference
+        )
         due = self._due(clock, in_order)
         after = due + 1  # the rows of last_good and counts after the samples due
         good = last_good[after]
-        columns = self._assess(due, clock[due], (held_values[good], held_stamps[good]), counts[:, after])
+        columns = self._assess(
+            due, clock[due], (held_values[good], held_stamps[good]), counts[:, after]
+        )
         probed = []
         for k, now_s in probes:
             at = [k]  # the row after the first k samples
             good = last_good[at]
-            now = self._assess(np.array([-1]), np.array([now_s]), (held_values[good], held_stamps[good]), counts[:, at], probe=True)
+            now = self._assess(
+                np.array([-1]),
+                np.array([now_s]),
+                (held_values[good], held_stamps[good]),
+                counts[:, at],
+                probe=True,
+            )
             last = int(due.searchsorted(k - 1, side="right")) - 1
             if now.condition[0] == STALE_INPUTS:
                 probed.append(now.row(0))
@@ -535,8 +689,12 @@ class Monitor:
         latest in-order stamp, s) and the reference clock: whether each sample is in order, the
         clock after each sample, and the rest of what offer gives."""
         s = self._settings
-        in_order, *held = self._channels.offer(stamps, index, values, *s.limits, reference, s.max_future_s)
-        clock = np.maximum(np.maximum.accumulate(np.where(in_order, stamps, -np.inf)), self._clock_s)
+        in_order, *held = self._channels.offer(
+            stamps, index, values, *s.limits, reference, s.max_future_s
+        )
+        clock = np.maximum(
+            np.maximum.accumulate(np.where(in_order, stamps, -np.inf)), self._clock_s
+        )
         if len(clock):
             self._clock_s = float(clock[-1])
         if reference is not None and len(reference):
@@ -581,20 +739,32 @@ class Monitor:
         count = len(now)
         values, stamps = held
         fallback = dict(zip(self._unused, s.fallback[:, None].repeat(count, axis=1)))
-        inputs = {name: values[:, self._index[name]] if name in self._index else fallback[name] for name in INPUTS}
-        with np.errstate(over="ignore", invalid="ignore"):  # hostile stamps (±1e308): an infinite age is stale
+        inputs = {
+            name: values[:, self._index[name]] if name in self._index else fallback[name]
+            for name in INPUTS
+        }
+        with np.errstate(
+            over="ignore", invalid="ignore"
+        ):  # hostile stamps (±1e308): an infinite age is stale
             ages = now[:, None] - stamps
             ages[np.isnan(ages)] = np.inf
             stale = ((ages > s.stale_timeout_s) | (ages < -s.max_lead_s)).any(axis=1)
             slow = np.abs(inputs["speed"]) < s.stationary_limit_m_s
             friction = _friction(inputs) > 0
-        condition = np.where(stale, STALE_INPUTS, np.where(slow, STATIONARY, np.where(friction, MODEL, OUTSIDE))).astype(np.int8)
+        condition = np.where(
+            stale, STALE_INPUTS, np.where(slow, STATIONARY, np.where(friction, MODEL, OUTSIDE))
+        ).astype(np.int8)
         rows = (condition == MODEL).nonzero()[0] if not probe else np.zeros(0, dtype=np.intp)
         # copies for the model, not views into the held columns: with views, numpy 1.26 on AVX-512 gave
         # results differing in the last bit with the memory layout (update and process disagreed)
-        parts = [rows[start:start + _POINTS_PER_CALL] for start in range(0, len(rows), _POINTS_PER_CALL)]
+        parts = [
+            rows[start : start + _POINTS_PER_CALL]
+            for start in range(0, len(rows), _POINTS_PER_CALL)
+        ]
         results = [self._model([inputs[name][part] for name in _MODEL_INPUTS]) for part in parts]
-        if len(rows) == count and len(parts) == 1:  # in one call (live, mostly): the model's columns as they are
+        if (
+            len(rows) == count and len(parts) == 1
+        ):  # in one call (live, mostly): the model's columns as they are
             alpha_c, growth, predicted, frequency, risk = results[0]
             unstable = (predicted >= 0).astype(np.int8)
         else:  # no results where not modelled, but risk 0 and stable when stationary
@@ -643,12 +813,20 @@ class Monitor:
         its frequency and the risk, each (P,)."""
         point[1] = np.abs(point[1])
         s = self._settings
-        batch = analyse_batch(self.wheel, self._contact, *point, s.analysis_method, solver="secular")
+        batch = analyse_batch(
+            self.wheel, self._contact, *point, s.analysis_method, solver="secular"
+        )
         index = batch.predicted_index
         predicted = index >= 0
         frequency = np.where(predicted, batch.frequency_hz[np.arange(len(index)), index], np.nan)
         risk = self._risk(point) if s.draws else predicted.astype(float)
-        return self._alpha_c(*point[1:5]), batch.growth_rate_db_s, index.astype(np.int16), frequency, risk
+        return (
+            self._alpha_c(*point[1:5]),
+            batch.growth_rate_db_s,
+            index.astype(np.int16),
+            frequency,
+            risk,
+        )
 
     def _alpha_c(self, speed, load, mu, gamma) -> np.ndarray:
         """α_c at operating points (critical_creepage), computed where (V_x, N, μ_s, γ) differ bit for
@@ -656,11 +834,17 @@ class Monitor:
         elsewhere: α_c does not depend on α, and a sample mostly brings a new α alone."""
         key = np.array([speed, load, mu, gamma])
         last_key, last_alpha_c = self._last_alpha_c
-        if key.shape[1] == 1 and key.tobytes() == last_key.tobytes():  # one point, as the one before (live, mostly)
+        if (
+            key.shape[1] == 1 and key.tobytes() == last_key.tobytes()
+        ):  # one point, as the one before (live, mostly)
             return last_alpha_c.copy()
-        new = (key.view(np.int64) != np.concatenate((last_key, key[:, :-1]), axis=1).view(np.int64)).any(axis=0)
+        new = (
+            key.view(np.int64) != np.concatenate((last_key, key[:, :-1]), axis=1).view(np.int64)
+        ).any(axis=0)
         fresh = new.nonzero()[0]
-        computed = critical_creepage(*key[:, fresh], self._contact) if fresh.size else last_alpha_c[:0]
+        computed = (
+            critical_creepage(*key[:, fresh], self._contact) if fresh.size else last_alpha_c[:0]
+        )
         alpha_c = np.concatenate((last_alpha_c, computed))[new.cumsum()]
         self._last_alpha_c = key[:, -1:], alpha_c[-1:]
         return alpha_c
@@ -680,27 +864,48 @@ class Monitor:
         unstable = np.empty(alpha.size, dtype=bool)
         for start in range(0, alpha.size, _ROWS_PER_BATCH):
             part = slice(start, start + _ROWS_PER_BATCH)
-            batch = analyse_batch(self.wheel, self._contact, alpha[part], speed[part], load[part], mu[part], gamma[part], offset[part], "coupled")
+            batch = analyse_batch(
+                self.wheel,
+                self._contact,
+                alpha[part],
+                speed[part],
+                load[part],
+                mu[part],
+                gamma[part],
+                offset[part],
+                "coupled",
+            )
             unstable[part] = batch.unstable
         return np.count_nonzero(unstable.reshape(shape), axis=1) / draws.count
 
     # -- parameters -----------------------------------------------------------------------
 
     def _derive(self, values: dict[str, Any]) -> _Settings:
-        ranges = {name: (values[f"inputs.{name}.min"], values[f"inputs.{name}.max"]) for name in INPUTS}
+        ranges = {
+            name: (values[f"inputs.{name}.min"], values[f"inputs.{name}.max"]) for name in INPUTS
+        }
         table_low, table_high = self.wheel.offset_range_m
-        offset_low, offset_high = max(ranges["lateral_offset"][0], table_low), min(ranges["lateral_offset"][1], table_high)
+        offset_low, offset_high = (
+            max(ranges["lateral_offset"][0], table_low),
+            min(ranges["lateral_offset"][1], table_high),
+        )
         if offset_low > offset_high:
-            raise ParameterError(f"inputs.lateral_offset.min/max do not overlap the wheel's offsets [{table_low}, {table_high}] m")
+            raise ParameterError(
+                f"inputs.lateral_offset.min/max do not overlap the wheel's offsets [{table_low}, {table_high}] m"
+            )
         ranges["lateral_offset"] = (offset_low, offset_high)
         if not table_low <= values["operating.lateral_offset_m"] <= table_high:
-            raise ParameterError(f"operating.lateral_offset_m must be within the wheel's offsets [{table_low}, {table_high}] m")
+            raise ParameterError(
+                f"operating.lateral_offset_m must be within the wheel's offsets [{table_low}, {table_high}] m"
+            )
         rate = values["monitor.max_rate_hz"]
         return _Settings(
             mode_names=self.wheel.names,
             input_names=self._names,
             risk_samples=values["risk.samples"],
-            limits=tuple(np.array([ranges[name][side] for name in self._names]) for side in (0, 1)),
+            limits=tuple(
+                np.array([ranges[name][side] for name in self._names]) for side in (0, 1)
+            ),
             fallback=np.array([values[_FALLBACK[name]] for name in self._unused], dtype=float),
             stale_timeout_s=values["monitor.stale_timeout_s"],
             max_future_s=values["monitor.max_future_s"],
@@ -709,9 +914,16 @@ class Monitor:
             min_period_s=1.0 / rate if rate > 0 else 0.0,
             analysis_method=values["analysis.method"],
             risk_method=values["risk.method"],
-            draws=FrictionDraws(self._unit_points, values["risk.mu_s_range"], values["risk.gamma_range_s_per_m"])
+            draws=FrictionDraws(
+                self._unit_points, values["risk.mu_s_range"], values["risk.gamma_range_s_per_m"]
+            )
             if values["risk.samples"]
             else None,
-            thresholds=Thresholds(values["status.warn_on"], values["status.warn_off"], values["status.error_on"], values["status.error_off"]),
+            thresholds=Thresholds(
+                values["status.warn_on"],
+                values["status.warn_off"],
+                values["status.error_on"],
+                values["status.error_off"],
+            ),
             hold_s=values["status.min_hold_s"],
         )

@@ -5,6 +5,7 @@ contents into its results bag, so the rules of what is published when live in on
 Contents are plain values or mappings of the messages' fields
 (the form :func:`squeal_ros.bag.messages.encode` takes).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -14,7 +15,15 @@ import numpy as np
 from .monitor import MODEL, Assessment, AssessmentColumns
 from .status import Status
 
-__all__ = ["INPUT_TYPES", "OUTPUT_TYPES", "diagnostic_status", "growth_rates_layout", "output_columns", "outputs", "text"]
+__all__ = [
+    "INPUT_TYPES",
+    "OUTPUT_TYPES",
+    "diagnostic_status",
+    "growth_rates_layout",
+    "output_columns",
+    "outputs",
+    "text",
+]
 
 # Supported input message types -> whether the stamp comes from header.stamp (else the clock).
 INPUT_TYPES = {
@@ -41,7 +50,10 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 def growth_rates_layout(mode_names) -> dict:
     """The MultiArrayLayout of squeal/growth_rates: one dimension labelled with the comma-joined mode names."""
     size = len(mode_names)
-    return {"dim": [{"label": ",".join(mode_names), "size": size, "stride": size}], "data_offset": 0}
+    return {
+        "dim": [{"label": ",".join(mode_names), "size": size, "stride": size}],
+        "data_offset": 0,
+    }
 
 
 def outputs(assessment: Assessment) -> list[tuple[str, Any]]:
@@ -59,10 +71,18 @@ def outputs(assessment: Assessment) -> list[tuple[str, Any]]:
         values += [("squeal/risk", a.risk), ("squeal/predicted_mode", a.predicted_mode or "")]
     if a.growth_rate_db_s is None:
         return values
-    values += [("squeal/predicted_frequency", a.predicted_frequency_hz or 0.0), ("squeal/max_growth_rate", a.max_growth_rate_db_s)]
+    values += [
+        ("squeal/predicted_frequency", a.predicted_frequency_hz or 0.0),
+        ("squeal/max_growth_rate", a.max_growth_rate_db_s),
+    ]
     if a.alpha_c_rad is not None:
         values.append(("squeal/critical_angle", a.alpha_c_rad))
-    values.append(("squeal/growth_rates", {"layout": growth_rates_layout(a.mode_names), "data": list(a.growth_rate_db_s)}))
+    values.append(
+        (
+            "squeal/growth_rates",
+            {"layout": growth_rates_layout(a.mode_names), "data": list(a.growth_rate_db_s)},
+        )
+    )
     return values
 
 
@@ -78,14 +98,21 @@ def output_columns(columns: AssessmentColumns) -> dict[str, tuple[np.ndarray, np
     return {
         "squeal/risk": (with_risk, columns.risk),
         "squeal/predicted_mode": (with_risk, columns.predicted_index),
-        "squeal/predicted_frequency": (modelled, np.nan_to_num(columns.predicted_frequency_hz, nan=0.0)),
+        "squeal/predicted_frequency": (
+            modelled,
+            np.nan_to_num(columns.predicted_frequency_hz, nan=0.0),
+        ),
         "squeal/max_growth_rate": (modelled, columns.max_growth_rate_db_s),
         "squeal/critical_angle": (~np.isnan(columns.alpha_c_rad), columns.alpha_c_rad),
         "squeal/growth_rates": (modelled, columns.growth_rate_db_s),
     }
 
 
-_TEXT_BY_TYPE = {type(None): lambda _value: "", bool: lambda value: "true" if value else "false", Status: lambda value: value.name}
+_TEXT_BY_TYPE = {
+    type(None): lambda _value: "",
+    bool: lambda value: "true" if value else "false",
+    Status: lambda value: value.name,
+}
 
 
 def text(value) -> str:

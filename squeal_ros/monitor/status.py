@@ -1,4 +1,5 @@
 """Assessment status with hysteresis, so that it does not chatter around alpha_c."""
+
 from __future__ import annotations
 
 import math
@@ -37,7 +38,9 @@ class Thresholds:
         error_at = self.error_off if current is Status.ERROR else self.error_on
         warn_at = self.warn_off if current in (Status.WARN, Status.ERROR) else self.warn_on
         if not isinstance(risk, np.ndarray):
-            return Status.ERROR if risk >= error_at else Status.WARN if risk >= warn_at else Status.OK
+            return (
+                Status.ERROR if risk >= error_at else Status.WARN if risk >= warn_at else Status.OK
+            )
         return np.where(risk >= error_at, _ERROR, np.where(risk >= warn_at, _WARN, _OK))
 
 
@@ -56,11 +59,15 @@ class StatusLatch:
         self.status = Status.STALE
         self.since_s = -math.inf
 
-    def step(self, imposed: int, risk: float, stamp_s: float, thresholds: Thresholds, hold_s: float) -> int:
+    def step(
+        self, imposed: int, risk: float, stamp_s: float, thresholds: Thresholds, hold_s: float
+    ) -> int:
         """The status of one assessment (the rule of :meth:`run` for a sequence of one, without numpy)."""
         status = self.status
         level = int(thresholds.level(status, risk)) if imposed < 0 else imposed
-        if level != status and (imposed >= 0 or status is Status.STALE or stamp_s - self.since_s >= hold_s):
+        if level != status and (
+            imposed >= 0 or status is Status.STALE or stamp_s - self.since_s >= hold_s
+        ):
             self.status, self.since_s = Status(level), stamp_s
         return int(self.status)
 

@@ -14,6 +14,7 @@ one, undecodable messages — is dropped and counted by name, clipped frames are
 frames before the previous one are dropped and counted (:mod:`squeal_ros.acoustic.frames`); none
 stops the replay. Damage of the bag ends the audio where it is and is reported like any damage.
 """
+
 from __future__ import annotations
 
 import math
@@ -32,7 +33,9 @@ from .validation import EpisodeTracker
 __all__ = ["HeardSqueal", "listen_bag", "listen_wav", "read_wav", "wav_start_s"]
 
 _FRAMES_PER_PUSH = 50  # frames analysed together (one spectrogram per stretch)
-RATE_TOLERANCE = 0.05  # relative difference of the implied and the configured rate that is a mismatch
+RATE_TOLERANCE = (
+    0.05  # relative difference of the implied and the configured rate that is a mismatch
+)
 _WAV_FRAME_S = 0.1  # WAV samples checked as one frame
 
 
@@ -49,19 +52,28 @@ class HeardSqueal:
     last_s: float | None = None
     gaps: int = 0
     error: str | None = None  # damage of the bag that ended the audio
-    implied_rate_hz: float | None = None  # samples after the first good frame / the log time they span
+    implied_rate_hz: float | None = (
+        None  # samples after the first good frame / the log time they span
+    )
 
     @property
     def rate_mismatch(self) -> bool:
         """The log times imply a rate more than RATE_TOLERANCE off the configured one (a wrong sample_rate_hz)."""
-        return self.implied_rate_hz is not None and abs(self.implied_rate_hz / self.settings.sample_rate_hz - 1) > RATE_TOLERANCE
+        return (
+            self.implied_rate_hz is not None
+            and abs(self.implied_rate_hz / self.settings.sample_rate_hz - 1) > RATE_TOLERANCE
+        )
 
     def track(self) -> EpisodeTracker:
         """The heard squeal as an observed-squeal record (active inside an episode), for the validation."""
         tracker = EpisodeTracker()
         if self.first_s is None:
             return tracker
-        stamps = [self.first_s] + [t for e in self.episodes for t in (e.start_s, e.end_s)] + [self.last_s]
+        stamps = (
+            [self.first_s]
+            + [t for e in self.episodes for t in (e.start_s, e.end_s)]
+            + [self.last_s]
+        )
         active = [False] + [True, False] * len(self.episodes) + [False]
         tracker.add(np.maximum.accumulate(np.array(stamps)), np.array(active))
         return tracker
@@ -92,11 +104,17 @@ def _detect(source: str, settings: DetectorSettings, frames) -> HeardSqueal:
     first = None  # (end time s, samples counted before it) of the first good frame
     try:
         for end_s, samples, rate in frames:
-            problems = ["undecodable"] if samples is None else check_frame(samples, 1.0, rate, settings.sample_rate_hz)
+            problems = (
+                ["undecodable"]
+                if samples is None
+                else check_frame(samples, 1.0, rate, settings.sample_rate_hz)
+            )
             if heard.check.note(problems, end_s):
                 first = first or (end_s, heard.check.samples + len(samples))
                 if end_s > first[0]:
-                    heard.implied_rate_hz = (heard.check.samples + len(samples) - first[1]) / (end_s - first[0])
+                    heard.implied_rate_hz = (heard.check.samples + len(samples) - first[1]) / (
+                        end_s - first[0]
+                    )
                 heard.check.samples += len(samples)
                 chunks.append(samples)
                 ends.append(end_s)
@@ -111,7 +129,12 @@ def _detect(source: str, settings: DetectorSettings, frames) -> HeardSqueal:
     heard.check.counts["out_of_order"] += detector.out_of_order
     parts = [part for part in parts if len(part)]
     if parts:
-        heard.frames = FrameResults(*(np.concatenate([getattr(p, name) for p in parts]) for name in FrameResults.__dataclass_fields__))
+        heard.frames = FrameResults(
+            *(
+                np.concatenate([getattr(p, name) for p in parts])
+                for name in FrameResults.__dataclass_fields__
+            )
+        )
         half_window = 0.5 * detector.window / settings.sample_rate_hz
         heard.first_s = float(heard.frames.time_s[0] - half_window)
         heard.last_s = float(heard.frames.time_s[-1] + half_window)
@@ -120,7 +143,9 @@ def _detect(source: str, settings: DetectorSettings, frames) -> HeardSqueal:
 
 def listen_bag(info: BagInfo, topic: str, values: dict) -> HeardSqueal:
     """Run the detector over the audio topic of a bag (module rules)."""
-    frames = ((1e-9 * f.log_time_ns, f.samples, f.sample_rate_hz) for f in iter_audio_frames(info, topic))
+    frames = (
+        (1e-9 * f.log_time_ns, f.samples, f.sample_rate_hz) for f in iter_audio_frames(info, topic)
+    )
     return _detect(topic, DetectorSettings.from_parameters(values), frames)
 
 
@@ -147,7 +172,9 @@ def wav_start_s(start_iso: str | None, offset_s: float | None, bag_start_ns: int
         try:
             moment = datetime.fromisoformat(start_iso.replace("Z", "+00:00"))
         except ValueError:
-            raise ValueError(f"--audio-start {start_iso!r} is not an ISO 8601 time (e.g. 2026-06-01T08:00:00Z)") from None
+            raise ValueError(
+                f"--audio-start {start_iso!r} is not an ISO 8601 time (e.g. 2026-06-01T08:00:00Z)"
+            ) from None
         if moment.tzinfo is None:
             moment = moment.replace(tzinfo=timezone.utc)
         return moment.timestamp()
@@ -162,6 +189,12 @@ def listen_wav(path: str, start_s: float, values: dict) -> HeardSqueal:
     checked in frames of ``_WAV_FRAME_S``."""
     rate, samples = read_wav(path)
     size = max(1, int(_WAV_FRAME_S * rate))
-    frames = ((start_s + (min(begin + size, len(samples)) - 1) / rate, samples[begin:begin + size], None)
-              for begin in range(0, max(len(samples), 1), size))
+    frames = (
+        (
+            start_s + (min(begin + size, len(samples)) - 1) / rate,
+            samples[begin : begin + size],
+            None,
+        )
+        for begin in range(0, max(len(samples), 1), size)
+    )
     return _detect(path, DetectorSettings.from_parameters(values, sample_rate_hz=rate), frames)

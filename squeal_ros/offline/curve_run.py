@@ -7,6 +7,7 @@ by the local curvature; the outer wheel's load grows with the unbalanced lateral
 acceleration (cant deficiency): N = N₀ (1 + a_u h_cg / (g b₀)), a_u = V²/R − g h_t/s.
 SI units throughout.
 """
+
 from __future__ import annotations
 
 import math
@@ -37,12 +38,25 @@ class CurveRun:
     centre_of_gravity_m: float = 1.2  # h_cg above the rail
 
     def __post_init__(self):
-        for name in ("radius_m", "curve_length_m", "curve_speed_m_s", "straight_speed_m_s", "half_wheelbase_m",
-                     "static_load_n", "gauge_m"):
+        for name in (
+            "radius_m",
+            "curve_length_m",
+            "curve_speed_m_s",
+            "straight_speed_m_s",
+            "half_wheelbase_m",
+            "static_load_n",
+            "gauge_m",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} = {value!r} must be positive and finite")
-        for name in ("transition_length_m", "straight_length_m", "lateral_play_m", "cant_m", "centre_of_gravity_m"):
+        for name in (
+            "transition_length_m",
+            "straight_length_m",
+            "lateral_play_m",
+            "cant_m",
+            "centre_of_gravity_m",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} = {value!r} must be non-negative and finite")
@@ -66,9 +80,11 @@ class CurveRun:
     def speed(self, position_m):
         """Speed profile (m/s): straight speed, braking/accelerating linearly over the transitions."""
         fraction = self.curvature_fraction(position_m)
-        return self.straight_speed_m_s + (self.curve_speed_m_s - self.straight_speed_m_s) * fraction
+        return (
+            self.straight_speed_m_s + (self.curve_speed_m_s - self.straight_speed_m_s) * fraction
+        )
 
-    def profile(self, rate_hz: float) -> "RunProfile":
+    def profile(self, rate_hz: float) -> RunProfile:
         """Noise-free time histories sampled at ``rate_hz``, integrating position from the speed profile."""
         step = 1.0 / rate_hz
         positions, times = [0.0], [0.0]
@@ -78,9 +94,14 @@ class CurveRun:
         s = np.array(positions)
         fraction = self.curvature_fraction(s)
         speed = self.speed(s)
-        alpha = fraction * (self.half_wheelbase_m / self.radius_m + self.lateral_play_m / (2 * self.half_wheelbase_m))
+        alpha = fraction * (
+            self.half_wheelbase_m / self.radius_m
+            + self.lateral_play_m / (2 * self.half_wheelbase_m)
+        )
         unbalanced = fraction * (speed**2 / self.radius_m - GRAVITY * self.cant_m / self.gauge_m)
-        load = self.static_load_n * (1 + unbalanced * self.centre_of_gravity_m / (GRAVITY * self.gauge_m / 2))
+        load = self.static_load_n * (
+            1 + unbalanced * self.centre_of_gravity_m / (GRAVITY * self.gauge_m / 2)
+        )
         return RunProfile(np.array(times), s, speed, alpha, load)
 
 

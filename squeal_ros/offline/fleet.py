@@ -5,6 +5,7 @@ and one pass over its position topic; the per-bag records are gathered into ``ru
 tables. A worker that dies costs only its bag (retried), Ctrl-C or SIGTERM keeps the finished bags, and a
 rerun resumes. The README's "Fleet processing" section states the rules (bags, tables, faults, clusters).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,13 +32,23 @@ import numpy as np
 import yaml
 
 from ..bag import BagCorruptError, BagInfo, iter_sample_batches
+from ..bag.atomic import AtomicFile
 from ..bag.messages import normalize_type
 from ..monitor.outputs import text
-from ..bag.atomic import AtomicFile
 from ..progress import ProgressBar
 from ..usage import EXIT_INCOMPLETE, UsageError, exit_code_of_stop
-from .replay import (OUTPUT_SUFFIXES, RESULTS, SUMMARY, ReplayConfig, bag_name, sample_stamps_s, load_config, match_topic,
-                     plan_bags, replay_bag)
+from .replay import (
+    OUTPUT_SUFFIXES,
+    RESULTS,
+    SUMMARY,
+    ReplayConfig,
+    bag_name,
+    load_config,
+    match_topic,
+    plan_bags,
+    replay_bag,
+    sample_stamps_s,
+)
 
 __all__ = [
     "ALLOWED_FAILURES",
@@ -61,27 +72,61 @@ ALLOWED_FAILURES = 2  # retries of a bag whose worker died, on the local cluster
 RECORD_SUFFIX = ".fleet.json"
 # column -> type (None allowed everywhere); SI units, times UTC ISO 8601, start_s in stamp seconds
 RUN_COLUMNS = {
-    "bag": str, "vehicle": str, "wheel": str, "start_utc": str, "end_utc": str, "duration_s": float,
-    "samples": int, "rejected": int, "assessments": int, "complete": bool, "error": str,
-    "time_at_risk_fraction": float, "episodes": int, "validation_f1": float,
+    "bag": str,
+    "vehicle": str,
+    "wheel": str,
+    "start_utc": str,
+    "end_utc": str,
+    "duration_s": float,
+    "samples": int,
+    "rejected": int,
+    "assessments": int,
+    "complete": bool,
+    "error": str,
+    "time_at_risk_fraction": float,
+    "episodes": int,
+    "validation_f1": float,
     # validation.acoustic (squeal heard in the audio): None without audio
-    "acoustic_observed_episodes": int, "acoustic_hits": int, "acoustic_misses": int, "acoustic_false_alarms": int,
-    "acoustic_f1": float, "acoustic_mode_agreement": float,
+    "acoustic_observed_episodes": int,
+    "acoustic_hits": int,
+    "acoustic_misses": int,
+    "acoustic_false_alarms": int,
+    "acoustic_f1": float,
+    "acoustic_mode_agreement": float,
 }
 EPISODE_COLUMNS = {
-    "bag": str, "vehicle": str, "wheel": str, "start_utc": str, "start_s": float, "duration_s": float,
-    "peak_risk": float, "predicted_mode": str, "predicted_frequency_hz": float, "max_growth_rate_db_s": float,
-    "latitude_deg": float, "longitude_deg": float, "x_m": float, "y_m": float,
+    "bag": str,
+    "vehicle": str,
+    "wheel": str,
+    "start_utc": str,
+    "start_s": float,
+    "duration_s": float,
+    "peak_risk": float,
+    "predicted_mode": str,
+    "predicted_frequency_hz": float,
+    "max_growth_rate_db_s": float,
+    "latitude_deg": float,
+    "longitude_deg": float,
+    "x_m": float,
+    "y_m": float,
     # the heard squeal this predicted episode was matched to (validation.acoustic matches), else None
-    "observed_frequency_hz": float, "observed_mode": str, "observed_mode_distance_percent": float,
+    "observed_frequency_hz": float,
+    "observed_mode": str,
+    "observed_mode_distance_percent": float,
 }
-ACOUSTIC_MATCH_COLUMNS = ("observed_frequency_hz", "observed_mode", "observed_mode_distance_percent")
+ACOUSTIC_MATCH_COLUMNS = (
+    "observed_frequency_hz",
+    "observed_mode",
+    "observed_mode_distance_percent",
+)
 # position message type -> (episode column, field path) per coordinate
 POSITION_FIELDS = {
     "sensor_msgs/msg/NavSatFix": (("latitude_deg", "latitude"), ("longitude_deg", "longitude")),
     "nav_msgs/msg/Odometry": (("x_m", "pose.pose.position.x"), ("y_m", "pose.pose.position.y")),
 }
-POSITION_COLUMNS = tuple(column for fields in POSITION_FIELDS.values() for column, _field in fields)
+POSITION_COLUMNS = tuple(
+    column for fields in POSITION_FIELDS.values() for column, _field in fields
+)
 
 
 # -- bags ---------------------------------------------------------------------------------
@@ -108,9 +153,19 @@ def _search(root: Path) -> Iterator[Path]:
     without hidden entries and our own ``*.results.mcap``."""
     for folder, directories, files in os.walk(root):
         directories.sort()
-        bags = [name for name in directories if not name.startswith(".") and _is_bag_directory(Path(folder, name))]
-        directories[:] = [name for name in directories if not name.startswith(".") and name not in bags]
-        files = [name for name in files if name.endswith(".mcap") and not name.endswith(RESULTS) and not name.startswith(".")]
+        bags = [
+            name
+            for name in directories
+            if not name.startswith(".") and _is_bag_directory(Path(folder, name))
+        ]
+        directories[:] = [
+            name for name in directories if not name.startswith(".") and name not in bags
+        ]
+        files = [
+            name
+            for name in files
+            if name.endswith(".mcap") and not name.endswith(RESULTS) and not name.startswith(".")
+        ]
         yield from (Path(folder, name) for name in sorted(bags + files))
 
 
@@ -125,9 +180,14 @@ def find_bags(paths: Sequence[str], output_dir: str) -> list[FleetBag]:
         if root.is_file() or _is_bag_directory(root):
             found = [(root, Path(os.path.abspath(output_dir)))]
         else:
-            found = [(bag, Path(os.path.abspath(output_dir), bag.parent.relative_to(root))) for bag in _search(root)]
+            found = [
+                (bag, Path(os.path.abspath(output_dir), bag.parent.relative_to(root)))
+                for bag in _search(root)
+            ]
             if not found:
-                raise UsageError(f"{given}: no bags (rosbag2 directories or .mcap files) in this folder")
+                raise UsageError(
+                    f"{given}: no bags (rosbag2 directories or .mcap files) in this folder"
+                )
         for path, folder in found:
             if path.resolve() in seen:
                 continue
@@ -151,7 +211,9 @@ def _modified_ns(path: str) -> int:
 
 def parameters_fingerprint(config: ReplayConfig) -> str:
     """A digest of the parameter values: outputs of other parameters are not resumed."""
-    return hashlib.sha256(json.dumps(config.values, sort_keys=True, default=str).encode()).hexdigest()
+    return hashlib.sha256(
+        json.dumps(config.values, sort_keys=True, default=str).encode()
+    ).hexdigest()
 
 
 def resumable_record(bag: FleetBag, fingerprint: str) -> dict | None:
@@ -172,7 +234,11 @@ def resumable_record(bag: FleetBag, fingerprint: str) -> dict | None:
 def _utc(seconds: float | None) -> str | None:
     if seconds is None:
         return None
-    return datetime.fromtimestamp(seconds, timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+    return (
+        datetime.fromtimestamp(seconds, timezone.utc)
+        .isoformat(timespec="milliseconds")
+        .replace("+00:00", "Z")
+    )
 
 
 def _vehicle(bag: FleetBag, values: dict) -> str:
@@ -199,12 +265,19 @@ def positions_at(info: BagInfo, values: dict, stamps_s: Sequence[float]) -> dict
     except LookupError:
         return {}
     type_name = normalize_type(values["position.type"])
-    if topic is None or info.topics[topic].type != type_name or type_name not in POSITION_FIELDS or not len(stamps_s):
+    if (
+        topic is None
+        or info.topics[topic].type != type_name
+        or type_name not in POSITION_FIELDS
+        or not len(stamps_s)
+    ):
         return {}
     columns = POSITION_FIELDS[type_name]
     read = {column: ([], []) for column, _ in columns}
     try:
-        for batch in iter_sample_batches(info, {column: (topic, type_name, field) for column, field in columns}):
+        for batch in iter_sample_batches(
+            info, {column: (topic, type_name, field) for column, field in columns}
+        ):
             stamps = sample_stamps_s(batch)
             for index, (column, _field) in enumerate(columns):
                 mine = (batch.input_index == index) & np.isfinite(batch.value)
@@ -253,8 +326,19 @@ def _record(bag: FleetBag, values: dict, info: BagInfo | None, summary: dict) ->
             "start_utc": _utc(episode["start_s"]),
             "start_s": episode["start_s"],
             "duration_s": episode["end_s"] - episode["start_s"],
-            **{key: episode[key] for key in ("peak_risk", "predicted_mode", "predicted_frequency_hz", "max_growth_rate_db_s")},
-            **{column: positions[column][k] if column in positions else None for column in POSITION_COLUMNS},
+            **{
+                key: episode[key]
+                for key in (
+                    "peak_risk",
+                    "predicted_mode",
+                    "predicted_frequency_hz",
+                    "max_growth_rate_db_s",
+                )
+            },
+            **{
+                column: positions[column][k] if column in positions else None
+                for column in POSITION_COLUMNS
+            },
             **_acoustic_episode_columns(validation.get("acoustic"), episode["start_s"]),
         }
         for k, episode in enumerate(episodes)
@@ -268,19 +352,32 @@ def _acoustic_run_columns(acoustic: dict | None) -> dict:
     observed = acoustic.get("observed_episodes")
     return {
         "acoustic_observed_episodes": None if observed is None else len(observed),
-        **{f"acoustic_{key}": acoustic.get(key) for key in ("hits", "misses", "false_alarms", "f1", "mode_agreement")},
+        **{
+            f"acoustic_{key}": acoustic.get(key)
+            for key in ("hits", "misses", "false_alarms", "f1", "mode_agreement")
+        },
     }
 
 
 def _acoustic_episode_columns(acoustic: dict | None, start_s: float) -> dict:
     """The heard tone of the first hit matched to the predicted episode starting at ``start_s`` (None elsewhere)."""
-    match = next((m for m in (acoustic or {}).get("matches", []) if m["predicted_start_s"] == start_s), {})
+    match = next(
+        (m for m in (acoustic or {}).get("matches", []) if m["predicted_start_s"] == start_s), {}
+    )
     return {column: match.get(column) for column in ACOUSTIC_MATCH_COLUMNS}
 
 
 def _failed_record(bag: FleetBag, values: dict, error: str) -> dict:
     """The record of a bag that could not be replayed at all (nothing read)."""
-    return {"run": {**dict.fromkeys(RUN_COLUMNS), **_identity(bag, values), "complete": False, "error": error}, "episodes": []}
+    return {
+        "run": {
+            **dict.fromkeys(RUN_COLUMNS),
+            **_identity(bag, values),
+            "complete": False,
+            "error": error,
+        },
+        "episodes": [],
+    }
 
 
 def _write_text(path: Path, text: str, what: str) -> None:
@@ -310,7 +407,9 @@ def process_bag(bag: FleetBag, config: ReplayConfig, fingerprint: str) -> dict:
     else:
         record = _record(bag, config.values, plan.info, replay_bag(plan, config, folder))
     record["parameters"] = fingerprint
-    _write_text(bag.output(RECORD_SUFFIX), json.dumps(record, allow_nan=False) + "\n", "fleet record")
+    _write_text(
+        bag.output(RECORD_SUFFIX), json.dumps(record, allow_nan=False) + "\n", "fleet record"
+    )
     return record
 
 
@@ -325,11 +424,23 @@ def start_local_cluster(workers: int):
     import dask
     from distributed import LocalCluster
 
-    settings = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES, "distributed.scheduler.worker-saturation": 1.0}
+    settings = {
+        "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+        "distributed.scheduler.worker-saturation": 1.0,
+    }
     with dask.config.set(settings):
-        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
-                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},  # its HTTP routes (no dashboard): any free port
-                            silence_logs=logging.ERROR, preload=[__name__])
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            scheduler_kwargs={
+                "dashboard_address": "127.0.0.1:0"
+            },  # its HTTP routes (no dashboard): any free port
+            silence_logs=logging.ERROR,
+            preload=[__name__],
+        )
 
 
 def dask_setup(worker) -> None:
@@ -337,8 +448,13 @@ def dask_setup(worker) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def iter_fleet(bags: Sequence[FleetBag], config: ReplayConfig, scheduler: str | None = None, workers: int | None = None,
-               force: bool = False) -> Iterator[tuple[FleetBag, dict, bool]]:
+def iter_fleet(
+    bags: Sequence[FleetBag],
+    config: ReplayConfig,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    force: bool = False,
+) -> Iterator[tuple[FleetBag, dict, bool]]:
     """``(bag, record, resumed)`` per bag as it is done: resumed ones first, then the others as the cluster finishes them.
 
     The cluster is the one at ``scheduler``, else a local one of ``workers`` processes (default: one per core),
@@ -359,7 +475,10 @@ def iter_fleet(bags: Sequence[FleetBag], config: ReplayConfig, scheduler: str | 
         return
     with contextlib.ExitStack() as stack:
         if scheduler is None:
-            client = Client(stack.enter_context(start_local_cluster(workers or os.cpu_count() or 1)), set_as_default=False)
+            client = Client(
+                stack.enter_context(start_local_cluster(workers or os.cpu_count() or 1)),
+                set_as_default=False,
+            )
         else:
             try:
                 client = Client(scheduler, set_as_default=False)
@@ -367,13 +486,23 @@ def iter_fleet(bags: Sequence[FleetBag], config: ReplayConfig, scheduler: str | 
                 raise UsageError(f"--scheduler {scheduler}: cannot connect ({error})") from None
         stack.enter_context(client)
         keys = [f"replay-{bag.name}-{uuid.uuid4().hex}" for bag in pending]
-        futures = client.map(process_bag, pending, config=config, fingerprint=fingerprint, key=keys, pure=False)
+        futures = client.map(
+            process_bag, pending, config=config, fingerprint=fingerprint, key=keys, pure=False
+        )
         stack.callback(lambda: client.cancel([future for future in futures if not future.done()]))
         bag_of = dict(zip(keys, pending))
         # results are fetched as soon as they are done: a worker that dies later loses none
-        for future, result in as_completed(futures, loop=client.loop, with_results=True, raise_errors=False):
+        for future, result in as_completed(
+            futures, loop=client.loop, with_results=True, raise_errors=False
+        ):
             bag = bag_of[future.key]
-            yield bag, result if isinstance(result, dict) else _failed_record(bag, config.values, _failure(result)), False
+            yield (
+                bag,
+                result
+                if isinstance(result, dict)
+                else _failed_record(bag, config.values, _failure(result)),
+                False,
+            )
             future.release()
 
 
@@ -387,7 +516,11 @@ def _failure(outcome) -> str:
     if not isinstance(outcome, tuple):
         return f"task cancelled by the cluster ({outcome})"
     error = outcome[1]
-    return f"worker died {error.allowed_failures + 1} times" if isinstance(error, KilledWorker) else f"{type(error).__name__}: {error}"
+    return (
+        f"worker died {error.allowed_failures + 1} times"
+        if isinstance(error, KilledWorker)
+        else f"{type(error).__name__}: {error}"
+    )
 
 
 # -- tables -------------------------------------------------------------------------------
@@ -402,7 +535,10 @@ def _csv_text(rows: list[dict], columns: dict) -> str:
 
 
 def _jsonl_text(rows: list[dict], columns: dict) -> str:
-    return "".join(json.dumps({column: row[column] for column in columns}, allow_nan=False) + "\n" for row in rows)
+    return "".join(
+        json.dumps({column: row[column] for column in columns}, allow_nan=False) + "\n"
+        for row in rows
+    )
 
 
 def _write_parquet(path: Path, rows: list[dict], columns: dict) -> None:
@@ -411,7 +547,9 @@ def _write_parquet(path: Path, rows: list[dict], columns: dict) -> None:
 
     types = {str: pa.string(), float: pa.float64(), int: pa.int64(), bool: pa.bool_()}
     schema = pa.schema([(column, types[kind]) for column, kind in columns.items()])
-    table = pa.Table.from_pylist([{column: row[column] for column in columns} for row in rows], schema=schema)
+    table = pa.Table.from_pylist(
+        [{column: row[column] for column in columns} for row in rows], schema=schema
+    )
     with AtomicFile(path, f"{path.stem} table", binary=True) as document:
         pq.write_table(table, document.file)
 
@@ -424,7 +562,11 @@ def write_tables(records: Sequence[dict], output_dir: str) -> list[Path]:
     parquet = importlib.util.find_spec("pyarrow") is not None
     written = []
     for name, columns in (("runs", RUN_COLUMNS), ("episodes", EPISODE_COLUMNS)):
-        rows = [record["run"] for record in records] if name == "runs" else [row for record in records for row in record["episodes"]]
+        rows = (
+            [record["run"] for record in records]
+            if name == "runs"
+            else [row for record in records for row in record["episodes"]]
+        )
         base = Path(output_dir, name)
         for suffix, render in ((".csv", _csv_text), (".jsonl", _jsonl_text)):
             _write_text(base.with_suffix(suffix), render(rows, columns), f"{name} table")
@@ -452,19 +594,55 @@ def _positive_int(text: str) -> int:
 
 def configure_fleet_parser(parser) -> None:
     """Arguments of ``squeal-ros fleet`` on an argparse parser (sets ``handler``)."""
-    parser.add_argument("paths", nargs="+", metavar="PATH", help="bag (rosbag2 directory or .mcap file) or folder searched for bags")
-    parser.add_argument("--params-file", metavar="FILE", help="ROS parameter YAML of the node (inputs, validation, position, ids)")
-    parser.add_argument("--output-dir", metavar="DIR", default=".", help="folder for the per-bag outputs and the fleet tables (default: .)")
+    parser.add_argument(
+        "paths",
+        nargs="+",
+        metavar="PATH",
+        help="bag (rosbag2 directory or .mcap file) or folder searched for bags",
+    )
+    parser.add_argument(
+        "--params-file",
+        metavar="FILE",
+        help="ROS parameter YAML of the node (inputs, validation, position, ids)",
+    )
+    parser.add_argument(
+        "--output-dir",
+        metavar="DIR",
+        default=".",
+        help="folder for the per-bag outputs and the fleet tables (default: .)",
+    )
     cluster = parser.add_mutually_exclusive_group()
-    cluster.add_argument("--workers", type=_positive_int, metavar="N", help="local worker processes (default: one per core)")
-    cluster.add_argument("--scheduler", metavar="ADDRESS", help="existing Dask scheduler, e.g. tcp://host:8786, instead of local workers")
-    parser.add_argument("--json", action="store_true", help="one JSON line per bag as it completes, then one for the fleet")
+    cluster.add_argument(
+        "--workers",
+        type=_positive_int,
+        metavar="N",
+        help="local worker processes (default: one per core)",
+    )
+    cluster.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="existing Dask scheduler, e.g. tcp://host:8786, instead of local workers",
+    )
+    parser.add_argument(
+        "--json",
+        action="store_true",
+        help="one JSON line per bag as it completes, then one for the fleet",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no closing line")
-    parser.add_argument("--force", action="store_true", help="replay every bag, also those with complete outputs")
+    parser.add_argument(
+        "--force", action="store_true", help="replay every bag, also those with complete outputs"
+    )
     parser.set_defaults(handler=run_fleet_cli)
 
 
-def _fleet_total(records: Sequence[dict], bags: int, resumed: int, elapsed_s: float, interrupted: bool, tables: list[Path]) -> dict:
+def _fleet_total(
+    records: Sequence[dict],
+    bags: int,
+    resumed: int,
+    elapsed_s: float,
+    interrupted: bool,
+    tables: list[Path],
+) -> dict:
     complete = sum(bool(record["run"]["complete"]) for record in records)
     episodes = [row for record in records for row in record["episodes"]]
     return {
@@ -493,14 +671,21 @@ def run_fleet_cli(args) -> int:
     resumed, stop, started = 0, None, time.perf_counter()
     bar = ProgressBar(f"fleet of {len(bags)} bags", enabled=not args.quiet)
     try:
-        with contextlib.closing(iter_fleet(bags, config, args.scheduler, args.workers, args.force)) as finished:
+        with contextlib.closing(
+            iter_fleet(bags, config, args.scheduler, args.workers, args.force)
+        ) as finished:
             for bag, record, was_resumed in finished:
                 records[bag] = record
                 resumed += was_resumed
                 if args.json:
-                    print(json.dumps({**record["run"], "resumed": was_resumed}, allow_nan=False), flush=True)
+                    print(
+                        json.dumps({**record["run"], "resumed": was_resumed}, allow_nan=False),
+                        flush=True,
+                    )
                 bar(len(records) / len(bags))
-    except KeyboardInterrupt as signalled:  # Ctrl-C or SIGTERM: the tables of the finished bags are still written
+    except (
+        KeyboardInterrupt
+    ) as signalled:  # Ctrl-C or SIGTERM: the tables of the finished bags are still written
         stop = signalled
     finally:
         bar.close()
@@ -508,19 +693,34 @@ def run_fleet_cli(args) -> int:
     if interrupted:
         _remove_partial_outputs([bag for bag in bags if bag not in records])
     fingerprint = parameters_fingerprint(config)
-    done = [record for record in (records.get(bag) or resumable_record(bag, fingerprint) for bag in bags) if record]
+    done = [
+        record
+        for record in (records.get(bag) or resumable_record(bag, fingerprint) for bag in bags)
+        if record
+    ]
     tables = write_tables(done, args.output_dir)
-    total = _fleet_total(done, len(bags), resumed, time.perf_counter() - started, interrupted, tables)
+    total = _fleet_total(
+        done, len(bags), resumed, time.perf_counter() - started, interrupted, tables
+    )
     for record in done:
         if not record["run"]["complete"]:
-            print(f"squeal-ros: warning: {record['run']['bag']} is incomplete: {record['run']['error']}", file=sys.stderr)
+            print(
+                f"squeal-ros: warning: {record['run']['bag']} is incomplete: {record['run']['error']}",
+                file=sys.stderr,
+            )
     if args.json:
         print(json.dumps(total, allow_nan=False), flush=True)
     elif not args.quiet:
-        print(f"fleet: {total['done']} of {len(bags)} bags done ({total['resumed']} resumed), {total['complete']} complete, "
-              f"{total['incomplete']} incomplete; {total['episodes']} episodes, {total['time_at_risk_s']:.1f} s at risk "
-              f"in {total['duration_s']:.1f} s recorded; tables {Path(args.output_dir, '{runs,episodes}')}.*", flush=True)
+        print(
+            f"fleet: {total['done']} of {len(bags)} bags done ({total['resumed']} resumed), {total['complete']} complete, "
+            f"{total['incomplete']} incomplete; {total['episodes']} episodes, {total['time_at_risk_s']:.1f} s at risk "
+            f"in {total['duration_s']:.1f} s recorded; tables {Path(args.output_dir, '{runs,episodes}')}.*",
+            flush=True,
+        )
     if interrupted:
-        print(f"squeal-ros: interrupted after {total['done']} of {len(bags)} bags; run the same command again to resume", file=sys.stderr)
+        print(
+            f"squeal-ros: interrupted after {total['done']} of {len(bags)} bags; run the same command again to resume",
+            file=sys.stderr,
+        )
         return exit_code_of_stop(stop)
     return EXIT_INCOMPLETE if total["incomplete"] else 0

@@ -16,6 +16,7 @@ up to that instant (at most ``max_growth_s``); squeal is observed when the simul
 level of v_y has reached ``audible_level_db`` by then. So a short curve, or the slow
 growth just past α_c, gives no squeal even where the linear criterion says unstable.
 """
+
 from __future__ import annotations
 
 import math
@@ -31,7 +32,14 @@ from ..model.timedomain import initial_velocities, simulate_batch
 from ..model.wheel import ModalBasis
 from .curve_run import CurveRun, RunProfile
 
-__all__ = ["Microphone", "SensorSetup", "ObservedSqueal", "microphone_pressure", "observed_squeal", "write_run_bag"]
+__all__ = [
+    "Microphone",
+    "SensorSetup",
+    "ObservedSqueal",
+    "microphone_pressure",
+    "observed_squeal",
+    "write_run_bag",
+]
 
 AUDIO_WRITE_TYPES = ("std_msgs/msg/Int16MultiArray", "std_msgs/msg/Float32MultiArray")
 START_TIME_NS = 1_780_300_800_000_000_000  # 2026-06-01T08:00:00Z: recordings start here
@@ -80,16 +88,28 @@ def observed_squeal(
 ) -> ObservedSqueal:
     """The nonlinear model's verdict along the run (see the module docstring)."""
     times = np.arange(0.0, profile.time_s[-1], check_period_s)
-    alpha, speed, load = (np.interp(times, profile.time_s, x) for x in (profile.alpha_rad, profile.speed_m_s, profile.load_n))
-    linear = analyse_batch(wheel, contact, alpha, speed, load, base.mu_s, base.gamma_s_per_m, base.lateral_offset_m).unstable
+    alpha, speed, load = (
+        np.interp(times, profile.time_s, x)
+        for x in (profile.alpha_rad, profile.speed_m_s, profile.load_n)
+    )
+    linear = analyse_batch(
+        wheel, contact, alpha, speed, load, base.mu_s, base.gamma_s_per_m, base.lateral_offset_m
+    ).unstable
     elapsed = np.zeros_like(times)
     for k in range(len(times)):
-        elapsed[k] = (elapsed[k - 1] if k and linear[k - 1] else 0.0) + check_period_s if linear[k] else 0.0
+        elapsed[k] = (
+            (elapsed[k - 1] if k and linear[k - 1] else 0.0) + check_period_s if linear[k] else 0.0
+        )
     levels = np.full(times.shape, -np.inf)
     harmonics = [()] * len(times)
     checks = np.flatnonzero(linear)
     if checks.size:
-        points = [replace(base, alpha_rad=float(alpha[k]), speed_m_s=float(speed[k]), load_n=float(load[k])) for k in checks]
+        points = [
+            replace(
+                base, alpha_rad=float(alpha[k]), speed_m_s=float(speed[k]), load_n=float(load[k])
+            )
+            for k in checks
+        ]
         seeds = [seed_fraction * initial_velocities(wheel, p, "paper") for p in points]
         duration = min(float(elapsed.max()), max_growth_s)
         for k, result in zip(checks, simulate_batch(wheel, contact, points, duration, seeds)):
@@ -109,23 +129,39 @@ class Microphone:
     frame_s: float = 0.1  # one message per frame
     pa_per_unit: float = 20.0  # full scale ±1.0 = ±20 Pa (120 dB peak)
     radiation_efficiency: float = 1.0  # σ of the wheel's axial modes above ~1 kHz
-    velocity_average: float = 0.5  # <v²> over the wheel face / v_y² at the contact (cos² n θ averaged)
+    velocity_average: float = (
+        0.5  # <v²> over the wheel face / v_y² at the contact (cos² n θ averaged)
+    )
     air_density_kg_m3: float = 1.2
     sound_speed_m_s: float = 343.0
-    rolling_level_db: float = 75.0  # rolling noise at rolling_reference_speed_m_s, rising 30 dB per decade of speed
+    rolling_level_db: float = (
+        75.0  # rolling noise at rolling_reference_speed_m_s, rising 30 dB per decade of speed
+    )
     rolling_reference_speed_m_s: float = 80.0 / 3.6
-    rolling_band_hz: tuple[float, float] = (300.0, 3000.0)  # its broad hump (second-order band-pass)
+    rolling_band_hz: tuple[float, float] = (
+        300.0,
+        3000.0,
+    )  # its broad hump (second-order band-pass)
     sensor_noise_db: float = 35.0  # white: microphone self-noise and converter
 
     def pressure_per_velocity(self, wheel_radius_m: float) -> float:
         """p_rms / v_y,rms (Pa s/m): ρc √(σ β S / (2π)) / r for a wheel face of area S = π R²."""
         area = math.pi * wheel_radius_m**2
-        return (self.air_density_kg_m3 * self.sound_speed_m_s
-                * math.sqrt(self.radiation_efficiency * self.velocity_average * area / (2 * math.pi)) / self.distance_m)
+        return (
+            self.air_density_kg_m3
+            * self.sound_speed_m_s
+            * math.sqrt(self.radiation_efficiency * self.velocity_average * area / (2 * math.pi))
+            / self.distance_m
+        )
 
 
-def microphone_pressure(observed: ObservedSqueal, profile: RunProfile, microphone: Microphone, wheel_radius_m: float,
-                        rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def microphone_pressure(
+    observed: ObservedSqueal,
+    profile: RunProfile,
+    microphone: Microphone,
+    wheel_radius_m: float,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
     """(time s, sound pressure Pa) at the microphone along the run.
 
     **Squeal.** The wheel's lateral velocity at the contact, v_y(t), is the nonlinear model's
@@ -148,12 +184,20 @@ def microphone_pressure(observed: ObservedSqueal, profile: RunProfile, microphon
 
     rate = microphone.sample_rate_hz
     time = np.arange(0.0, float(profile.time_s[-1]), 1.0 / rate)
-    with_tone = np.array([bool(h) for h in observed.harmonics]) if observed.harmonics else np.zeros(len(observed.time_s), bool)
+    with_tone = (
+        np.array([bool(h) for h in observed.harmonics])
+        if observed.harmonics
+        else np.zeros(len(observed.time_s), bool)
+    )
     squeal = np.zeros_like(time)
     if with_tone.any():
         order = max(len(h) for h in observed.harmonics)
         instants = observed.time_s[with_tone]
-        table = [h + ((np.nan, -np.inf),) * (order - len(h)) for h, keep in zip(observed.harmonics, with_tone) if keep]
+        table = [
+            h + ((np.nan, -np.inf),) * (order - len(h))
+            for h, keep in zip(observed.harmonics, with_tone)
+            if keep
+        ]
         frequency = np.array([[f for f, _ in row] for row in table])  # (instants, harmonics)
         gain = np.array([[10.0 ** (db / 20.0) for _, db in row] for row in table])
         waveform = np.zeros_like(time)
@@ -162,43 +206,67 @@ def microphone_pressure(observed: ObservedSqueal, profile: RunProfile, microphon
             present = np.isfinite(frequency[:, h]) & (frequency[:, h] < 0.45 * rate)
             if not present.any():
                 continue
-            latest = np.clip(np.searchsorted(instants, time, side="right") - 1, 0, None)  # held: a change of mode is a jump
+            latest = np.clip(
+                np.searchsorted(instants, time, side="right") - 1, 0, None
+            )  # held: a change of mode is a jump
             f_h = np.where(present, frequency[:, h], 0.0)[latest]
             g_h = np.where(present, gain[:, h], 0.0)[latest]
             waveform += g_h * np.sin(2 * np.pi * np.cumsum(f_h) / rate)
             power += 0.5 * g_h**2
-        level_db = np.interp(time, observed.time_s, np.where(np.isfinite(observed.level_db), observed.level_db, 0.0))
+        level_db = np.interp(
+            time, observed.time_s, np.where(np.isfinite(observed.level_db), observed.level_db, 0.0)
+        )
         velocity = 1e-9 * 10.0 ** (level_db / 20.0) * waveform / np.sqrt(np.maximum(power, 1e-30))
         delay = int(round(microphone.distance_m / microphone.sound_speed_m_s * rate))
-        squeal[delay:] = microphone.pressure_per_velocity(wheel_radius_m) * velocity[:len(time) - delay]
+        squeal[delay:] = (
+            microphone.pressure_per_velocity(wheel_radius_m) * velocity[: len(time) - delay]
+        )
     band = butter(1, microphone.rolling_band_hz, btype="bandpass", fs=rate, output="sos")
     rolling = sosfilt(band, rng.standard_normal(len(time)))
     speed = np.abs(np.interp(time, profile.time_s, profile.speed_m_s))
-    rolling_db = microphone.rolling_level_db + 30.0 * np.log10(np.maximum(speed, 0.1) / microphone.rolling_reference_speed_m_s)
+    rolling_db = microphone.rolling_level_db + 30.0 * np.log10(
+        np.maximum(speed, 0.1) / microphone.rolling_reference_speed_m_s
+    )
     rolling *= 20e-6 * 10.0 ** (rolling_db / 20.0) / np.sqrt(np.mean(rolling**2))
     sensor = 20e-6 * 10.0 ** (microphone.sensor_noise_db / 20.0) * rng.standard_normal(len(time))
     return time, squeal + rolling + sensor
 
 
-def _audio_stream(observed, profile, microphone: Microphone, values: dict, wheel_radius_m: float, seed: int):
+def _audio_stream(
+    observed, profile, microphone: Microphone, values: dict, wheel_radius_m: float, seed: int
+):
     """(type, log stamps s, messages, description) of the microphone topic: frames of ``frame_s``
     stamped with their last sample, Int16MultiArray or Float32MultiArray as ``validation.audio.type``."""
     type_name = values["validation.audio.type"]
     if type_name not in AUDIO_WRITE_TYPES:
-        raise ValueError(f"make-bag --audio writes {' or '.join(AUDIO_WRITE_TYPES)}, not validation.audio.type = {type_name}")
-    time, pressure = microphone_pressure(observed, profile, microphone, wheel_radius_m, np.random.default_rng([seed, 1]))
+        raise ValueError(
+            f"make-bag --audio writes {' or '.join(AUDIO_WRITE_TYPES)}, not validation.audio.type = {type_name}"
+        )
+    time, pressure = microphone_pressure(
+        observed, profile, microphone, wheel_radius_m, np.random.default_rng([seed, 1])
+    )
     units = pressure / microphone.pa_per_unit
     clipped = int(np.count_nonzero(np.abs(units) > 1.0))
     units = np.clip(units, -1.0, 1.0)
     size = int(round(microphone.frame_s * microphone.sample_rate_hz))
     count = len(units) // size
-    frames = units[:count * size].reshape(count, size)
-    frames = np.round(frames * 32767).astype(np.int16) if type_name == AUDIO_WRITE_TYPES[0] else frames.astype(np.float32)
-    stamps = time[size - 1:count * size:size]
-    description = {"topic": "/" + values["validation.audio.topic"].lstrip("/"), "type": type_name,
-                   "sample_rate_hz": microphone.sample_rate_hz, "frames": count, "clipped_samples": clipped,
-                   "distance_m": microphone.distance_m, "pa_per_unit": microphone.pa_per_unit,
-                   "peak_level_db": float(20 * np.log10(np.max(np.abs(pressure)) / math.sqrt(2) / 20e-6))}
+    frames = units[: count * size].reshape(count, size)
+    frames = (
+        np.round(frames * 32767).astype(np.int16)
+        if type_name == AUDIO_WRITE_TYPES[0]
+        else frames.astype(np.float32)
+    )
+    stamps = time[size - 1 : count * size : size]
+    description = {
+        "topic": "/" + values["validation.audio.topic"].lstrip("/"),
+        "type": type_name,
+        "sample_rate_hz": microphone.sample_rate_hz,
+        "frames": count,
+        "clipped_samples": clipped,
+        "distance_m": microphone.distance_m,
+        "pa_per_unit": microphone.pa_per_unit,
+        "peak_level_db": float(20 * np.log10(np.max(np.abs(pressure)) / math.sqrt(2) / 20e-6)),
+    }
     return type_name, stamps, [{"data": frame} for frame in frames], description
 
 
@@ -213,7 +281,9 @@ def _nested(field_path: str, value) -> dict:
 def _track_positions(run: CurveRun, position_m):
     """Planar (east, north) coordinates (m) of the track at distances ``position_m`` from its start."""
     grid = np.linspace(0.0, run.length_m, 4001)
-    heading = np.concatenate([[0.0], np.cumsum(np.diff(grid) * run.curvature_fraction(grid[1:]) / run.radius_m)])
+    heading = np.concatenate(
+        [[0.0], np.cumsum(np.diff(grid) * run.curvature_fraction(grid[1:]) / run.radius_m)]
+    )
     east = np.concatenate([[0.0], np.cumsum(np.diff(grid) * np.cos(heading[1:]))])
     north = np.concatenate([[0.0], np.cumsum(np.diff(grid) * np.sin(heading[1:]))])
     return np.interp(position_m, grid, east), np.interp(position_m, grid, north)
@@ -237,14 +307,32 @@ def write_run_bag(
     With ``microphone``, the bag also carries the sound at it on ``validation.audio.topic``
     (:func:`microphone_pressure`), from a noise stream of its own (the other topics are unchanged)."""
     rng = np.random.default_rng(seed)
-    profile = run.profile(max(sensors.alpha_rate_hz, sensors.load_rate_hz, sensors.odometry_rate_hz))
-    base = OperatingPoint(mu_s=values["friction.mu_s"], gamma_s_per_m=values["friction.gamma_s_per_m"],
-                          lateral_offset_m=values["operating.lateral_offset_m"])
+    profile = run.profile(
+        max(sensors.alpha_rate_hz, sensors.load_rate_hz, sensors.odometry_rate_hz)
+    )
+    base = OperatingPoint(
+        mu_s=values["friction.mu_s"],
+        gamma_s_per_m=values["friction.gamma_s_per_m"],
+        lateral_offset_m=values["operating.lateral_offset_m"],
+    )
     observed = observed_squeal(profile, wheel, contact, base, check_period_s, max_growth_s)
     duration = float(profile.time_s[-1])
-    curve_start = float(np.interp(run.straight_length_m + run.transition_length_m, profile.position_m, profile.time_s))
-    curve_end = float(np.interp(run.length_m - run.straight_length_m - run.transition_length_m, profile.position_m, profile.time_s))
-    dropout = (0.5 * (curve_start + curve_end), 0.5 * (curve_start + curve_end) + sensors.dropout_s)
+    curve_start = float(
+        np.interp(
+            run.straight_length_m + run.transition_length_m, profile.position_m, profile.time_s
+        )
+    )
+    curve_end = float(
+        np.interp(
+            run.length_m - run.straight_length_m - run.transition_length_m,
+            profile.position_m,
+            profile.time_s,
+        )
+    )
+    dropout = (
+        0.5 * (curve_start + curve_end),
+        0.5 * (curve_start + curve_end) + sensors.dropout_s,
+    )
 
     def times(rate):
         return np.arange(0.0, duration, 1.0 / rate)
@@ -254,19 +342,38 @@ def write_run_bag(
 
     streams = {}  # topic -> (type, stamps s, message values)
     for name, rate, series, noise in (
-        ("alpha", sensors.alpha_rate_hz, profile.alpha_rad, lambda n: sensors.alpha_noise_rad * rng.standard_normal(n)),
-        ("load", sensors.load_rate_hz, profile.load_n, lambda n: sensors.load_noise_fraction * run.static_load_n * rng.standard_normal(n)),
-        ("speed", sensors.odometry_rate_hz, profile.speed_m_s, lambda n: sensors.speed_noise_m_s * rng.standard_normal(n)),
+        (
+            "alpha",
+            sensors.alpha_rate_hz,
+            profile.alpha_rad,
+            lambda n: sensors.alpha_noise_rad * rng.standard_normal(n),
+        ),
+        (
+            "load",
+            sensors.load_rate_hz,
+            profile.load_n,
+            lambda n: sensors.load_noise_fraction * run.static_load_n * rng.standard_normal(n),
+        ),
+        (
+            "speed",
+            sensors.odometry_rate_hz,
+            profile.speed_m_s,
+            lambda n: sensors.speed_noise_m_s * rng.standard_normal(n),
+        ),
     ):
         t = times(rate)
         if name == "alpha":
             t = t[(t < dropout[0]) | (t >= dropout[1])]
         measured = (at(t, series) + noise(t.size)) / values[f"inputs.{name}.scale"]
         streams["/" + values[f"inputs.{name}.topic"].lstrip("/")] = (
-            values[f"inputs.{name}.type"], t, [_nested(values[f"inputs.{name}.field"], float(v)) for v in measured]
+            values[f"inputs.{name}.type"],
+            t,
+            [_nested(values[f"inputs.{name}.field"], float(v)) for v in measured],
         )
     speed_topic = "/" + values["inputs.speed.topic"].lstrip("/")
-    if values["inputs.speed.type"] == "nav_msgs/msg/Odometry":  # the odometry also carries the position along the track
+    if (
+        values["inputs.speed.type"] == "nav_msgs/msg/Odometry"
+    ):  # the odometry also carries the position along the track
         kind, t, messages = streams[speed_topic]
         for message, s in zip(messages, at(t, profile.position_m)):
             message.setdefault("pose", {})["pose"] = {"position": {"x": float(s)}}
@@ -274,30 +381,56 @@ def write_run_bag(
         streams[speed_topic] = (kind, t, messages)
     if values["validation.topic"]:
         t = times(sensors.observed_rate_hz)
-        heard = observed.observed[np.clip(np.searchsorted(observed.time_s, t, side="right") - 1, 0, None)]
-        streams["/" + values["validation.topic"].lstrip("/")] = ("std_msgs/msg/Bool", t, [{"data": bool(h)} for h in heard])
+        heard = observed.observed[
+            np.clip(np.searchsorted(observed.time_s, t, side="right") - 1, 0, None)
+        ]
+        streams["/" + values["validation.topic"].lstrip("/")] = (
+            "std_msgs/msg/Bool",
+            t,
+            [{"data": bool(h)} for h in heard],
+        )
     if values["position.topic"] and values["position.type"] == "sensor_msgs/msg/NavSatFix":
         t = times(sensors.position_rate_hz)
         east, north = _track_positions(run, at(t, profile.position_m))
         lat = sensors.origin_lat_deg + np.degrees(north / EARTH_RADIUS_M)
-        lon = sensors.origin_lon_deg + np.degrees(east / (EARTH_RADIUS_M * math.cos(math.radians(sensors.origin_lat_deg))))
+        lon = sensors.origin_lon_deg + np.degrees(
+            east / (EARTH_RADIUS_M * math.cos(math.radians(sensors.origin_lat_deg)))
+        )
         streams["/" + values["position.topic"].lstrip("/")] = (
-            "sensor_msgs/msg/NavSatFix", t, [{"latitude": float(a), "longitude": float(b), "altitude": 35.0} for a, b in zip(lat, lon)]
+            "sensor_msgs/msg/NavSatFix",
+            t,
+            [
+                {"latitude": float(a), "longitude": float(b), "altitude": 35.0}
+                for a, b in zip(lat, lon)
+            ],
         )
     audio = None
     if microphone is not None:
-        *stream, audio = _audio_stream(observed, profile, microphone, values, values["contact.wheel_rolling_radius_m"], seed)
+        *stream, audio = _audio_stream(
+            observed, profile, microphone, values, values["contact.wheel_rolling_radius_m"], seed
+        )
         streams[audio["topic"]] = tuple(stream)
     latency_ns = int(round(sensors.latency_s * 1e9))
     with Rosbag2Writer(path, compression="zstd") as writer:
         for topic, (kind, _t, _m) in streams.items():
             writer.add_topic(topic, kind)
-        events = sorted((int(round(stamp * 1e9)), topic, i) for topic, (_k, t, _m) in streams.items() for i, stamp in enumerate(t))
+        events = sorted(
+            (int(round(stamp * 1e9)), topic, i)
+            for topic, (_k, t, _m) in streams.items()
+            for i, stamp in enumerate(t)
+        )
         for stamp_ns, topic, i in events:
             kind, _t, messages = streams[topic]
             message = messages[i]
-            if kind not in ("std_msgs/msg/Float64", "std_msgs/msg/Float32", "std_msgs/msg/Bool", *AUDIO_WRITE_TYPES):
-                message = dict(message, header=dict(message.get("header", {}), stamp=start_time_ns + stamp_ns))
+            if kind not in (
+                "std_msgs/msg/Float64",
+                "std_msgs/msg/Float32",
+                "std_msgs/msg/Bool",
+                *AUDIO_WRITE_TYPES,
+            ):
+                message = dict(
+                    message, header=dict(message.get("header", {}), stamp=start_time_ns + stamp_ns)
+                )
             writer.write(topic, start_time_ns + stamp_ns + latency_ns, message)
     return {
         "duration_s": duration,

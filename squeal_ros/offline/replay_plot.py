@@ -5,6 +5,7 @@ It reads back what the replay wrote (``<name>.assessments.csv``, ``<name>.summar
 detector over the audio again (the bag's topic or the WAV file) and takes the audio's short-time
 spectrum with the detector's own window; times are in s from the bag's first message.
 """
+
 from __future__ import annotations
 
 import csv
@@ -30,12 +31,16 @@ def audio_samples_on_grid(plan: BagPlan, rate_hz: float, start_s: float) -> np.n
         rate, samples = read_wav(plan.wav[0])
         offset = int(round((plan.wav[1] - start_s) * rate))
         grid = np.zeros(max(offset, 0) + len(samples))
-        grid[max(offset, 0):] = samples[max(-offset, 0):][:len(grid) - max(offset, 0)]
-        return grid[:int(MAX_PLOT_S * rate)]
+        grid[max(offset, 0) :] = samples[max(-offset, 0) :][: len(grid) - max(offset, 0)]
+        return grid[: int(MAX_PLOT_S * rate)]
     pieces = []
     try:
         for frame in iter_audio_frames(plan.info, plan.audio):
-            if frame.samples is not None and len(frame.samples) and np.isfinite(frame.samples).all():
+            if (
+                frame.samples is not None
+                and len(frame.samples)
+                and np.isfinite(frame.samples).all()
+            ):
                 pieces.append((1e-9 * frame.log_time_ns, frame.samples))
     except BagCorruptError:
         pass  # the replay reported it; draw what was read
@@ -47,7 +52,7 @@ def audio_samples_on_grid(plan: BagPlan, rate_hz: float, start_s: float) -> np.n
         last = int(round((end_s - start_s) * rate_hz))
         first = last - len(samples) + 1
         if 0 <= first and last < len(grid):
-            grid[first:last + 1] = samples
+            grid[first : last + 1] = samples
     return grid
 
 
@@ -56,7 +61,9 @@ def _assessments(path: Path) -> dict[str, np.ndarray]:
     names = ("stamp_s", "risk", "predicted_frequency_hz")
     with path.open(newline="") as handle:
         rows = [[row[name] for name in names] for row in csv.DictReader(handle)]
-    table = np.array([[float(v) if v else np.nan for v in row] for row in rows]).reshape(-1, len(names))
+    table = np.array([[float(v) if v else np.nan for v in row] for row in rows]).reshape(
+        -1, len(names)
+    )
     return dict(zip(names, table.T))
 
 
@@ -66,17 +73,32 @@ def plot_replay_bag(plan: BagPlan, config: ReplayConfig, folder: Path, path: str
 
     summary = json.loads(plan.output(folder, SUMMARY).read_text())
     assessments = _assessments(plan.output(folder, TABLE))
-    start_s = 1e-9 * plan.info.start_ns if plan.info and plan.info.start_ns is not None else float(np.nanmin(assessments["stamp_s"]))
+    start_s = (
+        1e-9 * plan.info.start_ns
+        if plan.info and plan.info.start_ns is not None
+        else float(np.nanmin(assessments["stamp_s"]))
+    )
     heard = heard_squeal(plan, config)
     audio = None
     if heard is not None:
         settings = heard.settings
         samples = audio_samples_on_grid(plan, settings.sample_rate_hz, start_s)
         if len(samples) >= settings.window_samples:
-            frequency, time, density = spectrogram(samples, settings.sample_rate_hz, window="hann", nperseg=settings.window_samples,
-                                                   noverlap=settings.window_samples - settings.hop_samples, detrend=False,
-                                                   scaling="density", mode="psd")
+            frequency, time, density = spectrogram(
+                samples,
+                settings.sample_rate_hz,
+                window="hann",
+                nperseg=settings.window_samples,
+                noverlap=settings.window_samples - settings.hop_samples,
+                detrend=False,
+                scaling="density",
+                mode="psd",
+            )
             with np.errstate(divide="ignore"):
-                level = 10 * np.log10(density * (settings.sample_rate_hz / settings.window_samples) / settings.level_reference)
+                level = 10 * np.log10(
+                    density
+                    * (settings.sample_rate_hz / settings.window_samples)
+                    / settings.level_reference
+                )
             audio = (time, frequency, level)
     plot_replay(path, plan.name, start_s, assessments, summary, heard, audio)

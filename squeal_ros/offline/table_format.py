@@ -52,16 +52,27 @@ Why: the replay writes one row per input sample, and Python's ``%`` formatting c
 row; this costs a few µs (figures: README, Performance; ``bench/bench_table_format.py``). Rows
 are rendered a whole call of the replay at a time, as a rendering costs per call as well as per row.
 """
+
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
 from fractions import Fraction
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
-__all__ = ["Column", "boolean", "category", "cell_text", "fixed", "format_rows", "integer", "nanoseconds", "real"]
+__all__ = [
+    "Column",
+    "boolean",
+    "category",
+    "cell_text",
+    "fixed",
+    "format_rows",
+    "integer",
+    "nanoseconds",
+    "real",
+]
 
 _U64 = np.uint64
 _CHUNK = 32768  # rows rendered at a time (runs are looked for within them)
@@ -71,17 +82,27 @@ _ZERO, _DOT, _MINUS, _COMMA, _NEWLINE = 0x30, 0x2E, 0x2D, 0x2C, 0x0A
 # ---------------------------------------------------------------------------- lookup tables
 _V4 = np.arange(10000, dtype=np.int64)
 _DIGITS4 = np.stack([_V4 // 1000, _V4 // 100 % 10, _V4 // 10 % 10, _V4 % 10], axis=1)  # (10000, 4)
-_T4 = ((_DIGITS4 + _ZERO).astype(np.uint64) << (np.arange(4, dtype=np.uint64) * _U64(8))).sum(axis=1).astype(np.uint64)
+_T4 = (
+    ((_DIGITS4 + _ZERO).astype(np.uint64) << (np.arange(4, dtype=np.uint64) * _U64(8)))
+    .sum(axis=1)
+    .astype(np.uint64)
+)
 _T4HI = _T4 << _U64(32)  # the same 4 characters in bytes 4..7
 _NONZERO4 = _DIGITS4 != 0
-_LAST_NZ4 = np.where(_NONZERO4.any(axis=1), 4 - np.argmax(_NONZERO4[:, ::-1], axis=1), 0)  # 1 + last non-zero digit
-_FIRST_NZ4 = np.where(_NONZERO4.any(axis=1), np.argmax(_NONZERO4, axis=1), 4)  # first non-zero digit
+_LAST_NZ4 = np.where(
+    _NONZERO4.any(axis=1), 4 - np.argmax(_NONZERO4[:, ::-1], axis=1), 0
+)  # 1 + last non-zero digit
+_FIRST_NZ4 = np.where(
+    _NONZERO4.any(axis=1), np.argmax(_NONZERO4, axis=1), 4
+)  # first non-zero digit
 # for group q of a rendering: characters up to its last non-zero digit (0: none) / its first non-zero digit (99: none)
 _LAST_NZ_Q = [np.where(_LAST_NZ4 > 0, _LAST_NZ4 + 4 * q, 0).astype(np.intp) for q in range(5)]
 _FIRST_NZ_Q = [np.where(_FIRST_NZ4 < 4, _FIRST_NZ4 + 4 * q, 99).astype(np.intp) for q in range(5)]
-_P10F = np.array([10.0 ** k for k in range(23)])  # the exactly representable powers of ten
+_P10F = np.array([10.0**k for k in range(23)])  # the exactly representable powers of ten
 _SPLIT = 134217729.0  # 2**27 + 1 (Dekker's split)
-_FAR_UNSURE = 2.0 ** -40  # double-double rounding decisions closer to a half than this are redone exactly
+_FAR_UNSURE = (
+    2.0**-40
+)  # double-double rounding decisions closer to a half than this are redone exactly
 
 
 def _words_of(table: np.ndarray) -> list[np.ndarray]:
@@ -97,7 +118,7 @@ def _byte_table(rows: int, nwords: int, fill) -> list[np.ndarray]:
     return _words_of(np.broadcast_to(fill(k, b), (rows, 8 * nwords)).astype(np.uint8))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _prefix_masks(nwords: int) -> list[np.ndarray]:
     """Word j of the mask of the bytes below k, for k in 0..8*nwords."""
     return _byte_table(8 * nwords + 1, nwords, lambda k, b: np.where(b < k, 0xFF, 0))
@@ -107,8 +128,8 @@ def _groups(n: np.ndarray, ngroups: int) -> list[np.ndarray]:
     """4-digit groups (intp, most significant first) of integers 0 <= n < 10**(4*ngroups)."""
     if ngroups == 5:  # n may exceed int64: split off the top group in uint64
         n = n.astype(np.uint64, copy=False)
-        top = n // _U64(10 ** 16)
-        return [top.astype(np.intp)] + _groups((n - top * _U64(10 ** 16)).astype(np.int64), 4)
+        top = n // _U64(10**16)
+        return [top.astype(np.intp)] + _groups((n - top * _U64(10**16)).astype(np.int64), 4)
     n = n.astype(np.int64)  # a copy: worked on in place
     if ngroups == 4:
         hi = n // 100000000
@@ -178,7 +199,7 @@ def _two_product(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return p, e
 
 
-@lru_cache(maxsize=None)
+@cache
 def _pow10_dd() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For s in -400..400: 10**s = (hi + lo) * 2**g, hi in [1, 2) and lo its rounding error."""
     his, los, gs = [], [], []
@@ -211,7 +232,9 @@ def _round_scaled(a: np.ndarray, s: np.ndarray) -> np.ndarray:
     p = a * np.take(_P10F, sc)
     m = np.rint(p)
     t = p - m  # exact
-    if t.max() == 0.5 or t.min() == -0.5:  # p is exactly a half: the product's rounding error decides
+    if (
+        t.max() == 0.5 or t.min() == -0.5
+    ):  # p is exactly a half: the product's rounding error decides
         ties = np.flatnonzero(np.abs(t) == 0.5)
         if not near:
             ties = ties[(s[ties] >= 0) & (s[ties] <= 22)]
@@ -262,7 +285,7 @@ def _decimal_mantissa(a: np.ndarray, digits: int) -> tuple[np.ndarray, np.ndarra
     10**(digits-1) <= M < 10**digits (float64, exact) and E the rounded value's exponent."""
     e = np.floor(np.log10(a)).astype(np.int64)
     m = _round_scaled(a, (digits - 1) - e)
-    lo, hi = 10.0 ** (digits - 1), 10.0 ** digits
+    lo, hi = 10.0 ** (digits - 1), 10.0**digits
     for _ in range(4):
         low = m.min()
         if low >= lo and m.max() < hi:
@@ -272,7 +295,9 @@ def _decimal_mantissa(a: np.ndarray, digits: int) -> tuple[np.ndarray, np.ndarra
         m[bad] = _round_scaled(a[bad], (digits - 1) - e[bad])
     else:  # pragma: no cover
         raise AssertionError("decimal exponent did not settle")
-    if m.min() == lo:  # 10**(digits-1) may come from an E one too high (log10 rounded up to E + 1):
+    if (
+        m.min() == lo
+    ):  # 10**(digits-1) may come from an E one too high (log10 rounded up to E + 1):
         edge = np.flatnonzero(m == lo)  # the value's own exponent is the smallest that fits
         finer = _round_scaled(a[edge], digits - e[edge])
         fits = np.flatnonzero(finer < hi)
@@ -289,7 +314,9 @@ class Column:
 
     def __init__(self, kind: str, values: np.ndarray, name: str = "", **options):
         if values.ndim != 1:
-            raise ValueError(f"{kind} column {name!r}: values must be one-dimensional, got shape {values.shape}")
+            raise ValueError(
+                f"{kind} column {name!r}: values must be one-dimensional, got shape {values.shape}"
+            )
         self.kind, self.name, self.values, self.options = kind, name, values, options
 
     def __len__(self) -> int:
@@ -311,22 +338,36 @@ def _integer_array(values, what: str) -> np.ndarray:
 def integer(values, name: str = "") -> Column:
     """Decimal integers (any integer dtype; int64 and uint64 in full)."""
     v = _integer_array(values, f"integer column {name!r}")
-    return Column("integer", v.astype(np.uint64 if v.dtype.kind == "u" else np.int64, copy=False), name)
+    return Column(
+        "integer", v.astype(np.uint64 if v.dtype.kind == "u" else np.int64, copy=False), name
+    )
 
 
 def real(values, digits: int = 12, name: str = "") -> Column:
     """Floats as ``'%.{digits}g' % x`` (NaN: empty); 1 <= digits <= 15."""
-    if isinstance(digits, bool) or not isinstance(digits, (int, np.integer)) or not 1 <= digits <= 15:
-        raise ValueError(f"real column {name!r}: digits must be an integer in 1..15, got {digits!r}")
+    if (
+        isinstance(digits, bool)
+        or not isinstance(digits, (int, np.integer))
+        or not 1 <= digits <= 15
+    ):
+        raise ValueError(
+            f"real column {name!r}: digits must be an integer in 1..15, got {digits!r}"
+        )
     return Column("real", np.asarray(values, dtype=np.float64), name, digits=int(digits))
 
 
 def fixed(values, decimals: int = 9, name: str = "") -> Column:
     """Floats as ``'%.{decimals}f' % x`` (NaN: empty); 0 <= decimals <= 15, |x| < 2**63."""
-    if isinstance(decimals, bool) or not isinstance(decimals, (int, np.integer)) or not 0 <= decimals <= 15:
-        raise ValueError(f"fixed column {name!r}: decimals must be an integer in 0..15, got {decimals!r}")
+    if (
+        isinstance(decimals, bool)
+        or not isinstance(decimals, (int, np.integer))
+        or not 0 <= decimals <= 15
+    ):
+        raise ValueError(
+            f"fixed column {name!r}: decimals must be an integer in 0..15, got {decimals!r}"
+        )
     v = np.asarray(values, dtype=np.float64)
-    if np.any((np.abs(v) >= 2.0 ** 63) & np.isfinite(v)):
+    if np.any((np.abs(v) >= 2.0**63) & np.isfinite(v)):
         raise ValueError(f"fixed column {name!r}: a value with |x| >= 2**63; write it with real()")
     return Column("fixed", v, name, decimals=int(decimals))
 
@@ -359,8 +400,16 @@ def category(index, labels: Sequence[str], name: str = "") -> Column:
     """``labels[index]``, index -1 an empty field; labels: printable ASCII without , or "."""
     labels = tuple(labels)
     for label in labels:
-        if not isinstance(label, str) or not label.isascii() or not label.isprintable() or "," in label or '"' in label:
-            raise ValueError(f"category column {name!r}: label {label!r} is not printable ASCII without , or \"")
+        if (
+            not isinstance(label, str)
+            or not label.isascii()
+            or not label.isprintable()
+            or "," in label
+            or '"' in label
+        ):
+            raise ValueError(
+                f'category column {name!r}: label {label!r} is not printable ASCII without , or "'
+            )
     v = _integer_array(index, f"category column {name!r}")
     if v.size and (v.min() < -1 or v.max() >= len(labels)):
         raise ValueError(f"category column {name!r}: an index outside -1..{len(labels) - 1}")
@@ -370,6 +419,7 @@ def category(index, labels: Sequence[str], name: str = "") -> Column:
 # ---------------------------------------------------------------------------- real fields
 # A real field: bytes 0-1 are NUL and the separator (positive) or the separator and '-'
 # (negative), the characters follow from byte 2; NULs after them.
+
 
 class _RealLayout:
     """Tables of the real fields of one number of digits and one separator.
@@ -385,17 +435,25 @@ class _RealLayout:
         e = np.arange(-5, digits + 1)
         self.sci = (e < -4) | (e >= digits)
         shift = np.where(~self.sci & (e < 0), width - digits + e, width - digits)
-        self.mult = (10 ** shift.astype(object)).astype(np.uint64 if self.ngroups == 5 else np.int64)
-        self.ipos2 = (2 * np.where(self.sci | (e < 0), 1, e + 1)).astype(np.intp)  # 2 * ipos; + 1 when negative
+        self.mult = (10 ** shift.astype(object)).astype(
+            np.uint64 if self.ngroups == 5 else np.int64
+        )
+        self.ipos2 = (2 * np.where(self.sci | (e < 0), 1, e + 1)).astype(
+            np.intp
+        )  # 2 * ipos; + 1 when negative
         self.nwords = 3
         ns = -(-width // 8)
         # indexed by k = 2 * ipos + negative: the bytes of the digit string before the point
         self.before = _byte_table(2 * width + 2, ns, lambda k, b: np.where(b < k // 2, 0xFF, 0))
+
         # and the point at byte ipos + 2 with the sign slot
         def point_and_slot(k, b):
             negative = k % 2 == 1
-            return (np.where(b == k // 2 + 2, _DOT, 0) + np.where((b == 0) & negative, sep, 0)
-                    + np.where(b == 1, np.where(negative, _MINUS, sep), 0))
+            return (
+                np.where(b == k // 2 + 2, _DOT, 0)
+                + np.where((b == 0) & negative, sep, 0)
+                + np.where(b == 1, np.where(negative, _MINUS, sep), 0)
+            )
 
         self.point = _byte_table(2 * width + 2, self.nwords, point_and_slot)
         self.keep = _prefix_masks(self.nwords)
@@ -406,7 +464,7 @@ class _RealLayout:
         self.suffix_len = np.array([len(t) for t in texts], dtype=np.intp)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _real_layout(digits: int, sep: int) -> _RealLayout:
     return _RealLayout(digits, sep)
 
@@ -493,13 +551,20 @@ def _render_real(col: Column, x: np.ndarray, sep: int) -> list[np.ndarray]:
         for w in y:
             w[special] = 0
         nan = np.isnan(x[special])
-        y[0][special] = np.where(nan, lay.slot[0], np.where(neg[special], lay.slot[1] | lay.inf, lay.slot[0] | lay.inf))
+        y[0][special] = np.where(
+            nan, lay.slot[0], np.where(neg[special], lay.slot[1] | lay.inf, lay.slot[0] | lay.inf)
+        )
     return y
 
 
 # ----------------------------------------------------------------------- right-aligned fields
-def _right_aligned(groups: list[np.ndarray], neg: np.ndarray, tail: list[np.ndarray] | None, tail_len: int,
-                   sep: int) -> list[np.ndarray]:
+def _right_aligned(
+    groups: list[np.ndarray],
+    neg: np.ndarray,
+    tail: list[np.ndarray] | None,
+    tail_len: int,
+    sep: int,
+) -> list[np.ndarray]:
     """[NUL padding][separator][-][digits without leading zeros][tail], ending at the last byte.
 
     groups: 4-digit groups of the integer part; tail: ``tail_len`` characters at bytes 0..."""
@@ -525,7 +590,7 @@ def _right_aligned(groups: list[np.ndarray], neg: np.ndarray, tail: list[np.ndar
     return words
 
 
-@lru_cache(maxsize=None)
+@cache
 def _right_tables(nw: int, end: int, sep: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """By code = 2 * shown digits + negative: the mask of the shown digits before byte ``end``
     and the separator and sign before them."""
@@ -537,7 +602,9 @@ def _right_tables(nw: int, end: int, sep: int) -> tuple[list[np.ndarray], list[n
     def lead(code, b):
         start = end - code // 2  # first shown digit
         neg = code % 2
-        return np.where(b == start - 1 - neg, sep, 0) + np.where((neg == 1) & (b == start - 1), _MINUS, 0)
+        return np.where(b == start - 1 - neg, sep, 0) + np.where(
+            (neg == 1) & (b == start - 1), _MINUS, 0
+        )
 
     return _byte_table(rows, nw, keep), _byte_table(rows, nw, lead)
 
@@ -574,7 +641,9 @@ def _render_nanoseconds(col: Column, ns: np.ndarray, sep: int) -> list[np.ndarra
     magnitude = np.where(neg, -(ns + 1), ns).astype(np.uint64) + neg  # |ns|, INT64_MIN included
     whole, fraction = np.divmod(magnitude, np.uint64(_NS_PER_S))
     tail, tail_len = _fraction_tail(fraction.astype(np.int64), 9)
-    return _right_aligned(_groups(whole, _ngroups_for(whole.max(initial=0))), neg, tail, tail_len, sep)
+    return _right_aligned(
+        _groups(whole, _ngroups_for(whole.max(initial=0))), neg, tail, tail_len, sep
+    )
 
 
 def _render_fixed(col: Column, x: np.ndarray, sep: int) -> list[np.ndarray]:
@@ -617,14 +686,14 @@ def _render_fixed(col: Column, x: np.ndarray, sep: int) -> list[np.ndarray]:
 
 
 # ---------------------------------------------------------------------------- label fields
-@lru_cache(maxsize=None)
+@cache
 def _label_words(labels: tuple[str, ...], sep: int) -> list[np.ndarray]:
     """Word j of the separator followed by '' (row 0: missing) or a label."""
     texts = [bytes([sep])] + [bytes([sep]) + label.encode("ascii") for label in labels]
     nw = (max(map(len, texts)) + 7) // 8
     table = np.zeros((len(texts), 8 * nw), dtype=np.uint8)
     for i, t in enumerate(texts):
-        table[i, :len(t)] = np.frombuffer(t, dtype=np.uint8)
+        table[i, : len(t)] = np.frombuffer(t, dtype=np.uint8)
     return _words_of(table)
 
 
@@ -633,8 +702,13 @@ def _render_category(col: Column, index: np.ndarray, sep: int) -> list[np.ndarra
     return [np.take(t, index) for t in _label_words(col.options["labels"], sep)]
 
 
-_RENDER = {"real": _render_real, "integer": _render_integer, "fixed": _render_fixed, "category": _render_category,
-           "nanoseconds": _render_nanoseconds}
+_RENDER = {
+    "real": _render_real,
+    "integer": _render_integer,
+    "fixed": _render_fixed,
+    "category": _render_category,
+    "nanoseconds": _render_nanoseconds,
+}
 
 
 # ---------------------------------------------------------------------------------- tables
@@ -642,7 +716,13 @@ _RENDER = {"real": _render_real, "integer": _render_integer, "fixed": _render_fi
 # average (measured): a real or fixed field costs ~80-160 ns to render, an integer ~20-110 ns,
 # repeating one of its words ~1.5 ns plus ~5 ns per row for the index of the runs; a label is
 # itself one table lookup. Looking for the runs costs ~1 ns per row.
-_RUN_ROWS_THAT_PAY = {"real": 1.5, "fixed": 1.5, "nanoseconds": 1.5, "integer": 2.0, "category": math.inf}
+_RUN_ROWS_THAT_PAY = {
+    "real": 1.5,
+    "fixed": 1.5,
+    "nanoseconds": 1.5,
+    "integer": 2.0,
+    "category": math.inf,
+}
 
 
 def _masked(words: list) -> list[np.ndarray]:
@@ -650,7 +730,9 @@ def _masked(words: list) -> list[np.ndarray]:
     return [w[0] & w[1] if isinstance(w, tuple) else w for w in words]
 
 
-def _words_by_runs(col: Column, values: np.ndarray, sep: int, changed: np.ndarray) -> list[np.ndarray]:
+def _words_by_runs(
+    col: Column, values: np.ndarray, sep: int, changed: np.ndarray
+) -> list[np.ndarray]:
     """The words of the fields of ``values``, rendered once per run of equal values and repeated
     down the run (``changed[i]``: value i + 1 starts a run)."""
     run_of_row = np.zeros(len(values), dtype=np.intp)
@@ -667,7 +749,7 @@ def _field_texts(columns: list[Column], seps: list[int], row: int) -> list[bytes
     texts = [b""] * len(columns)
     for same in kinds.values():
         first = columns[same[0]]
-        values = np.concatenate([columns[i].values[row:row + 1] for i in same])
+        values = np.concatenate([columns[i].values[row : row + 1] for i in same])
         fields = np.stack(_masked(_RENDER[first.kind](first, values, seps[same[0]])), axis=1)
         for i, field in zip(same, fields):
             texts[i] = field.tobytes().replace(b"\0", b"")
@@ -681,7 +763,9 @@ def _chunk_words(columns: list[Column], seps: list[int], start: int, stop: int) 
     parts: list[list | None] = []  # per column: its words, None when constant
     for col, sep in zip(columns, seps):
         values = col.values[start:stop]
-        bits = values.view(np.int64) if values.dtype.kind == "f" else values  # bit for bit: -0.0 is not 0.0
+        bits = (
+            values.view(np.int64) if values.dtype.kind == "f" else values
+        )  # bit for bit: -0.0 is not 0.0
         changed = bits[1:] != bits[:-1]
         runs = 1 + np.count_nonzero(changed)
         if runs == 1:
@@ -698,7 +782,9 @@ def _chunk_words(columns: list[Column], seps: list[int], start: int, stop: int) 
             literal += next(texts)
             continue
         if literal:
-            words += list(np.frombuffer(literal.ljust(-(-len(literal) // 8) * 8, b"\0"), dtype=np.uint64))
+            words += list(
+                np.frombuffer(literal.ljust(-(-len(literal) // 8) * 8, b"\0"), dtype=np.uint64)
+            )
             literal = b""
         words += part
     return words
@@ -712,11 +798,15 @@ def format_rows(columns: Sequence[Column]) -> bytes:
         raise ValueError("format_rows needs at least one column")
     for i, col in enumerate(columns):
         if not isinstance(col, Column):
-            raise TypeError(f"column {i} is not a Column (make it with integer(), real(), fixed(), boolean() or category())")
+            raise TypeError(
+                f"column {i} is not a Column (make it with integer(), real(), fixed(), boolean() or category())"
+            )
     n = len(columns[0])
     for i, col in enumerate(columns):
         if len(col) != n:
-            raise ValueError(f"column {i} {col.name!r} has {len(col)} values, column 0 {columns[0].name!r} has {n}")
+            raise ValueError(
+                f"column {i} {col.name!r} has {len(col)} values, column 0 {columns[0].name!r} has {n}"
+            )
     if n == 0:
         return b""
     seps = [_NEWLINE] + [_COMMA] * (len(columns) - 1)  # a field's separator leads it
@@ -728,7 +818,9 @@ def format_rows(columns: Sequence[Column]) -> bytes:
         width = len(words)
         if matrix is None or matrix.size < _BLOCK * width:
             matrix = np.empty(_BLOCK * width * 5 // 4, dtype=np.uint64)
-        largest = matrix[:min(stop - start, _BLOCK) * width].reshape(-1, width)  # every block is a top part of it
+        largest = matrix[: min(stop - start, _BLOCK) * width].reshape(
+            -1, width
+        )  # every block is a top part of it
         varying = []
         for j, w in enumerate(words):
             if isinstance(w, np.uint64):
@@ -737,7 +829,7 @@ def format_rows(columns: Sequence[Column]) -> bytes:
                 varying.append((j, w))
         for b0 in range(0, stop - start, _BLOCK):  # blocks of rows small enough to stay in cache
             b1 = min(stop - start, b0 + _BLOCK)
-            block = largest[:b1 - b0]
+            block = largest[: b1 - b0]
             for j, w in varying:
                 if isinstance(w, tuple):  # (word, mask)
                     np.bitwise_and(w[0][b0:b1], w[1][b0:b1], out=block[:, j])
@@ -749,7 +841,14 @@ def format_rows(columns: Sequence[Column]) -> bytes:
     return b"".join(pieces)
 
 
-_CONSTRUCTORS = {"integer": integer, "real": real, "fixed": fixed, "nanoseconds": nanoseconds, "boolean": boolean, "category": category}
+_CONSTRUCTORS = {
+    "integer": integer,
+    "real": real,
+    "fixed": fixed,
+    "nanoseconds": nanoseconds,
+    "boolean": boolean,
+    "category": category,
+}
 
 
 def cell_text(kind, value, **options) -> str:

@@ -27,6 +27,7 @@ Matching rules (times are stamps in s; a signal holds its last sample's value un
   predicted episode (s; positive: the prediction came first, negative: it lagged). The
   summary gives the median over the hits (null without hits).
 """
+
 from __future__ import annotations
 
 import math
@@ -34,9 +35,19 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["DEFAULT_TOLERANCE_S", "EpisodeTracker", "confusion_counts", "match_acoustic", "match_episodes", "nearest_mode", "rates"]
+__all__ = [
+    "DEFAULT_TOLERANCE_S",
+    "EpisodeTracker",
+    "confusion_counts",
+    "match_acoustic",
+    "match_episodes",
+    "nearest_mode",
+    "rates",
+]
 
-DEFAULT_TOLERANCE_S = 1.0  # s: gap still counted as a match between predicted and observed episodes
+DEFAULT_TOLERANCE_S = (
+    1.0  # s: gap still counted as a match between predicted and observed episodes
+)
 
 Episode = tuple[float, float]  # (start_s, end_s)
 
@@ -66,13 +77,21 @@ class EpisodeTracker:
         stamps_s, active = np.asarray(stamps_s, dtype=float), np.asarray(active, dtype=bool)
         if not len(stamps_s):
             return np.zeros(0, np.int64)
-        expiry_s = np.full(len(stamps_s), np.inf) if expiry_s is None else np.asarray(expiry_s, dtype=float)
-        held_until = np.minimum(stamps_s, np.concatenate(([self._last_expiry_s], expiry_s[:-1])))  # of the sample before each
+        expiry_s = (
+            np.full(len(stamps_s), np.inf)
+            if expiry_s is None
+            else np.asarray(expiry_s, dtype=float)
+        )
+        held_until = np.minimum(
+            stamps_s, np.concatenate(([self._last_expiry_s], expiry_s[:-1]))
+        )  # of the sample before each
         if self.last_s is not None:
             self.held_s += max(0.0, held_until[0] - self.last_s)
         self.held_s += float(np.maximum(held_until[1:] - stamps_s[:-1], 0.0).sum())
         before = np.concatenate(([self._open], active[:-1]))
-        continued = before & (held_until >= stamps_s)  # the sample before still held at this one's stamp
+        continued = before & (
+            held_until >= stamps_s
+        )  # the sample before still held at this one's stamp
         starts, ends = active & ~continued, before & ~(active & continued)
         index = np.where(active, len(self._episodes) - 1 + np.cumsum(starts), -1)
         end_stamps = held_until[ends].tolist()
@@ -90,7 +109,9 @@ class EpisodeTracker:
         """Like :meth:`add` with each sample expiring ``hold_s`` after its stamp, first dropping
         samples older than the previous one."""
         stamps_s = np.asarray(stamps_s, dtype=float)
-        latest = np.maximum.accumulate(np.concatenate(([-math.inf if self.last_s is None else self.last_s], stamps_s)))
+        latest = np.maximum.accumulate(
+            np.concatenate(([-math.inf if self.last_s is None else self.last_s], stamps_s))
+        )
         keep = stamps_s >= latest[:-1]
         self.add(stamps_s[keep], np.asarray(active, dtype=bool)[keep], stamps_s[keep] + hold_s)
 
@@ -102,7 +123,9 @@ class EpisodeTracker:
         """The latest value at or before each stamp: 1 active, 0 inactive, -1 before the first sample."""
         stamps_s = np.asarray(stamps_s, dtype=float)
         starts = np.array([start for start, _ in self._episodes], dtype=float)
-        ends = np.array([math.inf if end is None else end for _, end in self._episodes], dtype=float)
+        ends = np.array(
+            [math.inf if end is None else end for _, end in self._episodes], dtype=float
+        )
         k = np.searchsorted(starts, stamps_s, side="right") - 1
         active = (k >= 0) & (stamps_s < ends[np.maximum(k, 0)] if len(ends) else False)
         state = active.astype(np.int8)
@@ -143,8 +166,12 @@ def _bounds(episodes: Sequence[Episode]) -> tuple[np.ndarray, np.ndarray]:
     return array[:, 0], array[:, 1]
 
 
-def match_episodes(predicted: Sequence[Episode], observed: Sequence[Episode], record: tuple[float, float] | None,
-                   tolerance_s: float = DEFAULT_TOLERANCE_S) -> dict:
+def match_episodes(
+    predicted: Sequence[Episode],
+    observed: Sequence[Episode],
+    record: tuple[float, float] | None,
+    tolerance_s: float = DEFAULT_TOLERANCE_S,
+) -> dict:
     """Hits, misses, false alarms and median onset lead (s) of episodes sorted by start (module rules).
 
     ``record`` is the (first, last) stamp (s) of the observed samples, None when there is none;
@@ -153,10 +180,14 @@ def match_episodes(predicted: Sequence[Episode], observed: Sequence[Episode], re
     p_start, p_end = _bounds(predicted)
     o_start, o_end = _bounds(observed)
     # episodes of one signal are disjoint and sorted: starts and ends both ascend
-    first = np.searchsorted(p_end, o_start - tolerance_s, side="left")  # earliest predicted reaching each observed
+    first = np.searchsorted(
+        p_end, o_start - tolerance_s, side="left"
+    )  # earliest predicted reaching each observed
     after = np.searchsorted(p_start, o_end + tolerance_s, side="right")
     hit = first < after
-    matched = np.searchsorted(o_end, p_start - tolerance_s, side="left") < np.searchsorted(o_start, p_end + tolerance_s, side="right")
+    matched = np.searchsorted(o_end, p_start - tolerance_s, side="left") < np.searchsorted(
+        o_start, p_end + tolerance_s, side="right"
+    )
     first_s, last_s = (math.inf, -math.inf) if record is None else record
     inside = (p_end >= first_s - tolerance_s) & (p_start <= last_s + tolerance_s)
     leads = o_start[hit] - p_start[first[hit]]
@@ -169,7 +200,9 @@ def match_episodes(predicted: Sequence[Episode], observed: Sequence[Episode], re
     }
 
 
-def nearest_mode(frequency_hz: float, mode_names: Sequence[str], natural_frequencies_hz) -> tuple[str, float]:
+def nearest_mode(
+    frequency_hz: float, mode_names: Sequence[str], natural_frequencies_hz
+) -> tuple[str, float]:
     """The wheel mode whose natural frequency is nearest ``frequency_hz`` and the distance
     100 (f − f_mode) / f_mode in % (signed: positive when the tone is above the mode)."""
     natural = np.asarray(natural_frequencies_hz, dtype=float)
@@ -177,8 +210,14 @@ def nearest_mode(frequency_hz: float, mode_names: Sequence[str], natural_frequen
     return mode_names[k], 100.0 * (frequency_hz - natural[k]) / natural[k]
 
 
-def match_acoustic(predicted: Sequence[dict], observed: Sequence[dict], record: tuple[float, float] | None,
-                   mode_names: Sequence[str], natural_frequencies_hz, tolerance_s: float = DEFAULT_TOLERANCE_S) -> dict:
+def match_acoustic(
+    predicted: Sequence[dict],
+    observed: Sequence[dict],
+    record: tuple[float, float] | None,
+    mode_names: Sequence[str],
+    natural_frequencies_hz,
+    tolerance_s: float = DEFAULT_TOLERANCE_S,
+) -> dict:
     """Validation of mode and frequency against squeal heard in audio (``validation.acoustic``).
 
     ``predicted``: the replay's episodes (``start_s``, ``end_s``, ``predicted_mode``,
@@ -192,31 +231,45 @@ def match_acoustic(predicted: Sequence[dict], observed: Sequence[dict], record: 
     ``mode_agreement``: the share of hits whose predicted and observed modes are the same.
     """
     spans = [(e["start_s"], e["end_s"]) for e in predicted]
-    counts = match_episodes(spans, [(e["start_s"], e["end_s"]) for e in observed], record, tolerance_s)
+    counts = match_episodes(
+        spans, [(e["start_s"], e["end_s"]) for e in observed], record, tolerance_s
+    )
     p_start, p_end = _bounds(spans)
     o_start, o_end = _bounds([(e["start_s"], e["end_s"]) for e in observed])
     first = np.searchsorted(p_end, o_start - tolerance_s, side="left")
     hit = first < np.searchsorted(p_start, o_end + tolerance_s, side="right")
-    matched_predicted = int(np.count_nonzero(
-        np.searchsorted(o_end, p_start - tolerance_s, side="left") < np.searchsorted(o_start, p_end + tolerance_s, side="right")))
+    matched_predicted = int(
+        np.count_nonzero(
+            np.searchsorted(o_end, p_start - tolerance_s, side="left")
+            < np.searchsorted(o_start, p_end + tolerance_s, side="right")
+        )
+    )
     matches = []
     for k in np.flatnonzero(hit).tolist():
         heard, guess = observed[k], predicted[int(first[k])]
         mode, distance = nearest_mode(heard["frequency_hz"], mode_names, natural_frequencies_hz)
         f_predicted = guess["predicted_frequency_hz"]
-        matches.append({
-            "observed_start_s": heard["start_s"],
-            "predicted_start_s": guess["start_s"],
-            "predicted_frequency_hz": f_predicted,
-            "observed_frequency_hz": heard["frequency_hz"],
-            "frequency_error_percent": None if f_predicted is None else 100.0 * (f_predicted - heard["frequency_hz"]) / heard["frequency_hz"],
-            "predicted_mode": guess["predicted_mode"],
-            "observed_mode": mode,
-            "observed_mode_distance_percent": distance,
-        })
+        matches.append(
+            {
+                "observed_start_s": heard["start_s"],
+                "predicted_start_s": guess["start_s"],
+                "predicted_frequency_hz": f_predicted,
+                "observed_frequency_hz": heard["frequency_hz"],
+                "frequency_error_percent": None
+                if f_predicted is None
+                else 100.0 * (f_predicted - heard["frequency_hz"]) / heard["frequency_hz"],
+                "predicted_mode": guess["predicted_mode"],
+                "observed_mode": mode,
+                "observed_mode_distance_percent": distance,
+            }
+        )
     precision = _ratio(matched_predicted, matched_predicted + counts["false_alarms"])
     recall = _ratio(counts["hits"], len(observed))
-    f1 = None if precision is None or recall is None else (2 * precision * recall / (precision + recall) if precision + recall else 0.0)
+    f1 = (
+        None
+        if precision is None or recall is None
+        else (2 * precision * recall / (precision + recall) if precision + recall else 0.0)
+    )
     agreeing = sum(m["predicted_mode"] == m["observed_mode"] for m in matches)
     return {
         "observed_episodes": [dict(e) for e in observed],

@@ -17,6 +17,7 @@ so an eigenvector with UᵀMU = 1 is mass-normalised over the whole 3-D wheel (�
 and U at a point is the mode's displacement per √kg where cos nθ = 1 (the antinode of the
 cos nθ twin). K(n) = K₀₀ + n (K₀₁ + K₁₀) + n² K₁₁ is assembled once.
 """
+
 from __future__ import annotations
 
 import math
@@ -136,7 +137,9 @@ class AxisymmetricSection:
         weight = harmonic_weight(n)
         return weight * (self._k00 + n * self._k01 + n * n * self._k11), weight * self._mass
 
-    def modes(self, n: int, max_frequency_hz: float, min_frequency_hz: float = 1.0, batch: int = 12):
+    def modes(
+        self, n: int, max_frequency_hz: float, min_frequency_hz: float = 1.0, batch: int = 12
+    ):
         """Natural frequencies (Hz, ascending) and mass-normalised shapes (N_dofs, k) of harmonic n.
 
         Every mode from ``min_frequency_hz`` (below it: rigid-body motions of a free wheel,
@@ -152,7 +155,9 @@ class AxisymmetricSection:
         inverse = LinearOperator(k_free.shape, matvec=factor.solve, dtype=float)
         count = min(batch, size - 2)
         while True:
-            values, vectors = eigsh(k_free, k=count, M=m_free, sigma=shift, OPinv=inverse, which="LM")
+            values, vectors = eigsh(
+                k_free, k=count, M=m_free, sigma=shift, OPinv=inverse, which="LM"
+            )
             order = np.argsort(values)
             values, vectors = values[order], vectors[:, order]
             frequencies = np.sqrt(np.maximum(values, 0.0)) / (2 * math.pi)

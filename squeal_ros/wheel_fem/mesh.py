@@ -1,4 +1,5 @@
 """Triangle and tetrahedron meshes of a cross-section with gmsh (the ``fem`` extra)."""
+
 from __future__ import annotations
 
 from contextlib import contextmanager

@@ -10,6 +10,7 @@ in kg^-1/2 for the mass-normalised shapes of :mod:`.axisymmetric`. Each harmonic
 has two twins, cos nθ and sin nθ; only the cos nθ twin, with its antinode at the contact,
 has Φ_y, Φ_z ≠ 0 there (the sin nθ twin has a node), so it is the one listed.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -20,7 +21,14 @@ from .axisymmetric import STEEL, AxisymmetricSection, Material, harmonic_weight
 from .mesh import insert_boundary_points, triangulate
 from .profile import Profile, ProfileError
 
-__all__ = ["WheelMode", "WheelModes", "compute_wheel_modes", "KINDS", "NODAL_THRESHOLD", "paper_damping"]
+__all__ = [
+    "WheelMode",
+    "WheelModes",
+    "compute_wheel_modes",
+    "KINDS",
+    "NODAL_THRESHOLD",
+    "paper_damping",
+]
 
 KINDS = ("radial", "circumferential", "axial")
 """Mode families by the displacement component (u_r, u_θ, u_z) with the largest kinetic energy."""
@@ -133,16 +141,26 @@ def compute_wheel_modes(
         try:
             reads.append((profile.tread_radius(contact_z + offset), contact_z + offset))
         except ProfileError as error:
-            raise ProfileError(f"lateral offset {offset:g} m from the contact at z = {contact_z:g} m: {error}") from None
+            raise ProfileError(
+                f"lateral offset {offset:g} m from the contact at z = {contact_z:g} m: {error}"
+            ) from None
     meshed = insert_boundary_points(profile, reads + [contact])
     at_bore = meshed.r_m <= meshed.r_m.min() + 1e-9
     if bore == "clamped" and not np.any(at_bore & np.roll(at_bore, -1)):
-        raise ProfileError("--bore clamped needs the bore as an edge at the section's smallest radius (two points at that r)")
+        raise ProfileError(
+            "--bore clamped needs the bore as an edge at the section's smallest radius (two points at that r)"
+        )
     points, triangles = triangulate(meshed, mesh_size_m)
     read_vertices = [int(np.argmin(np.hypot(points[0] - r, points[1] - z))) for r, z in reads]
-    clamped = np.isclose(points[0], meshed.r_m.min(), rtol=0, atol=1e-9) if bore == "clamped" else None
+    clamped = (
+        np.isclose(points[0], meshed.r_m.min(), rtol=0, atol=1e-9) if bore == "clamped" else None
+    )
     section = AxisymmetricSection(points, triangles, material, clamped=clamped)
-    mass = harmonic_weight(0) * material.density_kg_m3 * float(section.mesh.p[0][section.mesh.t].mean(axis=0) @ _areas(section.mesh))
+    mass = (
+        harmonic_weight(0)
+        * material.density_kg_m3
+        * float(section.mesh.p[0][section.mesh.t].mean(axis=0) @ _areas(section.mesh))
+    )
 
     found, shapes, solved = [], [], []
     for n in range(101 if harmonics is None else harmonics + 1):
@@ -150,7 +168,9 @@ def compute_wheel_modes(
         solved.append(n)
         if harmonics is None and len(frequencies) == 0 and n > 1:
             break
-        nodal = np.stack([section.component_at_vertices(vectors, c) for c in range(3)])  # (3, N, k)
+        nodal = np.stack(
+            [section.component_at_vertices(vectors, c) for c in range(3)]
+        )  # (3, N, k)
         shares = section.kinetic_fractions(vectors)
         for k, frequency in enumerate(frequencies):
             kind_index = int(np.argmax(shares[:, k]))
@@ -160,11 +180,18 @@ def compute_wheel_modes(
             dominant = phi_y[centre] if abs(phi_y[centre]) >= abs(phi_z[centre]) else phi_z[centre]
             sign = -1.0 if dominant < 0 else 1.0
             found.append(
-                (KINDS[kind_index], _nodal_circles(shape[kind_index], points[0]), n, float(frequency),
-                 sign * phi_y, sign * phi_z, shares[:, k])
+                (
+                    KINDS[kind_index],
+                    _nodal_circles(shape[kind_index], points[0]),
+                    n,
+                    float(frequency),
+                    sign * phi_y,
+                    sign * phi_z,
+                    shares[:, k],
+                )
             )
             shapes.append(sign * shape)
-    order = sorted(range(len(found)), key=lambda i: (found[i][3]))
+    order = sorted(range(len(found)), key=lambda i: found[i][3])
     found = [found[i] for i in order]
     shapes = [shapes[i] for i in order]
     names = _names([(kind, m, n) for kind, m, n, *_ in found])
@@ -175,10 +202,20 @@ def compute_wheel_modes(
     if not modes:
         raise ProfileError(f"the wheel has no mode below {max_frequency_hz} Hz")
     return WheelModes(
-        profile=meshed, material=material, bore=bore, mesh_size_m=mesh_size_m, points=points, triangles=triangles,
-        dof_count=section.dof_count, harmonics=tuple(solved),
-        max_frequency_hz=max_frequency_hz, contact_m=contact, lateral_offsets_m=offsets, mass_kg=mass,
-        modes=modes, shapes=shapes,
+        profile=meshed,
+        material=material,
+        bore=bore,
+        mesh_size_m=mesh_size_m,
+        points=points,
+        triangles=triangles,
+        dof_count=section.dof_count,
+        harmonics=tuple(solved),
+        max_frequency_hz=max_frequency_hz,
+        contact_m=contact,
+        lateral_offsets_m=offsets,
+        mass_kg=mass,
+        modes=modes,
+        shapes=shapes,
     )
 
 

@@ -2,6 +2,7 @@
 
 r is the distance from the axle centre line and z the axial coordinate, both in m.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -41,7 +42,7 @@ class Profile:
     z_m: np.ndarray
 
     @classmethod
-    def from_points(cls, r_m, z_m, where: str = "profile") -> "Profile":
+    def from_points(cls, r_m, z_m, where: str = "profile") -> Profile:
         """Validate a polygon given as one closed ring of points (last = first, or implied).
 
         Needs at least 3 distinct points, finite, r > 0 (an annulus: the wheel has a bore),
@@ -56,9 +57,13 @@ class Profile:
         if len(r) >= 2 and r[0] == r[-1] and z[0] == z[-1]:
             r, z = r[:-1], z[:-1]
         if len(r) < 3:
-            raise ProfileError(f"{where}: needs at least 3 distinct points of a closed polygon, got {len(r)}")
+            raise ProfileError(
+                f"{where}: needs at least 3 distinct points of a closed polygon, got {len(r)}"
+            )
         if r.min() <= 0:
-            raise ProfileError(f"{where}: every r_m must be > 0 (the section lies off the axle centre line, with a bore), got {r.min()!r}")
+            raise ProfileError(
+                f"{where}: every r_m must be > 0 (the section lies off the axle centre line, with a bore), got {r.min()!r}"
+            )
         step = np.hypot(np.roll(r, -1) - r, np.roll(z, -1) - z)
         if step.min() <= 1e-9 * max(np.ptp(r), np.ptp(z)):
             raise ProfileError(f"{where}: point {int(step.argmin()) + 1} repeats its neighbour")
@@ -74,14 +79,16 @@ class Profile:
                 if i == 0 and j == n - 1:
                     continue
                 if _segments_cross(points[i], points[(i + 1) % n], points[j], points[(j + 1) % n]):
-                    raise ProfileError(f"{where}: not a simple polygon: edge {i + 1} crosses edge {j + 1}")
+                    raise ProfileError(
+                        f"{where}: not a simple polygon: edge {i + 1} crosses edge {j + 1}"
+                    )
         return cls(r, z)
 
     @property
     def points(self) -> np.ndarray:
         return np.column_stack([self.r_m, self.z_m])
 
-    def mirrored(self) -> "Profile":
+    def mirrored(self) -> Profile:
         """The section mirrored in z (z → −z)."""
         return Profile.from_points(self.r_m, -self.z_m)
 
@@ -92,7 +99,9 @@ class Profile:
         low, high = np.minimum(z, z2), np.maximum(z, z2)
         hits = (low <= z_m) & (z_m <= high) & (high > low)
         if not hits.any():
-            raise ProfileError(f"contact z = {z_m:g} m lies outside the section's z range [{z.min():g}, {z.max():g}] m")
+            raise ProfileError(
+                f"contact z = {z_m:g} m lies outside the section's z range [{z.min():g}, {z.max():g}] m"
+            )
         t = (z_m - z[hits]) / (z2[hits] - z[hits])
         return float(np.max(r[hits] + t * (r2[hits] - r[hits])))
 

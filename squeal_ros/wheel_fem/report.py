@@ -1,9 +1,16 @@
 """What ``squeal-ros wheel-modes`` writes: wheel-file entries, their header, the JSON summary."""
+
 from __future__ import annotations
 
 from .modes import WheelModes, paper_damping
 
-__all__ = ["assign_damping", "wheel_file_modes", "wheel_file_header", "modes_json", "NO_CONTACT_AMPLITUDE"]
+__all__ = [
+    "assign_damping",
+    "wheel_file_modes",
+    "wheel_file_header",
+    "modes_json",
+    "NO_CONTACT_AMPLITUDE",
+]
 
 NO_CONTACT_AMPLITUDE = 1e-6
 """Modes whose |Φ_y|, |Φ_z| stay below this at every offset (kg^-1/2: torsion, u_θ alone) are
@@ -15,13 +22,17 @@ def assign_damping(result: WheelModes, damping=None, per_mode=None) -> list[floa
     per_mode = per_mode or {}
     unknown = sorted(set(per_mode) - {m.name for m in result.modes} - {"default"})
     if unknown:
-        raise ValueError(f"damping file: no mode {unknown[0]!r} (the wheel has {', '.join(m.name for m in result.modes)})")
+        raise ValueError(
+            f"damping file: no mode {unknown[0]!r} (the wheel has {', '.join(m.name for m in result.modes)})"
+        )
     values = []
     for mode in result.modes:
         eta = per_mode.get(mode.name, per_mode.get("default", damping))
         eta = paper_damping(mode, result.bore) if eta is None else eta
         if isinstance(eta, bool) or not isinstance(eta, (int, float)) or not (0 <= eta < 2):
-            raise ValueError(f"damping of mode {mode.name} = {eta!r} must be a fraction within [0, 2)")
+            raise ValueError(
+                f"damping of mode {mode.name} = {eta!r} must be a fraction within [0, 2)"
+            )
         values.append(float(eta))
     return values
 
