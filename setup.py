@@ -5,10 +5,12 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = "squeal_ros"
-# ROS 2 Jazzy's rclpy and messages are on PyPI as wheels for CPython 3.10-3.13 on x86_64 Linux only;
-# elsewhere the extra installs nothing (source /opt/ros/jazzy instead: its PYTHONPATH comes first anyway).
+# ROS 2 Jazzy's rclpy and messages are on PyPI as wheels for CPython 3.10-3.13 on x86_64 Linux
+# only; elsewhere the extra installs nothing (source /opt/ros/jazzy instead: its PYTHONPATH comes
+# first anyway).
 ROS_WHEELS = (
-    'platform_system == "Linux" and platform_machine == "x86_64" and platform_python_implementation == "CPython"'
+    'platform_system == "Linux" and platform_machine == "x86_64"'
+    ' and platform_python_implementation == "CPython"'
     ' and python_version >= "3.10" and python_version < "3.14"'
 )
 
@@ -50,6 +52,7 @@ setup(
         ],
         "test": [
             "pytest>=7",
+            "ruff==0.17.7",  # pinned: its formatting is checked in CI
             "hypothesis>=6.80",
             "mcap>=1.1",
             "mcap-ros2-support>=0.5",

@@ -11,7 +11,8 @@ noise with a squeal in the middle third):
 Also the latency of one ``push`` of a 0.1 s frame (median and p99 in µs): what an audio callback
 of the node costs. Goal: ≥ 200× real time at 16 kHz.
 
-    PYTHONPATH=. taskset -c 0 python bench/bench_acoustic.py [--rate 16000] [--seconds 120] [--repeats 5]
+    PYTHONPATH=. taskset -c 0 python bench/bench_acoustic.py
+        [--rate 16000] [--seconds 120] [--repeats 5]
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ def audio(rate: float, seconds: float) -> np.ndarray:
 
 
 def run(settings, signal, chunk, per_call):
-    """Wall time (s) to analyse ``signal`` in chunks of ``chunk`` samples, ``per_call`` chunks per call."""
+    """Wall time (s) to analyse ``signal`` in chunks of ``chunk`` samples, ``per_call`` chunks per
+    call."""
     detector = SquealDetector(settings)
     chunks = [signal[i : i + chunk] for i in range(0, len(signal), chunk)]
     rate = settings.sample_rate_hz
@@ -67,7 +69,8 @@ def main() -> None:
     signal = audio(args.rate, args.seconds)
     message = int(0.1 * args.rate)
     print(
-        f"{args.seconds:g} s of audio at {args.rate:g} Hz, frame {settings.frame_s} s, hop {settings.hop_samples / args.rate} s"
+        f"{args.seconds:g} s of audio at {args.rate:g} Hz, frame {settings.frame_s} s, "
+        f"hop {settings.hop_samples / args.rate} s"
     )
     for label, chunk, per_call in (
         ("push, 0.1 s messages (node)", message, 1),
@@ -76,7 +79,8 @@ def main() -> None:
     ):
         times = [run(settings, signal, chunk, per_call) for _ in range(args.repeats)]
         print(
-            f"{label:40s} {args.seconds / np.median(times):8.0f}x real time (median of {args.repeats})"
+            f"{label:40s} {args.seconds / np.median(times):8.0f}x real time "
+            f"(median of {args.repeats})"
         )
     detector = SquealDetector(settings)
     latencies = []
@@ -86,7 +90,8 @@ def main() -> None:
         latencies.append(time.perf_counter() - start)
     latencies = 1e6 * np.array(latencies)
     print(
-        f"{'one push of a 0.1 s frame':40s} median {np.median(latencies):6.0f} us, p99 {np.percentile(latencies, 99):6.0f} us"
+        f"{'one push of a 0.1 s frame':40s} median {np.median(latencies):6.0f} us, "
+        f"p99 {np.percentile(latencies, 99):6.0f} us"
     )
 
 

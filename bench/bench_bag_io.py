@@ -9,7 +9,8 @@ uncompressed 768 KiB chunks) plus a zstd copy, then prints messages/s (median of
   write: Float64 per message, Float64 write_batch, a mix incl. DiagnosticArray at 1 Hz
   replay: read + 6 Float64 result topics per input sample (per message / batched)
   memory: tracemalloc peak and fresh-process max RSS of iter_samples, 100 s vs 1000 s bag
-Figures only -- nothing is asserted.  Usage: python3 bench/bench_bag_io.py [--runs 3] [--seconds 1000]
+Figures only -- nothing is asserted.
+Usage: python3 bench/bench_bag_io.py [--runs 3] [--seconds 1000]
 """
 
 from __future__ import annotations
@@ -247,24 +248,27 @@ def main() -> None:
             f"{os.path.getsize(bag) / 1e6:.1f} MB raw, {os.path.getsize(zbag) / 1e6:.1f} MB zstd"
         )
         for label, path in (("rosbag2 default (uncompressed)", bag), ("zstd + CRC", zbag)):
+            # each lambda is called by timed() within this iteration: path is the current one
             print(f"read, {label}:")
             report(
                 "mcap_ros2 read_ros2_messages (log-time order)",
-                *timed(lambda: read_ros2(path), args.runs),
+                *timed(lambda: read_ros2(path), args.runs),  # noqa: B023
             )
             report(
-                "mcap iter_messages raw (file order)", *timed(lambda: read_raw(path), args.runs)
+                "mcap iter_messages raw (file order)",
+                *timed(lambda: read_raw(path), args.runs),  # noqa: B023
             )
             report(
                 "squeal iter_messages raw (file order)",
-                *timed(lambda: read_squeal_raw(path), args.runs),
+                *timed(lambda: read_squeal_raw(path), args.runs),  # noqa: B023
             )
             report(
                 "squeal iter_samples (log-time order)",
-                *timed(lambda: read_squeal(path), args.runs),
+                *timed(lambda: read_squeal(path), args.runs),  # noqa: B023
             )
             report(
-                "squeal iter_sample_batches", *timed(lambda: read_squeal_batches(path), args.runs)
+                "squeal iter_sample_batches",
+                *timed(lambda: read_squeal_batches(path), args.runs),  # noqa: B023
             )
         t, idx, v = timeline(args.seconds)
         out = os.path.join(tmp, "out.mcap")

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Throughput of ``squeal-ros fleet`` with 1 and 2 local workers, and the cost of its machinery (figures only).
+"""Throughput and machinery cost of ``squeal-ros fleet`` on 1 and 2 local workers (figures only).
 
 Makes, in a temporary directory, ``--bags`` short rosbag2 curve runs (copies of 8 generated ones:
 4 s runs through curves of radius 40-58 m) and a parameter file that limits the monitor to
@@ -85,7 +85,8 @@ def usage(dask_worker=None) -> tuple[float, float]:
 
 
 def fleet_run(workers: int, paths, config, folder: Path) -> dict:
-    """Start-up s, run s, client CPU s, CPU s and peak RSS MiB per worker of the fleet on ``workers`` local workers."""
+    """Start-up s, run s, client CPU s, CPU s and peak RSS MiB per worker of the fleet on
+    ``workers`` local workers."""
     start = time.perf_counter()
     with fleet.start_local_cluster(workers) as cluster, Client(cluster) as client:
         warm_up = fleet.find_bags(paths[:workers], str(folder / f"warm-up-{workers}"))
@@ -121,7 +122,8 @@ def main() -> None:
     args = parser.parse_args()
     load = os.getloadavg()[0]  # others' work on this machine skews the speed-up
     print(
-        f"{platform.processor() or platform.machine()}, {len(os.sched_getaffinity(0))} cores, Python {platform.python_version()}, "
+        f"{platform.processor() or platform.machine()}, {len(os.sched_getaffinity(0))} cores, "
+        f"Python {platform.python_version()}, "
         f"load average {load:.2f} at the start"
     )
     with tempfile.TemporaryDirectory() as temporary:
@@ -130,28 +132,35 @@ def main() -> None:
         config = load_config(str(make_bags(folder, args.bags, args.rate)))
         paths = [str(path) for path in sorted((folder / "bags").iterdir())]
         print(
-            f"{args.bags} bags of 4 s ({DISTINCT_BAGS} distinct), monitor at {args.rate:g} assessments/s: made in {time.perf_counter() - start:.1f} s"
+            f"{args.bags} bags of 4 s ({DISTINCT_BAGS} distinct), "
+            f"monitor at {args.rate:g} assessments/s: made in {time.perf_counter() - start:.1f} s"
         )
         plain_loop(paths[:2], config, folder / "warm-up")
         loop_cpu = time.process_time()
         loop_s = plain_loop(paths, config, folder / "loop")
         loop_cpu = time.process_time() - loop_cpu
         print(
-            f"plain in-process loop: {loop_s:6.2f} s, {args.bags / loop_s:6.1f} bags/s, {1e3 * loop_s / args.bags:.1f} ms per bag ({loop_cpu:.1f} CPU s)"
+            f"plain in-process loop: {loop_s:6.2f} s, {args.bags / loop_s:6.1f} bags/s, "
+            f"{1e3 * loop_s / args.bags:.1f} ms per bag ({loop_cpu:.1f} CPU s)"
         )
         runs = {}
         for workers in (1, 2):
             run = runs[workers] = fleet_run(workers, paths, config, folder)
             print(
-                f"fleet, {workers} worker{'s' if workers > 1 else ' '}:     {run['run']:6.2f} s, {args.bags / run['run']:6.1f} bags/s "
-                f"(cluster start-up and warm-up {run['start-up']:.1f} s); CPU s: client {run['client cpu']:.1f}, workers "
-                f"{', '.join(f'{c:.1f}' for c in run['worker cpu'])}; peak RSS per worker {', '.join(f'{m:.0f}' for m in run['worker rss'])} MiB"
+                f"fleet, {workers} worker{'s' if workers > 1 else ' '}:     {run['run']:6.2f} s, "
+                f"{args.bags / run['run']:6.1f} bags/s "
+                f"(cluster start-up and warm-up {run['start-up']:.1f} s); "
+                f"CPU s: client {run['client cpu']:.1f}, workers "
+                f"{', '.join(f'{c:.1f}' for c in run['worker cpu'])}; "
+                f"peak RSS per worker {', '.join(f'{m:.0f}' for m in run['worker rss'])} MiB"
             )
         one, two = runs[1]["run"], runs[2]["run"]
         print(f"speed-up, 2 workers over 1: {one / two:.2f}x (goal >= 1.8)")
+        one_cpu = sum(runs[1]["worker cpu"]) + runs[1]["client cpu"]
         print(
-            f"fleet overhead per bag, 1 worker over the plain loop: {1e3 * (one - loop_s) / args.bags:.1f} ms wall, "
-            f"{1e3 * (sum(runs[1]['worker cpu']) + runs[1]['client cpu'] - loop_cpu) / args.bags:.1f} ms CPU (goal <= 50 ms)"
+            "fleet overhead per bag, 1 worker over the plain loop: "
+            f"{1e3 * (one - loop_s) / args.bags:.1f} ms wall, "
+            f"{1e3 * (one_cpu - loop_cpu) / args.bags:.1f} ms CPU (goal <= 50 ms)"
         )
         print(f"peak RSS of this process (client and scheduler): {usage()[1]:.0f} MiB")
 

@@ -63,7 +63,8 @@ class TimedModel(Monitor):
 
 def bench_updates(wheel, updates):
     print(
-        f"\n1. Monitor.update, 8-mode wheel, {updates} alpha samples at 1 kHz (+ speed, load at 100 Hz)"
+        f"\n1. Monitor.update, 8-mode wheel, {updates} alpha samples at 1 kHz "
+        "(+ speed, load at 100 Hz)"
     )
     samples = sample_stream(updates)
     cases = [
@@ -85,7 +86,8 @@ def bench_updates(wheel, updates):
         times = np.array(times)
         default = "  (default)" if values == {"risk.samples": 256} else ""
         print(
-            f"   {label}: median {1e6 * np.median(times):5.0f} us, p99 {1e6 * np.percentile(times, 99):5.0f} us, "
+            f"   {label}: median {1e6 * np.median(times):5.0f} us, "
+            f"p99 {1e6 * np.percentile(times, 99):5.0f} us, "
             f"{1 / times.mean():6.0f} updates/s, {risks}/{len(samples)} with a risk{default}"
         )
     timed = TimedModel({}, wheel)
@@ -96,8 +98,10 @@ def bench_updates(wheel, updates):
         times.append(time.perf_counter() - start)
     whole, model = np.median(times), np.median(timed.model_s)
     print(
-        f"   defaults, with reference times: median {1e6 * whole:5.0f} us = model {1e6 * model:5.0f} us"
-        f" (nominal coupled analysis, 256-draw risk, alpha_c) + monitor {1e6 * (whole - model):4.0f} us"
+        f"   defaults, with reference times: median {1e6 * whole:5.0f} us "
+        f"= model {1e6 * model:5.0f} us"
+        " (nominal coupled analysis, 256-draw risk, alpha_c)"
+        f" + monitor {1e6 * (whole - model):4.0f} us"
     )
     limited = Monitor({"monitor.max_rate_hz": 1.0}, wheel)
     times = []
@@ -107,7 +111,8 @@ def bench_updates(wheel, updates):
         if assessment is None:
             times.append(time.perf_counter() - start)
     print(
-        f"   a sample that brings no assessment (monitor.max_rate_hz 1): median {1e6 * np.median(times):4.1f} us,"
+        "   a sample that brings no assessment (monitor.max_rate_hz 1): "
+        f"median {1e6 * np.median(times):4.1f} us,"
         f" p99 {1e6 * np.percentile(times, 99):4.1f} us"
     )
     monitor = Monitor({}, wheel)
@@ -115,12 +120,14 @@ def bench_updates(wheel, updates):
     offline = monitor.process(samples)
     elapsed = time.perf_counter() - start
     print(
-        f"   Monitor.process, 256 risk samples: {len(offline) / elapsed:.0f} assessments/s (same results as update)"
+        f"   Monitor.process, 256 risk samples: {len(offline) / elapsed:.0f} assessments/s "
+        "(same results as update)"
     )
 
 
 def onset_angles(wheel, contact, points, method, iterations=40):
-    """Smallest alpha (rad) with an unstable mode, per (speed, load, mu_s, gamma) row, by bisection in [0, 40 mrad]."""
+    """Smallest alpha (rad) with an unstable mode, per (speed, load, mu_s, gamma) row, by bisection
+    in [0, 40 mrad]."""
     low, high = np.zeros(len(points)), np.full(len(points), 0.04)
     for _ in range(iterations):
         middle = 0.5 * (low + high)
@@ -131,7 +138,8 @@ def onset_angles(wheel, contact, points, method, iterations=40):
 
 def bench_criteria(wheel, contact):
     print(
-        "\n2. approximate criterion (eq. 14) against the coupled analysis (eq. 10): stable or unstable"
+        "\n2. approximate criterion (eq. 14) against the coupled analysis (eq. 10): "
+        "stable or unstable"
     )
     corners = np.array(
         list(
@@ -150,8 +158,10 @@ def bench_criteria(wheel, contact):
     differ = approximate.unstable != coupled.unstable
     modes = (approximate.growth_rate_db_s > 0) != (coupled.growth_rate_db_s > 0)
     print(
-        f"   grid alpha 0-30 mrad (0.25 mrad steps) x V 10-40 km/h x N 25-62.5 kN x mu_s 0.3-0.5 x gamma -0.05..-0.5:"
-        f" {len(grid)} points, {coupled.unstable.mean():.1%} unstable; disagree at {differ.sum()} points"
+        "   grid alpha 0-30 mrad (0.25 mrad steps) x V 10-40 km/h x N 25-62.5 kN "
+        "x mu_s 0.3-0.5 x gamma -0.05..-0.5:"
+        f" {len(grid)} points, {coupled.unstable.mean():.1%} unstable; "
+        f"disagree at {differ.sum()} points"
         f" ({differ.mean():.2%}); per mode {dict(zip(wheel.names, modes.sum(axis=0).tolist()))}"
     )
     alpha_c = analyse_batch(wheel, contact, 0.0, *corners.T, method="approximate").alpha_c_rad
@@ -167,7 +177,8 @@ def bench_criteria(wheel, contact):
     onset_c = onset_angles(wheel, contact, corners, "coupled")
     shift = onset_c - onset_a
     print(
-        f"   onset angle (first unstable alpha) over the {len(corners)} corners: coupled - approximate"
+        f"   onset angle (first unstable alpha) over the {len(corners)} corners: "
+        "coupled - approximate"
         f" within [{1e9 * shift.min():.1f}, {1e9 * shift.max():.1f}] nrad; onset - alpha_c"
         f" {1e6 * (onset_c - alpha_c).min():.1f} to {1e6 * (onset_c - alpha_c).max():.1f} urad"
     )
@@ -185,8 +196,11 @@ def bench_criteria(wheel, contact):
             risks[method] = np.array([monitor.update(Sample(1.0, "alpha", a)).risk for a in curve])
         gap = np.abs(risks["approximate"] - risks["coupled"])
         print(
-            f"   risk curve alpha 0-30 mrad (0.1 mrad), V {speed / KMH:.0f} km/h, N {load / 1e3:g} kN, 256 draws:"
-            f" max |approximate - coupled| = {gap.max():.4f}, differs at {np.count_nonzero(gap)}/{curve.size} angles"
+            f"   risk curve alpha 0-30 mrad (0.1 mrad), V {speed / KMH:.0f} km/h, "
+            f"N {load / 1e3:g} kN, "
+            "256 draws:"
+            f" max |approximate - coupled| = {gap.max():.4f}, "
+            f"differs at {np.count_nonzero(gap)}/{curve.size} angles"
         )
 
 
@@ -200,7 +214,8 @@ def main():
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {max(os.sched_getaffinity(0)) if args.cpu is None else args.cpu})
     print(
-        f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()},"
+        f"machine: {platform.machine()}, {platform.python_implementation()} "
+        f"{platform.python_version()},"
         f" numpy {np.__version__}, load average {os.getloadavg()[0]:.2f}, one core"
     )
     wheel = load_wheel(defaults()["wheel_file"])

@@ -14,7 +14,8 @@ time), subscribes to the outputs and /diagnostics, and prints:
   constant), whose growth rate is unique and known beforehand from an offline Monitor on
   the same values, so an output names its tick;
 * the time from the last input sent to the output reflecting it;
-* the node's CPU over the run (utime + stime from /proc/<pid>/stat per wall second; 1.0 = one core);
+* the node's CPU over the run (utime + stime from /proc/<pid>/stat per wall second; 1.0 = one
+  core);
 
 and first, in-process, the median cost of a subscription callback taking in one sample.
 
@@ -64,7 +65,8 @@ def growth_rate_table(ticks: int) -> dict[float, int]:
     table = {float(rate): tick for tick, rate in enumerate(rates[-ticks:])}
     if len(table) != ticks:
         raise SystemExit(
-            f"growth rates not distinct over {ALPHA_RAD} rad: {ticks - len(table)} repeated; change ALPHA_RAD"
+            f"growth rates not distinct over {ALPHA_RAD} rad: {ticks - len(table)} repeated;"
+            " change ALPHA_RAD"
         )
     return table
 
@@ -141,7 +143,8 @@ def run(rate_hz: float, seconds: float) -> dict:
             executor.spin_once(timeout_sec=0.05)  # the node is up, its subscriptions matched
             if time.monotonic() > deadline or node_process.poll() is not None:
                 raise SystemExit(
-                    f"the node did not come up: {node_process.stderr.read() if node_process.poll() is not None else ''}"
+                    "the node did not come up: "
+                    f"{node_process.stderr.read() if node_process.poll() is not None else ''}"
                 )
         sent = np.zeros(ticks)
         speed, load = Odometry(), WrenchStamped()
@@ -201,7 +204,8 @@ def run(rate_hz: float, seconds: float) -> dict:
 
 
 def intake_cost(repeats: int = 20000) -> dict[str, float]:
-    """Median cost (us) of a subscription callback taking in one serialised sample, per input type, in-process."""
+    """Median cost (us) of a subscription callback taking in one serialised sample, per input
+    type, in-process."""
     import rclpy
     from rclpy.context import Context
     from rclpy.serialization import serialize_message
@@ -261,23 +265,29 @@ def main():
     from rclpy.utilities import get_rmw_implementation_identifier
 
     print(
-        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"{get_rmw_implementation_identifier()}, ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}; {options.seconds:g} s per rate"
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, "
+        f"{get_rmw_implementation_identifier()}, ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}; "
+        f"{options.seconds:g} s per rate"
     )
     print(
         "taking in one sample (callback, in-process): "
         + ", ".join(f"{t.rsplit('/', 1)[1]} {us:.1f} us" for t, us in intake_cost().items())
     )
     print(
-        "rate/input  sent  received assessed coalesced lost late | outputs unmatched | latency median  p99 | last output | node CPU"
+        "rate/input  sent  received assessed coalesced lost late | outputs unmatched"
+        " | latency median  p99 | last output | node CPU"
     )
     for rate in options.rates:
         r = run(rate, options.seconds)
         i = r["intake"]
         print(
-            f"{r['rate_hz']:7.0f} Hz {r['sent']:6d} {i.get('samples.received', '?'):>8} {i.get('samples.assessed', '?'):>8} "
-            f"{i.get('samples.coalesced', '?'):>9} {i.get('samples.lost', '?'):>4} {i.get('samples.late', '?'):>4} | "
-            f"{r['outputs']:7d} {r['unmatched']:9d} | {r['latency_ms'][0]:9.1f} ms {r['latency_ms'][1]:5.1f} ms | "
+            f"{r['rate_hz']:7.0f} Hz {r['sent']:6d} {i.get('samples.received', '?'):>8} "
+            f"{i.get('samples.assessed', '?'):>8} "
+            f"{i.get('samples.coalesced', '?'):>9} {i.get('samples.lost', '?'):>4} "
+            f"{i.get('samples.late', '?'):>4} | "
+            f"{r['outputs']:7d} {r['unmatched']:9d} | "
+            f"{r['latency_ms'][0]:9.1f} ms {r['latency_ms'][1]:5.1f} ms | "
             f"{r['last_output_ms']:8.1f} ms | {r['cpu_cores']:.2f} cores"
         )
         if i.get("message", "").startswith("overload"):

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""End-to-end ``squeal-ros replay`` against a bare mcap_ros2 read loop over the same bag (figures only).
+"""End-to-end ``squeal-ros replay`` vs a bare mcap_ros2 read loop over the same bag (figures only).
 
 Makes, in a temporary directory, rosbag2 bags (Rosbag2Writer defaults: uncompressed 768 KiB
 chunks) of three std_msgs/Float64 topics -- alpha, speed, load -- at 100 Hz, interleaved
@@ -13,8 +13,9 @@ with noise. Then, each in a fresh process (rate and peak RSS, VmHWM):
    writing the results bag, the CSV and the summary;
 
 for a short and a long bag (memory must not grow with length), and the ratio of the rates
-(goal >= 1.0; the fastest of ``--runs`` bare loops against one replay). Last, where the replay's time goes, in us per input sample, from timing
-wrappers put around the stages in this process (a few tenths of a us per wrapped call).
+(goal >= 1.0; the fastest of ``--runs`` bare loops against one replay). Last, where the replay's
+time goes, in us per input sample, from timing wrappers put around the stages in this process (a
+few tenths of a us per wrapped call).
 
     python bench/bench_replay.py [--seconds 1000] [--short 100] [--breakdown 60]
 """
@@ -47,7 +48,8 @@ from squeal_ros.model.reference import REFERENCE  # noqa: E402
 RATE_HZ = 100
 TOPICS = {"alpha": "/angle_of_attack", "speed": "/speed", "load": "/load"}
 PARAMS = "/**:\n  ros__parameters:\n    inputs:\n" + "".join(
-    f'      {name}:\n        topic: "{topic.lstrip("/")}"\n        type: "std_msgs/msg/Float64"\n        field: "data"\n'
+    f'      {name}:\n        topic: "{topic.lstrip("/")}"\n'
+    '        type: "std_msgs/msg/Float64"\n        field: "data"\n'
     for name, topic in TOPICS.items()
 )
 
@@ -110,9 +112,12 @@ def full_replay(bag: Path, params: Path, out: Path) -> int:
 def measured(task: str, *args: str) -> dict:
     """Run ``task`` in a fresh interpreter: messages, seconds, peak RSS (MB)."""
     code = (
-        f"import sys, time; sys.path.insert(0, {str(ROOT / 'bench')!r}); import bench_replay as b; from pathlib import Path; "
-        f"start = time.perf_counter(); n = b.{task}(*map(Path, sys.argv[1:])); elapsed = time.perf_counter() - start; "
-        "import json; print(json.dumps({'messages': n, 'seconds': elapsed, 'rss_mb': b.peak_rss_mb()}))"
+        f"import sys, time; sys.path.insert(0, {str(ROOT / 'bench')!r}); "
+        "import bench_replay as b; from pathlib import Path; "
+        f"start = time.perf_counter(); n = b.{task}(*map(Path, sys.argv[1:])); "
+        "elapsed = time.perf_counter() - start; "
+        "import json; "
+        "print(json.dumps({'messages': n, 'seconds': elapsed, 'rss_mb': b.peak_rss_mb()}))"
     )
     result = subprocess.run(
         [sys.executable, "-c", code, *args], check=True, capture_output=True, text=True
@@ -121,7 +126,8 @@ def measured(task: str, *args: str) -> dict:
 
 
 class Stopwatch:
-    """Exclusive time (s) and calls of wrapped callables by label: a wrapped call's time less that of the wrapped calls it makes."""
+    """Exclusive time (s) and calls of wrapped callables by label: a wrapped call's time less
+    that of the wrapped calls it makes."""
 
     def __init__(self):
         self.seconds, self.calls, self._stack, self._undo = {}, {}, [], []
@@ -260,8 +266,10 @@ def breakdown(bag: Path, params: Path, out: Path) -> None:
     total = time.perf_counter() - start
     calls = sum(watch.calls.values())
     print(
-        f"\n3. where the time goes: {samples:,} input samples in {total:.1f} s = {1e6 * total / samples:.1f} us per sample;"
-        f" exclusive times, {calls / samples:.1f} wrapped calls per sample at {1e6 * overhead:.2f} us each (included)"
+        f"\n3. where the time goes: {samples:,} input samples in {total:.1f} s = "
+        f"{1e6 * total / samples:.1f} us per sample;"
+        f" exclusive times, {calls / samples:.1f} wrapped calls per sample at "
+        f"{1e6 * overhead:.2f} us each (included)"
     )
     for label, _path, _attribute, description in STAGES:
         seconds = watch.seconds[label]
@@ -270,7 +278,8 @@ def breakdown(bag: Path, params: Path, out: Path) -> None:
         )
     rest = total - sum(watch.seconds.values())
     print(
-        f"   {'open, plan, summary, close, rename':<56} {1e6 * rest / samples:8.2f} us/sample {rest / total:6.1%}"
+        f"   {'open, plan, summary, close, rename':<56} {1e6 * rest / samples:8.2f} us/sample "
+        f"{rest / total:6.1%}"
     )
 
 
@@ -301,7 +310,8 @@ def main() -> None:
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     print(
-        f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, numpy {np.__version__},"
+        f"machine: {platform.machine()}, "
+        f"{platform.python_implementation()} {platform.python_version()}, numpy {np.__version__},"
         f" load average {os.getloadavg()[0]:.2f}, one core"
     )
     with tempfile.TemporaryDirectory() as tmp:
@@ -315,7 +325,8 @@ def main() -> None:
                 count = make_bag(bag, seconds)
                 bags[seconds] = bag
                 print(
-                    f"bag {seconds:g} s: {count:,} messages, {sum(f.stat().st_size for f in bag.iterdir()) / 1e6:.1f} MB"
+                    f"bag {seconds:g} s: {count:,} messages, "
+                    f"{sum(f.stat().st_size for f in bag.iterdir()) / 1e6:.1f} MB"
                 )
         results = {}
         for seconds in (args.short, args.seconds):
@@ -334,8 +345,10 @@ def main() -> None:
                 replay["messages"] / replay["seconds"],
             )
             print(
-                f"   {seconds:6g} s bag: bare loop {bare_rate:10,.0f} msgs/s ({bare['rss_mb']:6.1f} MB peak RSS); "
-                f"full replay {replay_rate:8,.0f} msgs/s ({replay['rss_mb']:6.1f} MB peak RSS); ratio {replay_rate / bare_rate:.4f}"
+                f"   {seconds:6g} s bag: bare loop {bare_rate:10,.0f} msgs/s "
+                f"({bare['rss_mb']:6.1f} MB peak RSS); "
+                f"full replay {replay_rate:8,.0f} msgs/s ({replay['rss_mb']:6.1f} MB peak RSS); "
+                f"ratio {replay_rate / bare_rate:.4f}"
             )
         breakdown(bags[args.breakdown], params, tmp / "breakdown")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")

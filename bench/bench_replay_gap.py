@@ -36,7 +36,8 @@ TOPICS = {
 
 
 def write_bag(path: Path, gap_s: float = 0.0, future_at_s: float | None = None) -> None:
-    """The inputs; log times after DURATION_S / 2 shifted by ``gap_s``; one Odometry stamped 10^6 s ahead at ``future_at_s``."""
+    """The inputs; log times after DURATION_S / 2 shifted by ``gap_s``; one Odometry stamped
+    10^6 s ahead at ``future_at_s``."""
     rng = np.random.default_rng(0)
     events = []
     for topic, rate in (
@@ -121,7 +122,8 @@ def main():
         child(*args.child)
         return
     print(
-        f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()},"
+        f"machine: {platform.machine()}, "
+        f"{platform.python_implementation()} {platform.python_version()},"
         f" numpy {np.__version__}, load average {os.getloadavg()[0]:.2f}; code from {args.code}"
     )
     cases = {
@@ -134,7 +136,8 @@ def main():
         for label, options in cases.items():
             write_bag(Path(folder) / label.replace(" ", "_"), **options)
         print(
-            f"{DURATION_S:.0f} s of inputs, {int(DURATION_S * 250)} input samples per bag; each replay in its own process"
+            f"{DURATION_S:.0f} s of inputs, {int(DURATION_S * 250)} input samples per bag;"
+            " each replay in its own process"
         )
         results = {label: [] for label in cases}
         for _ in range(args.repeat):  # interleaved, so that the cases see the same machine
@@ -168,8 +171,10 @@ def main():
             seconds = np.median([r["seconds"] for r in runs])
             last = runs[-1]
             print(
-                f"   {label:22s}: {seconds:6.2f} s ({seconds / base:4.2f}x no gap), peak RSS {max(r['peak_mib'] for r in runs):6.0f} MiB,"
-                f" {last['assessments']} assessments, {last['episodes']} episodes (longest {last['longest_episode_s']:.1f} s),"
+                f"   {label:22s}: {seconds:6.2f} s ({seconds / base:4.2f}x no gap), "
+                f"peak RSS {max(r['peak_mib'] for r in runs):6.0f} MiB,"
+                f" {last['assessments']} assessments, {last['episodes']} episodes "
+                f"(longest {last['longest_episode_s']:.1f} s),"
                 f" F1 {last['f1']}, future {last['future']}, complete {last['complete']}"
             )
 

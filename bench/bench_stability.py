@@ -86,7 +86,8 @@ def eigenvalue_benchmark(wheel, contact, count=10_000, runs=7, singles=300, roun
     locus = stability._root_locus(wheel, 0)
     locus.table(locus.nodes)
     print(
-        f"root locus of the 8-mode wheel, all {locus.built.size} segments (built where points need them): "
+        f"root locus of the 8-mode wheel, all {locus.built.size} segments "
+        "(built where points need them): "
         f"{time.perf_counter() - start:.2f} s"
     )
     solvers = {
@@ -112,8 +113,10 @@ def eigenvalue_benchmark(wheel, contact, count=10_000, runs=7, singles=300, roun
                 single[name].append(time.perf_counter() - start)
     for name in solvers:
         print(
-            f"{name}: batch of {count} points (half creep, half slip) {1e6 * np.median(batch[name]):.2f} us/point; "
-            f"one point per call {1e6 * np.median(single[name]):.0f} us (p99 {1e6 * np.percentile(single[name], 99):.0f} us)"
+            f"{name}: batch of {count} points (half creep, half slip) "
+            f"{1e6 * np.median(batch[name]):.2f} us/point; "
+            f"one point per call {1e6 * np.median(single[name]):.0f} us "
+            f"(p99 {1e6 * np.percentile(single[name], 99):.0f} us)"
         )
     fast, dense = (np.median(batch[name]) for name in solvers)
     print(f"batch speed-up over dense eig: {dense / fast:.1f}x")
@@ -121,7 +124,9 @@ def eigenvalue_benchmark(wheel, contact, count=10_000, runs=7, singles=300, roun
 
 def main():
     print(
-        f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, numpy {np.__version__}"
+        f"machine: {platform.machine()}, {platform.python_implementation()} "
+        f"{platform.python_version()}, "
+        f"numpy {np.__version__}"
     )
     contact = ContactLaw.from_geometry(ContactGeometry())
     wheels = {
@@ -133,14 +138,18 @@ def main():
         p = REFERENCE
         lin = linearise(p.alpha_rad, p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, contact)
         matrix = stability.state_matrix(wheel, lin, *wheel.amplitudes(p.lateral_offset_m))
-        eig, _ = latency(lambda: np.linalg.eig(matrix), 3000)  # what analyse cannot do without
+        # the dense eig: what analyse cannot do without.  latency() calls each lambda here within
+        # this iteration, so the loop variables they read are current (B023 does not apply)
+        eig, _ = latency(lambda: np.linalg.eig(matrix), 3000)  # noqa: B023
         for method in ("coupled", "approximate"):
             analyse(wheel, contact, REFERENCE, method)
-            median, p99 = latency(lambda: analyse(wheel, contact, REFERENCE, method), 3000)
+            median, p99 = latency(lambda: analyse(wheel, contact, REFERENCE, method), 3000)  # noqa: B023
             print(
-                f"single point, {label}, {method}: median {1e6 * median:.0f} us, p99 {1e6 * p99:.0f} us"
+                f"single point, {label}, {method}: median {1e6 * median:.0f} us, "
+                f"p99 {1e6 * p99:.0f} us"
                 + (
-                    f" (dense eig of the {matrix.shape[0]}x{matrix.shape[0]} state matrix alone: median {1e6 * eig:.0f} us)"
+                    f" (dense eig of the {matrix.shape[0]}x{matrix.shape[0]} state matrix alone: "
+                    f"median {1e6 * eig:.0f} us)"
                     if method == "coupled"
                     else ""
                 )
@@ -167,9 +176,11 @@ def main():
                 runs.append(time.perf_counter() - start)
             per_batch = np.median(runs) / count
             print(
-                f"batch of {count} points, {label}, {method}: {1 / per_batch:,.0f} points/s ({1e6 * per_batch:.1f} us/point)"
+                f"batch of {count} points, {label}, {method}: "
+                f"{1 / per_batch:,.0f} points/s ({1e6 * per_batch:.1f} us/point)"
                 + (
-                    f"; loop of single coupled calls {1e6 * per_single:.0f} us/point, ratio {per_single / per_batch:.1f}x"
+                    f"; loop of single coupled calls {1e6 * per_single:.0f} us/point, "
+                    f"ratio {per_single / per_batch:.1f}x"
                     if method == "coupled"
                     else ""
                 )

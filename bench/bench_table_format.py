@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""CSV formatting (squeal_ros.offline.table_format.format_rows) on the replay's own tables (figures only).
+"""CSV formatting (squeal_ros.offline.table_format.format_rows) of replay tables (figures only).
 
 The tables are those the offline replay writes: ``--seconds`` of the generated bag of
 bench_replay.py (alpha, speed, load at 100 Hz) are replayed once and the columns handed to
@@ -132,7 +132,8 @@ def main() -> None:
     ]
     distinct = [table_format.real(np.random.default_rng(0).standard_normal(args.rows) * 1e3)]
     print(
-        f"{len(tables)} replay tables of {len(tables[0])} columns, {args.rows} rows per call, {args.repeats} calls each"
+        f"{len(tables)} replay tables of {len(tables[0])} columns, {args.rows} rows per call, "
+        f"{args.repeats} calls each"
     )
     for label, cases in (("replay table", tables), ("all-distinct reals", [distinct])):
         seconds = {name: [] for name in modules}
@@ -153,7 +154,8 @@ def main() -> None:
         )
         arrow = [pyarrow_us_per_row(cases[k % len(cases)]) for k in range(args.repeats)]
         print(
-            f"  {label:18s}  pyarrow.csv.write_csv: median {np.median(arrow):.3f} us/row (fastest {min(arrow):.3f})"
+            f"  {label:18s}  pyarrow.csv.write_csv: median {np.median(arrow):.3f} us/row "
+            f"(fastest {min(arrow):.3f})"
         )
     values = distinct[0].values
     start = time.perf_counter()
@@ -161,7 +163,8 @@ def main() -> None:
         bits = values.view(np.int64)
         np.count_nonzero(bits[1:] != bits[:-1])
     print(
-        f"  looking for runs in one column: {(time.perf_counter() - start) / args.repeats / args.rows * 1e9:.2f} ns/row"
+        "  looking for runs in one column: "
+        f"{(time.perf_counter() - start) / args.repeats / args.rows * 1e9:.2f} ns/row"
     )
 
 

@@ -88,11 +88,13 @@ def main(argv=None):
     peak, rms = amplitudes(settled)
     print(
         f"exact modal integrator: {args.duration:.2f} s simulated in {ours:.2f} s "
-        f"(h = {single.time_step_s * 1e6:.1f} us, {single.simulated_s / single.time_step_s:.0f} steps)"
+        f"(h = {single.time_step_s * 1e6:.1f} us, "
+        f"{single.simulated_s / single.time_step_s:.0f} steps)"
     )
     print(
-        f"  limit cycle {single.limit_cycle} after {single.time_to_limit_cycle_s:.2f} s, {single.dominant_mode}, "
-        f"f0 = {single.fundamental_hz:.1f} Hz; last {SETTLED_SPAN_S} s: peak {peak:.5f} m/s, rms {rms:.5f} m/s"
+        f"  limit cycle {single.limit_cycle} after {single.time_to_limit_cycle_s:.2f} s, "
+        f"{single.dominant_mode}, f0 = {single.fundamental_hz:.1f} Hz; "
+        f"last {SETTLED_SPAN_S} s: peak {peak:.5f} m/s, rms {rms:.5f} m/s"
     )
 
     lsoda, reference_vy = baseline(wheel, contact, REFERENCE, args.baseline_s)
@@ -107,7 +109,8 @@ def main(argv=None):
     print(f"  last {SETTLED_SPAN_S} s: peak {ref_peak:.5f} m/s, rms {ref_rms:.5f} m/s")
     print(
         f"time ratio (ours / baseline at {args.duration:.2f} s): {ours / scaled:.3f}; "
-        f"amplitude differences: peak {100 * (peak / ref_peak - 1):+.2f} %, rms {100 * (rms / ref_rms - 1):+.2f} %"
+        f"amplitude differences: peak {100 * (peak / ref_peak - 1):+.2f} %, "
+        f"rms {100 * (rms / ref_rms - 1):+.2f} %"
     )
 
     side = int(round(np.sqrt(args.batch)))
@@ -121,7 +124,8 @@ def main(argv=None):
     together = time.perf_counter() - start
     squealing = sum(r.limit_cycle for r in batch)
     print(
-        f"batch of {len(points)} operating points: {together:.2f} s = {together / ours:.2f} x one run "
+        f"batch of {len(points)} operating points: "
+        f"{together:.2f} s = {together / ours:.2f} x one run "
         f"({squealing} limit cycles; v_y peak {min(r.vy_amplitude_m_s for r in batch):.4f}"
         f"-{max(r.vy_amplitude_m_s for r in batch):.4f} m/s; "
         f"modes {sorted({r.dominant_mode for r in batch if r.limit_cycle})})"

@@ -43,8 +43,10 @@ def main() -> None:
         )
         times.append(time.perf_counter() - start)
     print(
-        f"generic_metro_0p85, modes to 6 kHz, one core: {statistics.median(times):.1f} s median of {args.runs} "
-        f"({', '.join(f'{t:.1f}' for t in times)}); {default.dof_count} dofs, harmonics n = 0..{default.harmonics[-1]}, "
+        "generic_metro_0p85, modes to 6 kHz, one core: "
+        f"{statistics.median(times):.1f} s median of {args.runs} "
+        f"({', '.join(f'{t:.1f}' for t in times)}); {default.dof_count} dofs, "
+        f"harmonics n = 0..{default.harmonics[-1]}, "
         f"{len(default.modes)} modes, {default.mass_kg:.1f} kg"
     )
     start = time.perf_counter()
@@ -63,7 +65,8 @@ def main() -> None:
         if np.abs(a).max() > 1e-6:  # not torsion
             amplitude_change = max(amplitude_change, np.abs(b - a).max() / np.abs(a).max())
     print(
-        f"halved to 5 mm ({fine.dof_count} dofs, {elapsed:.1f} s): largest change of a frequency {100 * frequency_change:.3f} %, "
+        f"halved to 5 mm ({fine.dof_count} dofs, {elapsed:.1f} s): "
+        f"largest change of a frequency {100 * frequency_change:.3f} %, "
         f"of a contact amplitude {100 * amplitude_change:.3f} % of the mode's largest"
     )
 

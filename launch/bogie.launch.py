@@ -46,7 +46,9 @@ def generate_launch_description():
             DeclareLaunchArgument(
                 "bogie",
                 default_value="bogie",
-                description="Bogie namespace; wheels are <bogie>/axle1_left ... <bogie>/axle2_right",
+                description=(
+                    "Bogie namespace; wheels are <bogie>/axle1_left ... <bogie>/axle2_right"
+                ),
             ),
             *monitors,
         ]

@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import parameters as params
+from .bag.atomic import remove_pending
 from .model.reference import REFERENCE, TABLE1_RANGES, OperatingPoint
 from .model.stability import METHODS, Stability, analyse, analyse_batch
 from .offline.fleet import configure_fleet_parser
@@ -148,12 +149,14 @@ def check_point(point: OperatingPoint, wheel) -> None:
     mu = point.mu_s + point.gamma_s_per_m * point.speed_m_s * abs(point.alpha_rad)
     if mu <= 0:
         raise UsageError(
-            f"friction coefficient mu = mu_s + gamma V_x |alpha| = {mu:.3g} must stay positive: lower |gamma|, --speed or --alpha"
+            f"friction coefficient mu = mu_s + gamma V_x |alpha| = {mu:.3g} must stay positive:"
+            " lower |gamma|, --speed or --alpha"
         )
     low, high = wheel.offset_range_m
     if not low <= point.lateral_offset_m <= high:
         raise UsageError(
-            f"--lateral-offset = {point.lateral_offset_m:g} must be within [{low:g}, {high:g}] m for this wheel"
+            f"--lateral-offset = {point.lateral_offset_m:g} must be within [{low:g}, {high:g}] m"
+            " for this wheel"
         )
 
 
@@ -199,24 +202,28 @@ def _mrad(value) -> str:
 def _print_stability(result: Stability) -> None:
     p = result.operating_point
     print(
-        f"alpha {_mrad(p.alpha_rad)}, V_x {p.speed_m_s:.3f} m/s ({3.6 * p.speed_m_s:.1f} km/h), N {p.load_n / 1e3:.1f} kN, "
+        f"alpha {_mrad(p.alpha_rad)}, V_x {p.speed_m_s:.3f} m/s ({3.6 * p.speed_m_s:.1f} km/h), "
+        f"N {p.load_n / 1e3:.1f} kN, "
         f"mu_s {p.mu_s:g}, gamma {p.gamma_s_per_m:g} s/m, u_y+ {p.lateral_offset_m:g} m"
     )
     print(
         f"critical angle of attack alpha_c: {_mrad(result.alpha_c_rad)}; method: {result.method}"
     )
     print(
-        f"{'mode':<6}{'f_n (Hz)':>10}{'f (Hz)':>10}{'eta (%)':>10}{'eta_c (%)':>11}{'growth (dB/s)':>15}  "
+        f"{'mode':<6}{'f_n (Hz)':>10}{'f (Hz)':>10}{'eta (%)':>10}{'eta_c (%)':>11}"
+        f"{'growth (dB/s)':>15}  "
     )
     for i, name in enumerate(result.names):
         mark = "unstable" if result.unstable[i] else ""
         print(
             f"{name:<6}{result.natural_frequency_hz[i]:>10.1f}{result.frequency_hz[i]:>10.1f}"
-            f"{100 * result.damping[i]:>10.3f}{100 * result.critical_damping[i]:>11.3f}{result.growth_rate_db_s[i]:>15.1f}  {mark}"
+            f"{100 * result.damping[i]:>10.3f}{100 * result.critical_damping[i]:>11.3f}"
+            f"{result.growth_rate_db_s[i]:>15.1f}  {mark}"
         )
     if result.is_unstable:
         print(
-            f"SQUEAL predicted: mode {result.predicted_mode} at {result.predicted_frequency_hz:.1f} Hz, {result.max_growth_rate_db_s:.1f} dB/s"
+            f"SQUEAL predicted: mode {result.predicted_mode} at "
+            f"{result.predicted_frequency_hz:.1f} Hz, {result.max_growth_rate_db_s:.1f} dB/s"
         )
     else:
         print("stable: no squeal predicted")
@@ -373,7 +380,10 @@ def _cmd_map(args) -> int:
 
         alpha_c = np.array([np.nan if a is None else a for a in result["alpha_c"]])
         p = setup.point
-        title = f"stability map ({args.method}): N = {p.load_n / 1e3:.1f} kN, μs = {p.mu_s:g}, γ = {p.gamma_s_per_m:g} s/m"
+        title = (
+            f"stability map ({args.method}): N = {p.load_n / 1e3:.1f} kN, μs = {p.mu_s:g}, "
+            f"γ = {p.gamma_s_per_m:g} s/m"
+        )
         plot_map(alpha, speed, np.array(result["max_growth_rate_db_s"]), alpha_c, args.plot, title)
     if args.json:
         print(json.dumps(result))
@@ -381,7 +391,8 @@ def _cmd_map(args) -> int:
     growth = np.array(result["max_growth_rate_db_s"])
     alpha_c = [a for a in result["alpha_c"] if a is not None]
     print(
-        f"{(growth > 0).mean():.0%} of the {growth.size} grid points squeal (largest growth rate {growth.max():.1f} dB/s); "
+        f"{(growth > 0).mean():.0%} of the {growth.size} grid points squeal "
+        f"(largest growth rate {growth.max():.1f} dB/s); "
         + (
             f"alpha_c from {_mrad(min(alpha_c))} to {_mrad(max(alpha_c))}"
             if alpha_c
@@ -445,10 +456,12 @@ def _cmd_simulate(args) -> int:
     )
     if result.dominant_mode:
         print(
-            f"dominant mode {result.dominant_mode}, fundamental {summary['fundamental_hz'] or 0:.1f} Hz"
+            f"dominant mode {result.dominant_mode}, "
+            f"fundamental {summary['fundamental_hz'] or 0:.1f} Hz"
         )
     print(
-        f"v_y amplitude {result.vy_amplitude_m_s:.4f} m/s (level {result.vy_level_db:.1f} dB re 1e-9 m/s); "
+        f"v_y amplitude {result.vy_amplitude_m_s:.4f} m/s "
+        f"(level {result.vy_level_db:.1f} dB re 1e-9 m/s); "
         f"mean f_y / T_y = {result.mean_force_ratio:.4f}"
     )
     for frequency, level in result.harmonics[:3]:
@@ -497,7 +510,8 @@ def _cmd_make_bag(args) -> int:
             )
     if setup.values["validation.topic"] and setup.values["validation.type"] != "std_msgs/msg/Bool":
         raise UsageError(
-            "make-bag writes the observed squeal as std_msgs/msg/Bool: set validation.type to it (or validation.topic to '')"
+            "make-bag writes the observed squeal as std_msgs/msg/Bool: set validation.type to it"
+            " (or validation.topic to '')"
         )
     try:
         run = CurveRun(
@@ -542,7 +556,8 @@ def _cmd_make_bag(args) -> int:
     print(
         json.dumps({"bag": args.output, **description})
         if args.json
-        else f"wrote {args.output}: {description['duration_s']:.1f} s, peak angle of attack {1e3 * description['max_alpha_rad']:.1f} mrad, "
+        else f"wrote {args.output}: {description['duration_s']:.1f} s, "
+        f"peak angle of attack {1e3 * description['max_alpha_rad']:.1f} mrad, "
         f"observed squeal {description['observed_squeal_s']:.1f} s"
     )
     return 0
@@ -592,7 +607,8 @@ def _cmd_wheel_modes(args) -> int:
             per_mode = None
         if not isinstance(per_mode, dict):
             raise UsageError(
-                f"--damping-file {args.damping_file}: needs a mapping of mode name (or 'default') to eta"
+                f"--damping-file {args.damping_file}: needs a mapping of mode name (or 'default')"
+                " to eta"
             )
     material = Material(args.young_modulus, args.poisson_ratio, args.density)
     result = compute_wheel_modes(
@@ -630,11 +646,13 @@ def _cmd_wheel_modes(args) -> int:
     else:
         centre = int(np.argmin(np.abs(result.lateral_offsets_m)))
         print(
-            f"{'mode':8s} {'n':>3s} {'f (Hz)':>9s} {'phi_y':>9s} {'phi_z':>9s}  ({result.mass_kg:.1f} kg, bore {result.bore})"
+            f"{'mode':8s} {'n':>3s} {'f (Hz)':>9s} {'phi_y':>9s} {'phi_z':>9s}  "
+            f"({result.mass_kg:.1f} kg, bore {result.bore})"
         )
         for mode in result.modes:
             print(
-                f"{mode.name:8s} {mode.harmonic:3d} {mode.natural_frequency_hz:9.1f} {mode.phi_y[centre]:9.5f} {mode.phi_z[centre]:9.5f}"
+                f"{mode.name:8s} {mode.harmonic:3d} {mode.natural_frequency_hz:9.1f} "
+                f"{mode.phi_y[centre]:9.5f} {mode.phi_z[centre]:9.5f}"
             )
     return 0
 
@@ -673,7 +691,8 @@ def _build_parser() -> argparse.ArgumentParser:
         nargs="+",
         type=_finite_float,
         metavar="V",
-        help="values in SI units: rad, m/s, N, -, s/m, m (default: Table 1 min, reference, max); shown in mrad, km/h, kN",
+        help="values in SI units: rad, m/s, N, -, s/m, m (default: Table 1 min, reference, max);"
+        " shown in mrad, km/h, kN",
     )
     _add_point_options(study)
     study.add_argument(
@@ -940,20 +959,20 @@ def main(argv=None) -> int:
     except OutputError as error:
         print(f"squeal-ros: error: {error.strerror}", file=sys.stderr)
         return EXIT_OUTPUT
-    except (
-        KeyboardInterrupt
-    ) as stop:  # Ctrl-C or SIGTERM; the commands have removed their partial outputs
+    except BrokenPipeError:  # e.g. piped into head
+        return 0
+    except KeyboardInterrupt as stop:  # Ctrl-C or SIGTERM
+        remove_pending()  # the commands abort their outputs; this takes what a signal cut short
         print(
             f"squeal-ros: {str(stop) or 'interrupted (Ctrl-C)'}; no partial output left",
             file=sys.stderr,
         )
         return exit_code_of_stop(stop)
     except (UsageError, ImportError, ValueError, OSError) as error:
-        # bad usage, an optional extra that is not installed (plots, fleet), an invalid value or file
+        # bad usage, an optional extra that is not installed (plots, fleet), an invalid value or
+        # file
         print(f"squeal-ros: error: {error}", file=sys.stderr)
         return EXIT_USAGE
-    except BrokenPipeError:  # e.g. piped into head
-        return 0
 
 
 if __name__ == "__main__":

@@ -90,7 +90,9 @@ from .node_main import handle_signals_quietly
 from .parameters import PARAMETERS, ParameterError, ParameterSpec
 from .wheel_file import WheelFileError
 
-try:  # the C++ events executor of newer Jazzy rclpy: far less overhead per message than the Python executors
+# the C++ events executor of newer Jazzy rclpy: far less overhead per message than the Python
+# executors
+try:
     from rclpy.experimental import EventsExecutor as _Executor
 except ImportError:
     from rclpy.executors import SingleThreadedExecutor as _Executor
@@ -147,7 +149,8 @@ DRAIN_PERIOD_S = 0.01
 # A batch whose first sample waited longer than this (s) before it was assessed counts as late:
 # the node is overloaded (the latency goal of bench/bench_node.py).
 LATE_S = 0.02
-# Period (s, steady clock) at which queued microphone frames are analysed and the verdict published.
+# Period (s, steady clock) at which queued microphone frames are analysed and the verdict
+# published.
 AUDIO_PERIOD_S = 0.1
 # Live microphone types: message class and the sample value of full scale.
 _AUDIO_TYPES = {
@@ -159,7 +162,8 @@ _BAD_CONFIGURATION = 2
 
 
 def _message_class(type_name: str):
-    """The class of ``pkg/msg/Type`` (or ``pkg/Type``, as get_fields_and_field_types() names them)."""
+    """The class of ``pkg/msg/Type`` (or ``pkg/Type``, as get_fields_and_field_types() names
+    them)."""
     package, *_, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.msg"), name)
 
@@ -206,8 +210,9 @@ def field_reader(type_name: str, field: str):
 
 
 def _cdr_steps(message_class, path: list[str]) -> tuple[list, str]:
-    """How to reach the field at ``path`` in a CDR-serialised ``message_class``: steps (_STRING, or the
-    alignment and size of a fixed part) over the fields before it, and the field's primitive type."""
+    """How to reach the field at ``path`` in a CDR-serialised ``message_class``: steps (_STRING, or
+    the alignment and size of a fixed part) over the fields before it, and the field's primitive
+    type."""
     steps = []
     for depth, part in enumerate(path):
         for name, kind in message_class.get_fields_and_field_types().items():
@@ -221,7 +226,8 @@ def _cdr_steps(message_class, path: list[str]) -> tuple[list, str]:
 
 
 def _cdr_skip(kind: str) -> list:
-    """Steps over a whole field of type ``kind``: primitives, fixed arrays of them, strings, nested messages."""
+    """Steps over a whole field of type ``kind``: primitives, fixed arrays of them, strings, nested
+    messages."""
     if kind == "string":
         return [_STRING]
     element, _, count = kind.partition("[")
@@ -239,8 +245,9 @@ def _cdr_skip(kind: str) -> list:
 
 
 def cdr_reader(message_class, field: str):
-    """A reader of the number at dotted ``field`` from a CDR-serialised ``message_class`` (bytes, as a raw
-    subscription gives them): a few struct reads instead of building the Python message (about 10x faster)."""
+    """A reader of the number at dotted ``field`` from a CDR-serialised ``message_class`` (bytes,
+    as a raw subscription gives them): a few struct reads instead of building the Python message
+    (about 10x faster)."""
     steps, kind = _cdr_steps(message_class, field.split("."))
     plan = []  # fixed parts merged: ("fixed", alignment, size) or ("string",)
     for step in steps:
@@ -315,7 +322,8 @@ class _Intake:
         self.pending.append(sample)
 
     def take(self) -> np.ndarray:
-        """The pending samples as columns (4, n): stamps, input indices, values, reference times."""
+        """The pending samples as columns (4, n): stamps, input indices, values, reference
+        times."""
         batch, self.pending = self.pending, []
         waited = time.monotonic() - self.first_at
         self.received += len(batch)
@@ -326,7 +334,8 @@ class _Intake:
         return np.array(batch, dtype=float).T
 
     def status_fields(self) -> tuple[int, str, list[tuple[str, int]]]:
-        """(level, message, counts) for /diagnostics: WARN when samples waited too long or were lost since the last call."""
+        """(level, message, counts) for /diagnostics: WARN when samples waited too long or were
+        lost since the last call."""
         now = (self.late_batches, self.late_samples, self.lost)
         late_batches, late_samples, lost = (a - b for a, b in zip(now, self.reported))
         self.reported = now
@@ -341,11 +350,15 @@ class _Intake:
             ("batches.late", self.late_batches),
             ("batches.largest", self.largest_batch),
         ]
-        summary = f"{self.received} samples received, {self.assessed} assessed, {coalesced} coalesced, {self.lost} lost"
+        summary = (
+            f"{self.received} samples received, {self.assessed} assessed, "
+            f"{coalesced} coalesced, {self.lost} lost"
+        )
         if late_batches or lost:
             return (
                 DiagnosticStatus.WARN,
-                f"overload: {late_samples} samples in {late_batches} batches waited over {LATE_S * 1e3:g} ms, "
+                f"overload: {late_samples} samples in {late_batches} batches "
+                f"waited over {LATE_S * 1e3:g} ms, "
                 f"{lost} lost in the last period; {summary}",
                 counts,
             )
@@ -353,7 +366,8 @@ class _Intake:
 
 
 class SquealMonitorNode(Node):
-    """The monitor of one wheel; ``node_options`` go to rclpy's Node (context, overrides, namespace...).
+    """The monitor of one wheel; ``node_options`` go to rclpy's Node (context, overrides,
+    namespace...).
 
     ParameterError, WheelFileError or FileNotFoundError when it cannot start.
     """
@@ -385,7 +399,8 @@ class SquealMonitorNode(Node):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(
-            f"wheel {self._wheel_id}: {self._monitor.wheel.size} modes, inputs {', '.join(self._monitor.inputs)}"
+            f"wheel {self._wheel_id}: {self._monitor.wheel.size} modes, "
+            f"inputs {', '.join(self._monitor.inputs)}"
         )
 
     def _declare(self, spec: ParameterSpec):
@@ -395,9 +410,11 @@ class SquealMonitorNode(Node):
             raise ParameterError(f"{error} ({spec.valid_range()})") from None
 
     def _warn_unknown_parameters(self):
-        """One warning naming every parameter given (file or -p) that is not declared, and the closest declared name."""
+        """One warning naming every parameter given (file or -p) that is not declared, and the
+        closest declared name."""
         declared = self.list_parameters([], 0).names
-        # rclpy keeps the overrides for this node (params file and -p) in _parameter_overrides; undeclared ones are ignored
+        # rclpy keeps the overrides for this node (params file and -p) in _parameter_overrides;
+        # undeclared ones are ignored
         unknown = sorted(
             name for name in self._parameter_overrides if not self.has_parameter(name)
         )
@@ -423,7 +440,8 @@ class SquealMonitorNode(Node):
         scale, clock, add = values[prefix + "scale"], self.get_clock(), self._intake.add
 
         def receive(data: bytes):
-            # the node clock: sim time when active, else ROS time, which is the system time (time_ns: 50x cheaper than now())
+            # the node clock: sim time when active, else ROS time, which is the system time
+            # (time_ns: 50x cheaper than now())
             received_s = 1e-9 * (
                 clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
             )
@@ -445,11 +463,13 @@ class SquealMonitorNode(Node):
             ) from None
 
     def _listen(self, values: dict) -> LiveListener:
-        """The microphone: a subscription that queues frames, a timer that analyses them, the two verdict topics."""
+        """The microphone: a subscription that queues frames, a timer that analyses them, the two
+        verdict topics."""
         type_name = values["validation.audio.type"]
         if type_name not in _AUDIO_TYPES:
             raise ParameterError(
-                f"validation.audio.type = {type_name!r}: the node reads {' or '.join(_AUDIO_TYPES)}"
+                f"validation.audio.type = {type_name!r}: "
+                f"the node reads {' or '.join(_AUDIO_TYPES)}"
             )
         try:
             listener = LiveListener(DetectorSettings.from_parameters(values))
@@ -474,7 +494,8 @@ class SquealMonitorNode(Node):
             )
         except NameValidationException as error:
             raise ParameterError(
-                f"validation.audio.topic = {values['validation.audio.topic']!r}: {str(error).splitlines()[0]}"
+                f"validation.audio.topic = {values['validation.audio.topic']!r}: "
+                f"{str(error).splitlines()[0]}"
             ) from None
         self._observed = self.create_publisher(Bool, "squeal/observed", _OUTPUT_DEPTH)
         self._observed_frequency = self.create_publisher(
@@ -486,7 +507,8 @@ class SquealMonitorNode(Node):
         return listener
 
     def _hear(self):
-        """Analyse the queued microphone frames; publish the verdict of the latest analysed frame."""
+        """Analyse the queued microphone frames; publish the verdict of the latest analysed
+        frame."""
         frames, self._audio_pending = self._audio_pending, []
         analysed = False
         for samples, end_s in frames:
@@ -499,7 +521,8 @@ class SquealMonitorNode(Node):
         self._intake.lost += status.total_count_change
 
     def _drain(self):
-        """Assess every sample received since the last drain in one batch; publish the latest assessment."""
+        """Assess every sample received since the last drain in one batch; publish the latest
+        assessment."""
         if not self._intake.pending:
             return
         stamps, index, values, received = self._intake.take()
@@ -508,7 +531,8 @@ class SquealMonitorNode(Node):
         if self._monitor.resets > resets:
             self.get_logger().warn(
                 f"time went back by more than monitor.time_jump_tolerance_s: monitor reset "
-                f"({self._monitor.resets - resets} now, {self._monitor.resets} so far); held inputs and status cleared"
+                f"({self._monitor.resets - resets} now, {self._monitor.resets} so far); "
+                "held inputs and status cleared"
             )
         self._intake.assessed += len(columns)
         if len(columns):
@@ -529,7 +553,8 @@ class SquealMonitorNode(Node):
             publisher.publish(message)
 
     def _publish_diagnostics(self):
-        """The latest assessment as of the node clock (STALE when an input is stale by then), then the intake's status."""
+        """The latest assessment as of the node clock (STALE when an input is stale by then), then
+        the intake's status."""
         self._drain()  # what has arrived is part of the latest assessment
         now = self.get_clock().now()
         assessment = self._monitor.current(1e-9 * now.nanoseconds)
@@ -572,10 +597,12 @@ class SquealMonitorNode(Node):
         )
 
     def _validate_parameters(self, parameters) -> SetParametersResult:
-        """On-set: accept run-time changes (ros2 param set) only if valid all together; nothing changes here."""
+        """On-set: accept run-time changes (ros2 param set) only if valid all together; nothing
+        changes here."""
         changes = {p.name: _plain(p.value) for p in parameters if p.name in _PARAMETER_NAMES}
         try:
-            # reconfigure only rebinds the monitor's settings: on a shallow copy it validates without applying
+            # reconfigure only rebinds the monitor's settings: on a shallow copy it validates
+            # without applying
             copy.copy(self._monitor).reconfigure(changes)
         except ParameterError as error:
             return SetParametersResult(successful=False, reason=str(error))
@@ -593,7 +620,8 @@ class SquealMonitorNode(Node):
 
 
 def _init_rclpy(args) -> None:
-    """rclpy.init with what rcl prints on stderr held back: on RCLError (bad --ros-args) the error alone, in one line."""
+    """rclpy.init with what rcl prints on stderr held back: on RCLError (bad --ros-args) the error
+    alone, in one line."""
     with tempfile.TemporaryFile() as held:
         sys.stderr.flush()
         saved = os.dup(2)

@@ -17,7 +17,8 @@ def _exit_quietly(_signum, _frame):
 
 
 def handle_signals_quietly() -> None:
-    """SIGINT and SIGTERM exit 0 without a traceback (rclpy's handlers, installed by rclpy.init, chain to these)."""
+    """SIGINT and SIGTERM exit 0 without a traceback (rclpy's handlers, installed by rclpy.init,
+    chain to these)."""
     for signum in _SIGNALS:
         signal.signal(signum, _exit_quietly)
 

@@ -175,7 +175,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "analysis.method",
         "coupled",
-        "Nominal stability analysis: coupled eigenvalues of eq. (10) or the approximate criterion eq. (14)",
+        "Nominal stability analysis: coupled eigenvalues of eq. (10) or the approximate "
+        "criterion eq. (14)",
         choices=("coupled", "approximate"),
     ),
     ParameterSpec(
@@ -196,7 +197,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "contact.wheel_transverse_radius_m",
         _REFERENCE_GEOMETRY.wheel_transverse_radius_m,
-        "Wheel transverse profile radius R_yyw in m (negative: concave; .inf: straight); default calibrated to alpha_c = 13.2 mrad",
+        "Wheel transverse profile radius R_yyw in m (negative: concave; .inf: straight); "
+        "default calibrated to alpha_c = 13.2 mrad",
         -math.inf,
         math.inf,
         read_only=True,
@@ -236,7 +238,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "contact.creep_coefficient_n",
         _REFERENCE_CONTACT.creep_coefficient_n,
-        "Creep coefficient K = G a b C22 in N at contact.reference_load_n (contact.model = creep_coefficient)",
+        "Creep coefficient K = G a b C22 in N at contact.reference_load_n "
+        "(contact.model = creep_coefficient)",
         1e3,
         1e10,
         read_only=True,
@@ -244,7 +247,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "contact.static_penetration_m",
         _REFERENCE_CONTACT.static_penetration_m,
-        "Static penetration delta_s in m at contact.reference_load_n (contact.model = creep_coefficient)",
+        "Static penetration delta_s in m at contact.reference_load_n "
+        "(contact.model = creep_coefficient)",
         1e-7,
         1e-2,
         read_only=True,
@@ -252,7 +256,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "contact.reference_load_n",
         REFERENCE.load_n,
-        "Load in N at which contact.creep_coefficient_n and contact.static_penetration_m hold (both scale as N^(2/3))",
+        "Load in N at which contact.creep_coefficient_n and contact.static_penetration_m hold "
+        "(both scale as N^(2/3))",
         1.0,
         1e7,
         read_only=True,
@@ -303,14 +308,16 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "monitor.max_future_s",
         0.5,
-        "A sample stamped more than this (s) after its reference time (node clock on receipt; log time offline) is rejected",
+        "A sample stamped more than this (s) after its reference time (node clock on receipt; "
+        "log time offline) is rejected",
         0.0,
         3600.0,
     ),
     ParameterSpec(
         "monitor.time_jump_tolerance_s",
         0.25,
-        "Time going back by more than this (s), reference time or an input's stamps, resets the monitor",
+        "Time going back by more than this (s), reference time or an input's stamps, "
+        "resets the monitor",
         0.001,
         3600.0,
     ),
@@ -366,7 +373,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "validation.topic",
         "observed_squeal",
-        "Observed-squeal reference topic for replay validation (empty: none; absent from a bag: no validation)",
+        "Observed-squeal reference topic for replay validation (empty: none; absent from a bag: "
+        "no validation)",
         read_only=True,
     ),
     ParameterSpec(
@@ -389,13 +397,15 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "validation.audio.topic",
         "audio",
-        "Microphone audio topic for acoustic validation (empty: none; absent from a bag: no acoustic validation)",
+        "Microphone audio topic for acoustic validation (empty: none; absent from a bag: no "
+        "acoustic validation)",
         read_only=True,
     ),
     ParameterSpec(
         "validation.audio.type",
         "std_msgs/msg/Int16MultiArray",
-        "Message type of the audio: std_msgs/msg/Int16MultiArray or Float32MultiArray (mono PCM), audio_common_msgs/msg/AudioData, AudioDataStamped or AudioStamped",
+        "Message type of the audio: std_msgs/msg/Int16MultiArray or Float32MultiArray "
+        "(mono PCM), audio_common_msgs/msg/AudioData, AudioDataStamped or AudioStamped",
         read_only=True,
     ),
     ParameterSpec(
@@ -409,7 +419,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "validation.audio.pa_per_unit",
         0.0,
-        "Microphone calibration: Pa per sample unit at full scale 1.0 (0: levels in dBFS, else dB re 20 uPa)",
+        "Microphone calibration: Pa per sample unit at full scale 1.0 "
+        "(0: levels in dBFS, else dB re 20 uPa)",
         0.0,
         1e6,
         read_only=True,
@@ -441,7 +452,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "validation.audio.prominence_db",
         9.0,
-        "ECMA-418-1 prominence ratio in dB a tone must exceed above 1 kHz (+10 lg(1 kHz/f) up to 1 kHz)",
+        "ECMA-418-1 prominence ratio in dB a tone must exceed above 1 kHz "
+        "(+10 lg(1 kHz/f) up to 1 kHz)",
         0.0,
         60.0,
         read_only=True,
@@ -457,7 +469,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "position.topic",
         "gps",
-        "Position topic for fleet episode tables (NavSatFix or Odometry; empty or absent from a bag: none)",
+        "Position topic for fleet episode tables (NavSatFix or Odometry; empty or absent from a "
+        "bag: none)",
         read_only=True,
     ),
     ParameterSpec(
@@ -598,7 +611,8 @@ def render_params_yaml(values: dict[str, Any] | None = None) -> str:
     values = defaults() if values is None else values
     lines = [
         "# squeal_monitor parameters: the one configuration of squeal_ros (SI units).",
-        "# Read by the node (ros2 run squeal_ros squeal_monitor --ros-args --params-file FILE), the launch files",
+        "# Read by the node (ros2 run squeal_ros squeal_monitor --ros-args --params-file FILE), "
+        "the launch files",
         "# and every squeal-ros command (--params-file FILE). Generated by `squeal-ros params`.",
         "/**:",
         "  ros__parameters:",
@@ -628,7 +642,8 @@ def render_params_markdown() -> str:
         valid = spec.valid_range() if spec.kind not in (str, bool) or spec.choices else ""
         default = _yaml_value(spec.default).replace("|", "\\|")
         rows.append(
-            f"| `{spec.name}` | `{default}` | {valid} | {'' if spec.read_only else 'yes'} | {spec.description} |"
+            f"| `{spec.name}` | `{default}` | {valid} | {'' if spec.read_only else 'yes'} | "
+            f"{spec.description} |"
         )
     return "\n".join(rows) + "\n"
 
@@ -650,7 +665,7 @@ def check_consistency(values: dict[str, Any]) -> None:
         )
     if values["status.warn_on"] > values["status.error_on"]:
         raise ParameterError("status.warn_on must not exceed status.error_on")
-    for name, (topic, *_rest, required) in INPUTS.items():
+    for name, (_topic, *_rest, required) in INPUTS.items():
         if required and not values[f"inputs.{name}.topic"]:
             raise ParameterError(
                 f"inputs.{name}.topic must name a topic (the {name} input is required)"

@@ -41,7 +41,8 @@ def _save(fig, path):
 
 def _operating_point_title(point) -> str:
     return (
-        f"α = {1e3 * point.alpha_rad:.1f} mrad, V = {3.6 * point.speed_m_s:.0f} km/h, N = {point.load_n / 1e3:.1f} kN, "
+        f"α = {1e3 * point.alpha_rad:.1f} mrad, V = {3.6 * point.speed_m_s:.0f} km/h, "
+        f"N = {point.load_n / 1e3:.1f} kN, "
         f"μs = {point.mu_s:g}, γ = {point.gamma_s_per_m:g} s/m"
     )
 
@@ -85,7 +86,8 @@ def plot_stability(result, path) -> None:
 def plot_study(
     param: str, values, results, path, unit: str = "", scale: float = 1.0, marked=()
 ) -> None:
-    """α_c and every mode's growth rate against the swept parameter (shown in ``unit`` = SI × ``scale``).
+    """α_c and every mode's growth rate against the swept parameter
+    (shown in ``unit`` = SI × ``scale``).
 
     ``results`` at ``values`` are drawn as curves; ``marked`` (value, label) pairs, e.g.
     Table 1's minimum, reference and maximum, as labelled points on them.
@@ -146,7 +148,8 @@ def plot_map(alpha, speed, max_growth, alpha_c, path, title="") -> None:
 
 
 def plot_simulation(result, path) -> None:
-    """Time history of v_y, modal levels (Fig. 8), the limit cycle v_y–f_y/N (Fig. 9), spectrum (Fig. 10)."""
+    """Time history of v_y, modal levels (Fig. 8), the limit cycle v_y–f_y/N (Fig. 9),
+    spectrum (Fig. 10)."""
     plt = _pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(12, 8))
     history, levels, cycle, spectrum = axes.ravel()
@@ -221,12 +224,13 @@ def _zoom(history, result, cycles=5) -> None:
 def plot_replay(
     path, name: str, start_s: float, assessments: dict, summary: dict, heard, audio
 ) -> None:
-    """One replayed bag: the audio's spectrogram with the detected tone and the predicted frequency, and the
-    risk with the predicted and heard episodes, on one time axis (s from ``start_s``).
+    """One replayed bag: the audio's spectrogram with the detected tone and the predicted
+    frequency, and the risk with the predicted and heard episodes, on one time axis
+    (s from ``start_s``).
 
-    ``assessments``: arrays ``stamp_s``, ``risk``, ``predicted_frequency_hz``; ``summary``: the replay's;
-    ``heard``: :class:`squeal_ros.offline.audio_input.HeardSqueal` or None; ``audio``: (time s from
-    ``start_s``, frequency Hz, level dB per bin) or None."""
+    ``assessments``: arrays ``stamp_s``, ``risk``, ``predicted_frequency_hz``; ``summary``: the
+    replay's; ``heard``: :class:`squeal_ros.offline.audio_input.HeardSqueal` or None; ``audio``:
+    (time s from ``start_s``, frequency Hz, level dB per bin) or None."""
     plt = _pyplot()
     fig, axes = plt.subplots(
         2, 2, figsize=(11, 7), gridspec_kw={"height_ratios": [3, 1.3], "width_ratios": [40, 1]}
@@ -289,8 +293,10 @@ def plot_replay(
     if acoustic and acoustic["matches"]:
         m = acoustic["matches"][0]
         title += (
-            f" — predicted {m['predicted_mode']} {m['predicted_frequency_hz']:.0f} Hz, heard {m['observed_frequency_hz']:.0f} Hz "
-            f"({m['observed_mode']}), {acoustic['hits']} hit(s), {acoustic['misses']} miss(es), {acoustic['false_alarms']} false alarm(s)"
+            f" — predicted {m['predicted_mode']} {m['predicted_frequency_hz']:.0f} Hz, "
+            f"heard {m['observed_frequency_hz']:.0f} Hz ({m['observed_mode']}), "
+            f"{acoustic['hits']} hit(s), {acoustic['misses']} miss(es), "
+            f"{acoustic['false_alarms']} false alarm(s)"
         )
     top.set_title(title, fontsize=10)
     bottom.plot(t, assessments["risk"], color="tab:red", label="risk")
@@ -338,7 +344,8 @@ def plot_wheel_modes(result, path, columns: int = 6) -> None:
     mesh_axes.triplot(Triangulation(z, r, result.triangles.T), lw=0.3, color="0.3")
     mesh_axes.plot(result.contact_m[1], result.contact_m[0], "o", color="tab:red", ms=4)
     mesh_axes.set_title(
-        f"mesh: {result.triangles.shape[1]} triangles\n{result.mass_kg:.0f} kg, bore {result.bore}",
+        f"mesh: {result.triangles.shape[1]} triangles\n"
+        f"{result.mass_kg:.0f} kg, bore {result.bore}",
         fontsize=8,
     )
     for index, (mode, shape) in enumerate(zip(result.modes, result.shapes), start=1):

@@ -34,11 +34,13 @@ class UsageError(Exception):
 
 
 class OutputError(OSError):
-    """An output file could not be written: names the file and what was being written (exit code 1)."""
+    """An output file could not be written: names the file and what was being written
+    (exit code 1)."""
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that the same clean-up runs (exit code 143)."""
+    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that the same clean-up runs
+    (exit code 143)."""
 
 
 def _raise_terminated(_signum, _frame):
@@ -46,7 +48,8 @@ def _raise_terminated(_signum, _frame):
 
 
 def terminate_on_sigterm() -> None:
-    """Make SIGTERM raise :class:`Terminated` in the main thread (the default kills without clean-up)."""
+    """Make SIGTERM raise :class:`Terminated` in the main thread
+    (the default kills without clean-up)."""
     signal.signal(signal.SIGTERM, _raise_terminated)
 
 

@@ -2,15 +2,15 @@
 
 Format (README, "Wheel files")::
 
-    name: my_wheel                     # optional
-    description: free text             # optional
+    name: my_wheel                  # optional
+    description: free text          # optional
     lateral_offsets_m: [-0.02, 0.0, 0.02]   # optional: grid of u_y+ (m) for tabulated amplitudes
     modes:
-      - name: 0L2                      # unique
-        natural_frequency_hz: 447.0    # > 0
-        damping: 1.0e-4                # structural damping factor eta (fraction), viscous xi = eta/2
-        phi_y: 0.109                   # mass-normalised lateral amplitude (kg^-1/2); a list with
-        phi_z: 0.0                     #   one value per lateral offset when lateral_offsets_m is given
+      - name: 0L2                   # unique
+        natural_frequency_hz: 447.0 # > 0
+        damping: 1.0e-4             # structural damping factor eta (fraction), viscous xi = eta/2
+        phi_y: 0.109                # mass-normalised lateral amplitude (kg^-1/2); a list with one
+        phi_z: 0.0                  #   value per lateral offset when lateral_offsets_m is given
 
 Bare names (``metro_0p85.yaml``) are looked up in the package's ``config/wheels``.
 :func:`format_wheel` writes the same format (``squeal-ros wheel-modes``), with a header of
@@ -88,13 +88,15 @@ def _amplitudes(where, mode, field, value, rows):
         return [_number(where, mode, field, value)]
     if not isinstance(value, list) or len(value) != rows:
         raise WheelFileError(
-            f"{where}: mode {mode}: {field} must be a list of {rows} values, one per lateral offset"
+            f"{where}: mode {mode}: {field} must be a list of {rows} values,"
+            " one per lateral offset"
         )
     return [_number(where, mode, field, v) for v in value]
 
 
 def load_wheel(name: str) -> ModalBasis:
-    """Read and validate a wheel file; WheelFileError (or FileNotFoundError) when it is not usable."""
+    """Read and validate a wheel file; WheelFileError (or FileNotFoundError) when it is not
+    usable."""
     path = resolve_data_file(name, "wheels")
     where = str(path)
     try:
@@ -151,7 +153,8 @@ def load_wheel(name: str) -> ModalBasis:
         eta = _number(where, label, "damping", mode["damping"])
         if not 0 <= eta < 2:
             raise WheelFileError(
-                f"{where}: mode {label}: damping = {eta!r} must be within [0, 2) (a fraction, not %)"
+                f"{where}: mode {label}: damping = {eta!r} must be within [0, 2)"
+                " (a fraction, not %)"
             )
         damping.append(eta)
         phi_y.append(_amplitudes(where, label, "phi_y", mode["phi_y"], rows))
@@ -175,7 +178,8 @@ def load_wheel(name: str) -> ModalBasis:
 
 
 def _yaml_number(value: float, digits: int) -> str:
-    """A float as YAML 1.1 reads it back as a float (PyYAML needs a dot in the mantissa: 1.0e-04)."""
+    """A float as YAML 1.1 reads it back as a float (PyYAML needs a dot in the mantissa:
+    1.0e-04)."""
     text = f"{float(value):.{digits}g}"
     mantissa, _, exponent = text.partition("e")
     if "." not in mantissa:
@@ -207,8 +211,10 @@ def format_wheel(
     lines.append("modes:")
     for mode in modes:
         fields = (
-            f"name: {json.dumps(str(mode['name']))}, natural_frequency_hz: {_yaml_number(mode['natural_frequency_hz'], digits)}, "
-            f"damping: {_yaml_number(mode['damping'], digits)}, phi_y: {amplitudes(mode['phi_y'])}, phi_z: {amplitudes(mode['phi_z'])}"
+            f"name: {json.dumps(str(mode['name']))}, "
+            f"natural_frequency_hz: {_yaml_number(mode['natural_frequency_hz'], digits)}, "
+            f"damping: {_yaml_number(mode['damping'], digits)}, "
+            f"phi_y: {amplitudes(mode['phi_y'])}, phi_z: {amplitudes(mode['phi_z'])}"
         )
         comment = f"  # {mode['comment']}" if mode.get("comment") else ""
         lines.append(f"  - {{{fields}}}{comment}")

@@ -29,8 +29,10 @@ def pytest_report_header(config):
     import rclpy
 
     return (
-        f"ROS: rclpy {os.path.dirname(rclpy.__file__)}, RMW {get_rmw_implementation_identifier()}, "
-        f"ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, ROS_AUTOMATIC_DISCOVERY_RANGE {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}"
+        f"ROS: rclpy {os.path.dirname(rclpy.__file__)}, "
+        f"RMW {get_rmw_implementation_identifier()}, "
+        f"ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
+        f"ROS_AUTOMATIC_DISCOVERY_RANGE {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}"
     )
 
 

@@ -33,7 +33,8 @@ def run(signal, settings=SETTINGS, chunk=1600):
 
 
 def band_edges(f0):
-    """Independent construction of the three ECMA-418-1 bands around f0 (bisection, not fixed point)."""
+    """Independent construction of the three ECMA-418-1 bands around f0 (bisection, not fixed
+    point)."""
     width = critical_bandwidth_hz(f0)
     f1 = (-width + math.sqrt(width**2 + 4 * f0**2)) / 2
     f2 = f1 + width
@@ -55,7 +56,8 @@ def band_edges(f0):
 
 
 def tone_amplitude(f0, prominence_db, noise_power_in):
-    """Amplitude of a sine at f0 whose prominence ratio over noise (power in a band: noise_power_in(a, b)) is prominence_db."""
+    """Amplitude of a sine at f0 whose prominence ratio over noise (power in a band:
+    noise_power_in(a, b)) is prominence_db."""
     low, f1, f2, high = band_edges(f0)
     sides = 0.5 * (noise_power_in(low, f1) + noise_power_in(f2, high))
     tone_power = 10 ** (prominence_db / 10) * sides - noise_power_in(f1, f2)
@@ -67,14 +69,16 @@ def white(seconds, rms, seed):
 
 
 def pink(seconds, seed):
-    """Noise with power density 1/f (Hz) per Hz, normalised so that the power in [a, b] is ln(b/a)."""
+    """Noise with power density 1/f (Hz) per Hz, normalised so that the power in [a, b] is
+    ln(b/a)."""
     n = int(seconds * RATE)
     spectrum = np.fft.rfft(np.random.default_rng(seed).standard_normal(n))
     f = np.fft.rfftfreq(n, 1 / RATE)
     spectrum[0] = 0
     spectrum[1:] /= np.sqrt(f[1:])
     x = np.fft.irfft(spectrum, n)
-    # white noise of unit variance has density 2/RATE per Hz (one-sided); shaped by 1/f it is 2/(RATE f)
+    # white noise of unit variance has density 2/RATE per Hz (one-sided); shaped by 1/f it is
+    # 2/(RATE f)
     return x * math.sqrt(RATE / 2)
 
 
@@ -137,7 +141,8 @@ def test_level_in_db_re_20_micropascal_when_calibrated_else_dbfs():
 
 
 def test_ten_minutes_of_rolling_noise_give_no_detection():
-    """Broadband noise shaped like rolling noise (pink, a broad hump around 1 kHz, slowly modulated)."""
+    """Broadband noise shaped like rolling noise (pink, a broad hump around 1 kHz, slowly
+    modulated)."""
     detector = SquealDetector(SETTINGS)
     hump = butter(1, [600, 2000], btype="bandpass", fs=RATE, output="sos")
     state = np.zeros((hump.shape[0], 2))

@@ -1,4 +1,5 @@
-"""Audio in the replay: bag topics and WAV files through the detector, bad audio, validation.acoustic, the plot."""
+"""Audio in the replay: bag topics and WAV files through the detector, bad audio,
+validation.acoustic, the plot."""
 
 import json
 import math
@@ -34,7 +35,8 @@ def tone_audio(duration=6.0, tone=TONE, frequency=F_0L3, seed=0):
 
 
 def write_inputs(writer, duration=6.0, alpha=0.02):
-    """The three required inputs at 100 Hz: a wheel at the reference point, unstable throughout (alpha 20 mrad)."""
+    """The three required inputs at 100 Hz: a wheel at the reference point, unstable throughout
+    (alpha 20 mrad)."""
     for topic, kind in (
         ("/angle_of_attack", "std_msgs/msg/Float64"),
         ("/odom", "nav_msgs/msg/Odometry"),
@@ -55,7 +57,8 @@ def write_inputs(writer, duration=6.0, alpha=0.02):
 
 
 def write_audio_bag(path, frames, kind="std_msgs/msg/Int16MultiArray"):
-    """A bag of inputs and ``frames`` = [(log time ns of the last sample, samples at full scale 1)] on /audio."""
+    """A bag of inputs and ``frames`` = [(log time ns of the last sample, samples at full scale 1)]
+    on /audio."""
     with Rosbag2Writer(path, compression="zstd") as writer:
         write_inputs(writer)
         writer.add_topic("/audio", kind)

@@ -1,7 +1,9 @@
-"""squeal_ros.bag.iter_messages against the official MCAP conformance suite (foxglove/mcap tests/conformance/data).
+"""squeal_ros.bag.iter_messages against the official MCAP conformance suite
+(foxglove/mcap tests/conformance/data).
 
-The suite lives beside the repository, in ``../shared/mcap-conformance`` from its root (its README says how
-to compare); the test is skipped only where that folder is absent, as in a user's clone without it.
+The suite lives beside the repository, in ``../shared/mcap-conformance`` from its root
+(its README says how to compare); the test is skipped only where that folder is absent,
+as in a user's clone without it.
 """
 
 import json
@@ -16,7 +18,8 @@ FILES = sorted(SUITE.glob("*/*.mcap"))
 
 
 def expected_messages(listing: Path) -> list[tuple]:
-    """(topic, sequence, log_time, publish_time, data) of every Message record the .json lists, in file order."""
+    """(topic, sequence, log_time, publish_time, data) of every Message record the .json lists,
+    in file order."""
     records = [
         (record["type"], dict(record["fields"]))
         for record in json.loads(listing.read_text())["records"]
@@ -37,9 +40,8 @@ def expected_messages(listing: Path) -> list[tuple]:
 
 @pytest.mark.skipif(not FILES, reason=f"the MCAP conformance suite is not at {SUITE}")
 def test_every_conformance_file_yields_exactly_its_message_records():
-    assert (
-        len(FILES) == 416
-    )  # six groups: NoData, OneAttachment, OneMessage, OneMetadata, OneSchemalessMessage, TenMessages
+    # six groups: NoData, OneAttachment, OneMessage, OneMetadata, OneSchemalessMessage, TenMessages
+    assert len(FILES) == 416
     wrong = [
         path.name
         for path in FILES

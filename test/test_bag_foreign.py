@@ -1,5 +1,6 @@
-"""Bags as other writers make them: the mcap package's Writer in its option combinations, mcap_ros2, rosbag2
-directories written by hand (file and message compression), big-endian CDR, XCDR2 -- and the CRC checks."""
+"""Bags as other writers make them: the mcap package's Writer in its option combinations,
+mcap_ros2, rosbag2 directories written by hand (file and message compression), big-endian CDR,
+XCDR2 -- and the CRC checks."""
 
 import io
 import struct
@@ -25,7 +26,8 @@ def value(k):
 
 
 def payloads(kind=EncapsulationKind.CDR_LE):
-    """Float64 CDR payloads written by mcap_ros2's CDR writer (an implementation independent of ours)."""
+    """Float64 CDR payloads written by mcap_ros2's CDR writer (an implementation independent of
+    ours)."""
     out = []
     for k in range(COUNT):
         buffer = io.BytesIO()
@@ -35,7 +37,8 @@ def payloads(kind=EncapsulationKind.CDR_LE):
 
 
 def mcap_file(path, data=None, topic="/x", **options):
-    """COUNT Float64 messages on ``topic`` written by the mcap package's Writer with ``options``."""
+    """COUNT Float64 messages on ``topic`` written by the mcap package's Writer with
+    ``options``."""
     with open(path, "wb") as f:
         writer = McapWriter(f, chunk_size=256, **options)
         writer.start("ros2", "test")
@@ -153,7 +156,8 @@ def rosbag2_dir(path, files, mode="", compression=""):
 
 
 def test_rosbag2_file_compression(tmp_path):
-    """`ros2 bag record --compression-mode file --compression-format zstd`: x_0.mcap.zstd listed in metadata.yaml."""
+    """`ros2 bag record --compression-mode file --compression-format zstd`: x_0.mcap.zstd listed in
+    metadata.yaml."""
     bag = rosbag2_dir(tmp_path / "run", ["run_0.mcap.zstd"], "FILE", "zstd")
     raw = mcap_file(tmp_path / "plain.mcap", compression=CompressionType.NONE).read_bytes()
     (bag / "run_0.mcap.zstd").write_bytes(zstandard.ZstdCompressor().compress(raw))
@@ -184,7 +188,8 @@ def test_rosbag2_file_compression_cut_short_reads_what_decompresses(tmp_path):
 
 
 def test_rosbag2_message_compression(tmp_path):
-    """`--compression-mode message`: every payload zstd-compressed, compression_mode MESSAGE in metadata.yaml."""
+    """`--compression-mode message`: every payload zstd-compressed, compression_mode MESSAGE in
+    metadata.yaml."""
     bag = rosbag2_dir(tmp_path / "run", ["run_0.mcap"], "MESSAGE", "zstd")
     compress = zstandard.ZstdCompressor().compress
     mcap_file(bag / "run_0.mcap", [compress(p) for p in payloads()])
@@ -252,6 +257,7 @@ def test_iter_messages_reads_the_other_files_of_a_split_bag_past_a_damaged_one(t
         read.extend(iter_messages(bag))
     assert [m.data for m in read] == payloads()
     assert str(error.value) == (
-        f"{bag / 'run_0.mcap'}: the file is damaged: truncated after 4 bytes, inside the MCAP magic; "
+        f"{bag / 'run_0.mcap'}: the file is damaged: "
+        "truncated after 4 bytes, inside the MCAP magic; "
         "the bag's other files were read"
     )

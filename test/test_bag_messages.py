@@ -449,7 +449,8 @@ def test_bool_decodes_as_zero_or_one():
 
 
 def vector3_stamped(kind: int, big: bool, max_align: int, frame: bytes = b"abcd") -> bytes:
-    """A Vector3Stamped payload (stamp 7 s + 9 ns, x, y, z = 1.5, -2.25, 3.0) built by hand for one encapsulation."""
+    """A Vector3Stamped payload (stamp 7 s + 9 ns, x, y, z = 1.5, -2.25, 3.0) built by hand for one
+    encapsulation."""
     order = ">" if big else "<"
     body = struct.pack(order + "iII", 7, 9, len(frame) + 1) + frame + b"\0"
     body += bytes(-len(body) % max_align)  # a float64 aligns to min(8, max_align)

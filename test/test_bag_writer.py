@@ -447,16 +447,16 @@ def test_write_rows_gives_the_messages_of_one_write_per_message(tmp_path):
     check_summary_crc(bulk)
 
 
-# ------------------------------------------------------------------ write_rows, read back record by record
+# ---------------------------------------------------------- write_rows, read back record by record
 DIAG = "diagnostic_msgs/msg/DiagnosticArray"
 STRING = "std_msgs/msg/String"
 ARRAY = "std_msgs/msg/Float64MultiArray"
 
 
 def row_calls(rng, calls):
-    """Random write_rows calls and, in write order, the (topic, log time, publish time, CDR payload)
-    of every message they hold: some calls empty, some logged before the previous one, absent
-    messages (in runs and scattered), strings of one or of several lengths, interleaved
+    """Random write_rows calls and, in write order, the (topic, log time, publish time, CDR
+    payload) of every message they hold: some calls empty, some logged before the previous one,
+    absent messages (in runs and scattered), strings of one or of several lengths, interleaved
     diagnostics (also before the first and after the last row)."""
     labels = [encode(STRING, text) for text in ("", "0L3", "0L10", "a much longer mode name")]
     table = np.array([np.frombuffer(label.ljust(40, b"\0"), np.uint8) for label in labels])
@@ -522,7 +522,8 @@ def row_calls(rng, calls):
 
 
 def chunk_contents(path):
-    """Per chunk: its decompressed records and its messages (topic, log time, publish time, data) in file order."""
+    """Per chunk: its decompressed records and its messages (topic, log time, publish time, data)
+    in file order."""
     import zstandard
 
     chunks, topics = [], {}
@@ -553,7 +554,8 @@ def chunk_contents(path):
 
 
 def check_indexes(path):
-    """Message indexes, chunk indexes and statistics against the records they describe (raw bytes)."""
+    """Message indexes, chunk indexes and statistics against the records they describe (raw
+    bytes)."""
     raw = open(path, "rb").read()
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
@@ -636,16 +638,12 @@ def test_write_rows_edge_cases_read_back_by_mcap(tmp_path, seed, chunk_size, com
     chunks = chunk_contents(path)
     assert sum(len(messages) for *_, messages in chunks) == len(expected)
     done = 0
-    for (
-        chunk,
-        raw,
-        messages,
-    ) in chunks:  # each chunk: the next messages written, sorted by log time (stably)
+    # each chunk: the next messages written, sorted by log time (stably)
+    for _chunk, _raw, messages in chunks:
         assert messages == sorted(expected[done : done + len(messages)], key=lambda m: m[1])
         sizes = [9 + 22 + len(m[3]) for m in expected[done : done + len(messages)]]
-        if done + len(messages) < len(
-            expected
-        ):  # closed by its last message reaching the chunk size
+        # closed by its last message reaching the chunk size
+        if done + len(messages) < len(expected):
             assert sum(sizes[:-1]) < chunk_size <= sum(sizes)
         done += len(messages)
     check_indexes(path)

@@ -199,9 +199,9 @@ def test_replay_line_carries_the_validation():
         "time_at_risk_fraction": 0.5,
         "validation": None,
     }
-    assert (
-        summary_line(summary)
-        == "10 assessments, 2 episodes (mode 0L3 at 1154 Hz), 50.0% time at risk, no observed squeal to validate against"
+    assert summary_line(summary) == (
+        "10 assessments, 2 episodes (mode 0L3 at 1154 Hz), 50.0% time at risk, "
+        "no observed squeal to validate against"
     )
     summary["validation"] = {
         "topic": "/observed_squeal",
@@ -213,7 +213,8 @@ def test_replay_line_carries_the_validation():
         "median_onset_lead_s": 1.37,
     }
     assert summary_line(summary).endswith(
-        "; against /observed_squeal: 1 of 2 squeals predicted, 1 missed, 0 false alarms, F1 0.89, onset lead 1.37 s (median)"
+        "; against /observed_squeal: 1 of 2 squeals predicted, 1 missed, 0 false alarms, "
+        "F1 0.89, onset lead 1.37 s (median)"
     )
 
 

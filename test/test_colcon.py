@@ -73,7 +73,8 @@ def test_installed_cli_runs_the_reference(install):
 
 
 def test_installed_node_executable_starts_with_rclpy(install):
-    """ros2 run's executable: with rclpy (sourced ROS or the ros extra) it parses its --ros-args and reports a bad wheel file in one line."""
+    """ros2 run's executable: with rclpy (sourced ROS or the ros extra) it parses its --ros-args
+    and reports a bad wheel file in one line."""
     pytest.importorskip("rclpy")
     done = subprocess.run(
         [

@@ -54,7 +54,8 @@ def test_linearisation_matches_finite_differences(contact, alpha):
     st.floats(-2.0, 0.5),
 )
 def test_lateral_damping_is_linearise_c_yy_bit_for_bit(contact, alpha, speed, load, mu_s, gamma):
-    """The risk (lateral_damping over the draws) and the nominal analysis (linearise) share c_yy exactly, also broadcast."""
+    """The risk (lateral_damping over the draws) and the nominal analysis (linearise) share c_yy
+    exactly, also broadcast."""
     expected = linearise(alpha, speed, load, mu_s, gamma, contact).c_yy
     assert lateral_damping(alpha, speed, load, mu_s, gamma, contact) == expected
     draws = lateral_damping(
@@ -117,7 +118,8 @@ def test_critical_creepage_is_where_c_yy_changes_sign(contact):
         (20.0, 1e5, 0.3, -2.0),
     ]:
         root = brentq(
-            lambda a: float(linearise(a, speed, load, mu_s, gamma, contact).c_yy),
+            # brentq calls it within this iteration, with this iteration's values
+            lambda a: float(linearise(a, speed, load, mu_s, gamma, contact).c_yy),  # noqa: B023
             1e-6,
             0.1,
             xtol=1e-16,

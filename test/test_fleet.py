@@ -1,4 +1,5 @@
-"""squeal-ros fleet: local Dask clusters over short generated bags, against serial replays of the same bags."""
+"""squeal-ros fleet: local Dask clusters over short generated bags, against serial replays of the
+same bags."""
 
 import contextlib
 import io
@@ -27,7 +28,8 @@ ORIGIN = SensorSetup()
 
 @pytest.fixture(scope="session")
 def fleet_data(tmp_path_factory, wheel, contact):
-    """``root/bags``: r00..r15 and line2/r16..r19 (rosbag2, 4 s curves of radius 40-58 m), truncated.mcap; ``root/params.yaml``."""
+    """``root/bags``: r00..r15 and line2/r16..r19 (rosbag2, 4 s curves of radius 40-58 m),
+    truncated.mcap; ``root/params.yaml``."""
     root = tmp_path_factory.mktemp("fleet")
     values = params.defaults()
     for k in range(BAGS):
@@ -91,7 +93,8 @@ def json_lines(text: str) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def two_workers(fleet_data):
-    """The whole fleet on the default local cluster with 2 workers: (exit code, JSON lines, stderr, output dir)."""
+    """The whole fleet on the default local cluster with 2 workers: (exit code, JSON lines, stderr,
+    output dir)."""
     out, stdout, stderr = fleet_data / "two", io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
         code = run_cli(
@@ -257,7 +260,8 @@ def test_ctrl_c_then_resume(fleet_data, config, cluster, capsys, monkeypatch):
 
 
 class DyingWorker(distributed.WorkerPlugin):
-    """Test only: the worker process exits when it starts replaying a listed bag (``once``: on its first attempt only)."""
+    """Test only: the worker process exits when it starts replaying a listed bag (``once``: on its
+    first attempt only)."""
 
     def __init__(self, once: str, always: str, markers: str):
         self.once, self.always, self.markers = once, always, markers

@@ -1,4 +1,5 @@
-"""The Sobol friction draws of the squeal risk (monitor/friction_draws.py), and the risk: determinism, its limits, the approximate criterion against the coupled one."""
+"""The Sobol friction draws of the squeal risk (monitor/friction_draws.py), and the risk:
+determinism, its limits, the approximate criterion against the coupled one."""
 
 import itertools
 
@@ -85,7 +86,8 @@ def test_ranges_change_at_run_time(wheel):
 
 
 def test_approximate_and_coupled_criteria_agree_on_stability(wheel, contact):
-    """Section 4.2: the approximate criterion decides stable / unstable; here over Table 1 and alpha 0-30 mrad."""
+    """Section 4.2: the approximate criterion decides stable / unstable; here over Table 1 and
+    alpha 0-30 mrad."""
     grid = np.array(
         list(
             itertools.product(
@@ -105,7 +107,8 @@ def test_approximate_and_coupled_criteria_agree_on_stability(wheel, contact):
 
 def test_unscrambled_sobol_dimensions_are_scipy_qmc():
     """The generating matrices of the first two Sobol dimensions equal scipy.stats.qmc.Sobol's
-    (unscrambled; scipy takes the points in Gray-code order, point k being our point k ^ (k >> 1))."""
+    (unscrambled; scipy takes the points in Gray-code order, point k being our point
+    k ^ (k >> 1))."""
     from scipy.stats import qmc
 
     from squeal_ros.monitor import friction_draws

@@ -1,4 +1,5 @@
-"""The monitor without ROS: sequences, validation, staleness, stationary, hysteresis, rate limit."""
+"""The monitor without ROS:
+sequences, validation, staleness, stationary, hysteresis, rate limit."""
 
 import math
 
@@ -191,7 +192,8 @@ def test_thresholds_and_latch():
 
 
 def _latch_one_by_one(imposed, risks, stamps, thresholds, hold_s):
-    """The latch's rule written out assessment by assessment (the reference for StatusLatch.run)."""
+    """The latch's rule written out assessment by assessment
+    (the reference for StatusLatch.run)."""
     status, since, statuses = Status.STALE, -math.inf, []
     for forced, risk, now in zip(imposed, risks, stamps):
         if forced >= 0:
@@ -219,7 +221,8 @@ def _latch_one_by_one(imposed, risks, stamps, thresholds, hold_s):
     st.integers(1, 400),
 )
 def test_latch_run_equals_one_by_one(steps, hold_s, split):
-    """Long sequences (the windowed search between changes), in one call, cut in two or step by step, as the rule one by one."""
+    """Long sequences (the windowed search between changes),
+    in one call, cut in two or step by step, as the rule one by one."""
     thresholds = Thresholds(warn_on=0.3, warn_off=0.2, error_on=0.7, error_off=0.6)
     imposed = [forced for forced, _, _ in steps]
     risks = [risk for _, risk, _ in steps]

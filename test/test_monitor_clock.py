@@ -112,7 +112,8 @@ def test_stamps_going_back_reset_without_a_reference_time(wheel):
 
 
 def test_current_after_the_clock_went_back_is_stale(wheel):
-    """The node's diagnostics timer after /clock jumped back, before the next sample: no old assessment."""
+    """The node's diagnostics timer after /clock jumped back, before the next sample:
+    no old assessment."""
     monitor = Monitor(FAST, wheel)
     fresh(monitor, T0, alpha=0.025)
     stale = monitor.current(T0 - 100.0)

@@ -38,7 +38,8 @@ def sample_steps(draw):
 
 
 def stamped(steps_list):
-    """Samples from (name, step, value): forward steps advance the clock, late and absurd ones stay single."""
+    """Samples from (name, step, value):
+    forward steps advance the clock, late and absurd ones stay single."""
     clock, samples = 0.0, []
     for name, step, value in steps_list:
         stamp = clock + step if math.isfinite(step) else step
@@ -48,7 +49,8 @@ def stamped(steps_list):
 
 
 class Reference:
-    """The documented stamp and counting rules, written out independently of the monitor (no reference times)."""
+    """The documented stamp and counting rules, written out independently of the monitor
+    (no reference times)."""
 
     def __init__(self, tolerance_s):
         self.tolerance_s = tolerance_s

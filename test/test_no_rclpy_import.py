@@ -1,4 +1,5 @@
-"""squeal_ros, squeal_ros.monitor and squeal_ros.cli work without ROS: importing them never imports rclpy."""
+"""squeal_ros, squeal_ros.monitor and squeal_ros.cli work without ROS: importing them never
+imports rclpy."""
 
 import importlib.util
 import json
@@ -17,7 +18,8 @@ def test_importing_the_ros_free_modules_never_imports_rclpy():
     code = (
         "import importlib, json, sys\n"
         f"for name in {present!r}: importlib.import_module(name)\n"
-        "print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosidl_runtime_py', 'std_msgs'))))\n"
+        "print(json.dumps(sorted(m for m in sys.modules"
+        " if m.split('.')[0] in ('rclpy', 'rosidl_runtime_py', 'std_msgs'))))\n"
     )
     env = {
         **os.environ,

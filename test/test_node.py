@@ -1,4 +1,5 @@
-"""The squeal_monitor node with real rclpy (skipped where rclpy is not importable: pip install -e '.[ros]').
+"""The squeal_monitor node with real rclpy
+(skipped where rclpy is not importable: pip install -e '.[ros]').
 
 Each test has its own Context and SingleThreadedExecutor; conftest keeps discovery on this
 host and picks a random ROS_DOMAIN_ID per run; every test uses its own namespace and wheel_id.
@@ -176,7 +177,8 @@ ALPHA_FIELDS = {
 def test_fields_are_read_from_the_serialised_message_as_from_the_message(
     type_name, value, frame_ids, sec, nanosec
 ):
-    """The raw-subscription readers against rclpy's own serialisation (strings of any length before the field)."""
+    """The raw-subscription readers against rclpy's own serialisation
+    (strings of any length before the field)."""
     from builtin_interfaces.msg import Time
     from rclpy.serialization import serialize_message
 
@@ -368,7 +370,8 @@ def test_startup_errors(ros, overrides, error, match):
 
 
 def test_a_batch_is_assessed_as_offline_and_its_latest_assessment_published(ros):
-    """Live = offline bit for bit, however the intake is split into batches; the rest counted as coalesced."""
+    """Live = offline bit for bit, however the intake is split into batches;
+    the rest counted as coalesced."""
     node = ros.monitor()
     published = []
     node._publish = published.append
@@ -459,7 +462,8 @@ def test_a_stamp_an_hour_ahead_is_rejected_and_counted_and_the_node_stays_fresh(
     send = stamped_sender(ros, inputs, 5.0)
     assert ros.spin_until(lambda: ros.values().get("status") == "OK", each=send)
     ahead = stamped_sender(ros, inputs, 5.0, speed_stamp=lambda now: now + Duration(seconds=3600))
-    # one Odometry an hour ahead among fresh ones (sent until one arrives: best effort may drop a message)
+    # one Odometry an hour ahead among fresh ones
+    # (sent until one arrives: best effort may drop a message)
     assert ros.spin_until(
         lambda: ros.values().get("future.speed", "0") != "0", each=lambda: (ahead(), send())
     )
@@ -592,7 +596,8 @@ def read_lines(process):
 def test_misspelled_parameters_warn_once_and_double_ctrl_c_exits_0(tmp_path):
     params = tmp_path / "params.yaml"
     params.write_text(
-        "/**:\n  ros__parameters:\n    monitor.stale_timeout: 1.0\n    inputs:\n      alpha:\n        topc: aoa\n"
+        "/**:\n  ros__parameters:\n    monitor.stale_timeout: 1.0\n"
+        "    inputs:\n      alpha:\n        topc: aoa\n"
     )
     process = run_node(
         "--params-file", str(params), "-r", f"__ns:=/squeal_test_{os.getpid()}_main"
@@ -617,7 +622,8 @@ def test_misspelled_parameters_warn_once_and_double_ctrl_c_exits_0(tmp_path):
 
 
 def has_sockets(pid):
-    """Whether the process has a socket open: the middleware is up (rclpy.init done), the node being built or running."""
+    """Whether the process has a socket open: the middleware is up (rclpy.init done),
+    the node being built or running."""
     try:
         return any(
             os.readlink(f"/proc/{pid}/fd/{fd}").startswith("socket:")
@@ -639,9 +645,10 @@ def has_sockets(pid):
     ],
 )
 def test_a_signal_at_any_moment_exits_0_without_a_traceback(moment, signum):
-    """SIGTERM before the interpreter runs our first line acts by default (-15, no output; SIGINT would be a
-    KeyboardInterrupt there, so it is sent only once our code runs); from then on exit 0. "DDS up": rclpy.init
-    has opened the middleware's sockets, the node is being built (0.5 s of precompute)."""
+    """SIGTERM before the interpreter runs our first line acts by default (-15, no output; SIGINT
+    would be a KeyboardInterrupt there, so it is sent only once our code runs); from then on
+    exit 0. "DDS up": rclpy.init has opened the middleware's sockets, the node is being built
+    (0.5 s of precompute)."""
     process = run_node()
     lines, reader = read_lines(process)
     try:
@@ -664,7 +671,8 @@ def test_a_signal_at_any_moment_exits_0_without_a_traceback(moment, signum):
 
 
 def launch_calls(name):
-    """The calls in a launch file by callee name, with their literal positional and keyword arguments (ast, no launch_ros)."""
+    """The calls in a launch file by callee name, with their literal positional and keyword
+    arguments (ast, no launch_ros)."""
     tree = ast.parse((REPO / "launch" / name).read_text())
     calls = {}
     for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)):
@@ -689,7 +697,8 @@ def launch_calls(name):
     ],
 )
 def test_launch_files_name_what_exists(name, arguments):
-    """Without launch_ros: arguments, executable, default parameter file and parameter names checked in the source."""
+    """Without launch_ros: arguments, executable, default parameter file and parameter names
+    checked in the source."""
     tree, calls = launch_calls(name)
     assert [args[0] for args, _ in calls["DeclareLaunchArgument"]] == arguments
     ((args, node),) = calls["Node"]

@@ -1,5 +1,5 @@
-"""squeal-ros replay: round trip through an independent MCAP reader, determinism, agreement with the
-live path, validation against a known answer, several bags and the topic matching rule."""
+"""squeal-ros replay: round trip through an independent MCAP reader, determinism, agreement with
+the live path, validation against a known answer, several bags and the topic matching rule."""
 
 import csv
 import functools
@@ -39,7 +39,8 @@ F64, BOOL = "std_msgs/msg/Float64", "std_msgs/msg/Bool"
 
 
 def run(argv):
-    """``squeal-ros replay ...`` as cli.main runs a command: (exit code); usage errors print one line."""
+    """``squeal-ros replay ...`` as cli.main runs a command: (exit code);
+    usage errors print one line."""
     parser = cli._Parser(prog="squeal-ros")
     add_replay_command(
         parser.add_subparsers(dest="command", required=True, parser_class=cli._Parser)
@@ -66,7 +67,8 @@ def params_file(path, **values):
 
 
 def write_bag(path, topics, messages):
-    """A rosbag2 directory (or bare .mcap when ``path`` ends in .mcap) of ``[(topic, log_time_ns, content)]``."""
+    """A rosbag2 directory (or bare .mcap when ``path`` ends in .mcap)
+    of ``[(topic, log_time_ns, content)]``."""
     writer = (
         ResultsWriter(path, chunk_size=4096)
         if str(path).endswith(".mcap")
@@ -94,8 +96,9 @@ DEFAULT_TOPICS = {
 
 
 def curve_bag(path, ticks=200, namespace=""):
-    """The node's default inputs at 10 Hz: alpha in mrad (Float64), speed (Odometry, stamp 2 ms before its log time),
-    load (WrenchStamped, stamp 1 ms before); an out-of-order load, a rejected alpha; observed squeal (Bool) on [65, 125)."""
+    """The node's default inputs at 10 Hz: alpha in mrad (Float64), speed (Odometry, stamp 2 ms
+    before its log time), load (WrenchStamped, stamp 1 ms before); an out-of-order load,
+    a rejected alpha; observed squeal (Bool) on [65, 125)."""
     messages = []
     for k in range(ticks):
         t = T0 + k * STEP
@@ -262,7 +265,8 @@ def csv_text(name, value):
 
 
 def live_rows(mcap_path, values, wheel):
-    """The assessment rows of Monitor.update fed message by message, read with mcap_ros2 (independent of the replay)."""
+    """The assessment rows of Monitor.update fed message by message, read with mcap_ros2
+    (independent of the replay)."""
     monitor = Monitor(values, wheel)
     inputs = {"/" + values[f"inputs.{name}.topic"]: name for name in monitor.inputs}
     fields = {name: values[f"inputs.{name}.field"].split(".") for name in monitor.inputs}
@@ -351,8 +355,8 @@ def test_every_input_type_of_the_node(tmp_path, wheel):
 
 
 def known_answer_bag(path, level):
-    """600 ticks of 0.1 s, three Float64 inputs per tick; alarm on ticks [100, 200) and [300, 320); observed
-    squeal on [105, 210) and [400, 420) (Bool, or a Float64 level 0.8 against 0.1)."""
+    """600 ticks of 0.1 s, three Float64 inputs per tick; alarm on ticks [100, 200) and [300, 320);
+    observed squeal on [105, 210) and [400, 420) (Bool, or a Float64 level 0.8 against 0.1)."""
     topics = {
         "/angle_of_attack": F64,
         "/speed": F64,
@@ -434,8 +438,8 @@ def test_without_the_validation_topic_there_is_no_validation(tmp_path):
 
 
 def test_memory_does_not_grow_with_bag_length(tmp_path, monkeypatch):
-    """Peak Python memory of a replay of 1500 vs 6000 samples, with 64 KiB result chunks and CSV rows
-    formatted 512 at a time (both bags span many)."""
+    """Peak Python memory of a replay of 1500 vs 6000 samples, with 64 KiB result chunks and CSV
+    rows formatted 512 at a time (both bags span many)."""
     monkeypatch.setattr(
         replay, "ResultsWriter", functools.partial(replay.ResultsWriter, chunk_size=1 << 16)
     )

@@ -11,8 +11,9 @@ GAP_NS = 10**6 * 10**9  # 11.6 days of log time
 
 
 def bag_with(path, gap_after=None, future_at=None, unset_at=None, ticks=200):
-    """The inputs at 10 Hz (alpha above alpha_c on ticks [60, 120) and [150, 160), observed squeal on [65, 125)),
-    with a gap of GAP_NS in log time after tick ``gap_after`` and an Odometry stamped 10^6 s ahead (or unset) at a tick."""
+    """The inputs at 10 Hz (alpha above alpha_c on ticks [60, 120) and [150, 160), observed
+    squeal on [65, 125)), with a gap of GAP_NS in log time after tick ``gap_after`` and an
+    Odometry stamped 10^6 s ahead (or unset) at a tick."""
     messages = []
     for k in range(ticks):
         t = T0 + k * STEP + (GAP_NS if gap_after is not None and k > gap_after else 0)
@@ -104,7 +105,8 @@ def test_a_gap_inside_a_squeal_ends_the_episode_where_the_inputs_went_stale(tmp_
     )
     validation = summary["validation"]
     assert (validation["observed_episodes"], validation["hits"], validation["misses"]) == (2, 2, 0)
-    # diagnostics: about as many as without the gap, STALE once the inputs went stale, then the tick before the next message
+    # diagnostics: about as many as without the gap, STALE once the inputs went stale, then the
+    # tick before the next message
     assert len(diagnostics) <= len(plain[1]) + 2
     after_s = 10**9 * 10  # the first message after the gap, ns after T0 + GAP_NS
     in_gap = [

@@ -1,4 +1,5 @@
-"""squeal-ros replay on damaged bags (exit 3, partial outputs) and bad usage (exit 2, one line, nothing written)."""
+"""squeal-ros replay on damaged bags (exit 3, partial outputs) and bad usage (exit 2, one line,
+nothing written)."""
 
 import errno
 import io
@@ -74,7 +75,8 @@ def reference(tmp_path_factory):
 
 
 def replay_damaged(path, config, out, capsys):
-    """Replay a damaged bag: exit code 3, a warning, and every output written; (summary, CSV rows)."""
+    """Replay a damaged bag: exit code 3, a warning, and every output written; (summary, CSV
+    rows)."""
     assert run([path, "--params-file", config, "--output-dir", out, "--quiet"]) == 3
     assert "is incomplete" in capsys.readouterr().err
     stem = path.stem if path.suffix == ".mcap" else path.name
@@ -123,12 +125,15 @@ def test_garbage_bytes_in_the_middle(reference, tmp_path, capsys):
 
 
 def test_garbage_from_the_first_byte_of_a_rosbag2_bag(reference, tmp_path, capsys):
-    """A rosbag2 directory whose .mcap is garbage throughout is a damaged bag (a bare file that is no MCAP is bad usage)."""
+    """A rosbag2 directory whose .mcap is garbage throughout is a damaged bag (a bare file that is
+    no MCAP is bad usage)."""
     bag, config, _ = reference
     damaged = tmp_path / "run"
     damaged.mkdir()
     (damaged / "metadata.yaml").write_text(
-        "rosbag2_bagfile_information:\n  storage_identifier: mcap\n  relative_file_paths: [run_0.mcap]\n"
+        "rosbag2_bagfile_information:\n"
+        "  storage_identifier: mcap\n"
+        "  relative_file_paths: [run_0.mcap]\n"
     )
     (damaged / "run_0.mcap").write_bytes(random.Random(2).randbytes(len(bag.read_bytes())))
     summary, rows = replay_damaged(damaged, config, tmp_path / "out", capsys)
@@ -137,7 +142,8 @@ def test_garbage_from_the_first_byte_of_a_rosbag2_bag(reference, tmp_path, capsy
 
 
 def split_bag(path, alpha_schema, alpha_encoding):
-    """A rosbag2 directory split in two files: ticks 0-99 sound, ticks 100-199 with the given alpha channel."""
+    """A rosbag2 directory split in two files: ticks 0-99 sound, ticks 100-199 with the given alpha
+    channel."""
     path.mkdir()
     with ResultsWriter(path / "split_0.mcap") as writer:
         for topic in ("/angle_of_attack", "/speed", "/load"):
@@ -214,8 +220,8 @@ def test_a_missing_topic_lists_the_topics_and_types_of_the_bag(tmp_path, capsys)
     )  # default inputs: odom, wheel_load
     assert "input 'speed'" in message and "/odom" in message
     assert (
-        "/angle_of_attack [std_msgs/msg/Float64], /speed [std_msgs/msg/Float64], /load [std_msgs/msg/Float64]"
-        in message
+        "/angle_of_attack [std_msgs/msg/Float64], /speed [std_msgs/msg/Float64], "
+        "/load [std_msgs/msg/Float64]" in message
     )
 
 
@@ -303,7 +309,8 @@ def test_outputs_never_overwrite_an_input(tmp_path, capsys, monkeypatch):
 
 
 def float64_payload(value, encapsulation):
-    """A Float64 CDR payload: CDR_LE and CDR_BE by mcap_ros2's CDR writer, plain XCDR2 (0x0007) by hand."""
+    """A Float64 CDR payload: CDR_LE and CDR_BE by mcap_ros2's CDR writer, plain XCDR2 (0x0007) by
+    hand."""
     if encapsulation == "XCDR2_LE":
         return b"\x00\x07\x00\x00" + struct.pack("<d", value)
     buffer = io.BytesIO()
@@ -315,7 +322,8 @@ def float64_payload(value, encapsulation):
     "slash, encapsulation", [("", "CDR_LE"), ("/", "CDR_BE"), ("/", "XCDR2_LE")]
 )
 def test_bags_of_other_writers_replay_as_ours(reference, tmp_path, capsys, slash, encapsulation):
-    """Topics recorded without a leading slash (as rosbag2's own test bags, topic1, AAA), big-endian CDR, XCDR2."""
+    """Topics recorded without a leading slash (as rosbag2's own test bags, topic1, AAA),
+    big-endian CDR, XCDR2."""
     bag, config, full = reference
     with open(tmp_path / "other.mcap", "wb") as f:
         writer = McapWriter(f, chunk_size=2048)
@@ -370,9 +378,8 @@ def test_an_empty_or_4_byte_file_in_a_rosbag2_bag_is_damage_and_stops_no_other_b
     assert capsys.readouterr().err.count("is incomplete") == 1
     summary = json.loads((out / "run.summary.json").read_text())
     assert summary["complete"] is False
-    assert (
-        summary["error"]
-        == f"{damaged / 'run_1.mcap'}: the file is damaged: {reason}; the bag's other files were read"
+    assert summary["error"] == (
+        f"{damaged / 'run_1.mcap'}: the file is damaged: {reason}; the bag's other files were read"
     )
     assert csv_rows(out / "run.assessments.csv") == full  # the sound file whole
     assert (
@@ -431,9 +438,9 @@ def test_our_own_results_bags_are_skipped_saying_so_once(reference, tmp_path, ca
         *argv[-5:],
     ]  # replay *.mcap again: a.mcap, a.results.mcap
     assert run(again) == 0
-    assert (
-        capsys.readouterr().err
-        == f"squeal-ros: skipping 1 results bag of an earlier replay (*.results.mcap): {folder / 'a.results.mcap'}\n"
+    assert capsys.readouterr().err == (
+        "squeal-ros: skipping 1 results bag of an earlier replay (*.results.mcap): "
+        f"{folder / 'a.results.mcap'}\n"
     )
     assert csv_rows(folder / "a.assessments.csv") == full
     assert "every BAG given is a results bag" in usage_error([folder / "a.results.mcap"], capsys)
@@ -463,7 +470,8 @@ def test_a_named_pipe_as_a_bag_is_a_usage_error_at_once(tmp_path):
     _out, err = process.communicate(timeout=60)  # it used to block forever opening the pipe
     assert process.returncode == 2
     assert err == (
-        f"squeal-ros: error: {tmp_path / 'pipe.mcap'} is not a regular file (a named pipe, socket or device?); "
+        f"squeal-ros: error: {tmp_path / 'pipe.mcap'} is not a regular file "
+        "(a named pipe, socket or device?); "
         "give a .mcap file or a rosbag2 directory\n"
     )
 
@@ -578,8 +586,21 @@ def test_a_full_disk_names_the_output_and_what_was_being_written(
         == 1
     )
     captured = capsys.readouterr()
-    assert (
-        captured.err
-        == f"squeal-ros: error: cannot write {out / ('good.' + suffix)} ({what}): No space left on device\n"
+    assert captured.err == (
+        f"squeal-ros: error: cannot write {out / ('good.' + suffix)} ({what}): "
+        "No space left on device\n"
     )
     assert list(out.iterdir()) == []  # neither temporary files nor outputs
+
+
+def test_an_interrupt_removes_temporary_files_not_yet_held_by_their_owner(tmp_path):
+    """remove_pending takes every uncommitted temporary (a signal right after mkstemp)."""
+    from squeal_ros.bag.atomic import remove_pending
+
+    committed = AtomicFile(tmp_path / "done.csv", "assessment table")
+    committed.write("a,b\n")
+    committed.commit()
+    AtomicFile(tmp_path / "cut.csv", "assessment table").write("a,b\n")  # owner never held it
+    assert len(list(tmp_path.glob(".cut.csv.*.tmp"))) == 1
+    remove_pending()
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["done.csv"]

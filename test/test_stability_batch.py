@@ -1,4 +1,5 @@
-"""batch_eigenvalues (eq. 10 for many points): accuracy against dense eig, and batch invariance bit for bit."""
+"""batch_eigenvalues (eq. 10 for many points): accuracy against dense eig, and batch invariance
+bit for bit."""
 
 import numpy as np
 import pytest
@@ -16,7 +17,8 @@ from squeal_ros.model.wheel import ModalBasis
 
 
 def table1_points(contact, count=300, seed=7):
-    """Operating points over Table 1: α from 0 to 30 mrad, plus α = 0, α near α_c, γ = 0 and negative α."""
+    """Operating points over Table 1: α from 0 to 30 mrad, plus α = 0, α near α_c, γ = 0 and
+    negative α."""
     rng = np.random.default_rng(seed)
 
     def uniform(field):
@@ -78,14 +80,16 @@ def test_agrees_with_dense_eig(wheel, lin):
 
 
 def test_common_case_needs_no_dense_eig(wheel, lin):
-    """Φ_z = 0, one Φ_y row: every point of the set is solved on the root locus (Newton, no fallback)."""
+    """Φ_z = 0, one Φ_y row: every point of the set is solved on the root locus (Newton, no
+    fallback)."""
     locus = stability._root_locus(wheel, 0)
     _, _, solved = stability._locus_eigenvalues(locus, np.asarray(lin.c_yy, dtype=float), 30)
     assert solved.all()
 
 
 def test_root_locus_is_built_where_needed_and_the_same_in_any_order(wheel, lin):
-    """Segments are built on first use; built one group at a time or all at once, the table and the roots are the same, bit for bit."""
+    """Segments are built on first use; built one group at a time or all at once, the table and
+    the roots are the same, bit for bit."""
     u, d, w2 = wheel.phi_y[0], wheel.modal_damping, wheel.omega**2
     c = np.asarray(lin.c_yy, dtype=float)
     lazy = stability._RootLocus(d, w2, u)
@@ -132,7 +136,8 @@ def test_edge_values_of_the_contact_damping(wheel, c_yy):
 
 
 def assert_batch_invariant(function, count, seed=3):
-    """function(index) → arrays for the points ``index``: one batch, singles, odd shuffled sub-batches agree bit for bit."""
+    """function(index) → arrays for the points ``index``: one batch, singles, odd shuffled
+    sub-batches agree bit for bit."""
     whole = function(np.arange(count))
     singles = [function(np.array([i])) for i in range(count)]
     for part, expected in enumerate(whole):
@@ -180,7 +185,8 @@ def offset_wheel(wheel, vertical):
 
 @pytest.mark.parametrize("vertical", [False, True])
 def test_offset_dependent_amplitudes(wheel, lin, vertical):
-    """Table rows (Φ_z = 0) take the locus, other points dense eig: all agree with dense eig, batch invariant."""
+    """Table rows (Φ_z = 0) take the locus, other points dense eig: all agree with dense eig,
+    batch invariant."""
     basis = offset_wheel(wheel, vertical)
     count = lin.c_yy.size
     offsets = np.random.default_rng(5).choice([-0.02, -0.013, 0.0, 0.004, 0.01, 0.02], count)
@@ -195,7 +201,8 @@ def test_offset_dependent_amplitudes(wheel, lin, vertical):
 
 
 def test_fallbacks_agree_with_dense(wheel, lin, monkeypatch):
-    """No Newton step: every point goes to dense eig; owners not certified: the Hungarian algorithm decides."""
+    """No Newton step: every point goes to dense eig; owners not certified: the Hungarian
+    algorithm decides."""
     phi_y, phi_z = amplitudes(wheel, lin.c_yy.size)
     dense = coupled_eigenvalues(wheel, lin, phi_y, phi_z)
     assert all(
@@ -296,12 +303,14 @@ def test_root_locus_shared_by_threads_gives_each_the_single_thread_result(wheel,
         shared = stability._RootLocus(d, w2, u)
         barrier, results, errors = threading.Barrier(len(groups)), [None] * len(groups), []
 
+        # solve reads this trial's barrier, results, shared and errors; its threads are joined
+        # before the trial ends, so the late binding B023 warns of never shows
         def solve(k):
-            barrier.wait()
+            barrier.wait()  # noqa: B023 - threads joined within the trial
             try:
-                results[k] = stability._locus_eigenvalues(shared, groups[k], 30)
+                results[k] = stability._locus_eigenvalues(shared, groups[k], 30)  # noqa: B023
             except Exception as error:  # noqa: BLE001 - reported below
-                errors.append(error)
+                errors.append(error)  # noqa: B023 - threads joined within the trial
 
         threads = [threading.Thread(target=solve, args=(k,)) for k in range(len(groups))]
         for thread in threads:

@@ -173,7 +173,8 @@ def test_batch_equals_single_runs(wheel, contact, runs):
         )
         assert b.operating_point == point
         single = simulate(wheel, contact, point, duration_s=0.2, initial=spec)
-        # equal but for round-off (vectorised and scalar code paths), amplified by the unstable dynamics
+        # equal but for round-off (vectorised and scalar code paths), amplified by the unstable
+        # dynamics
         np.testing.assert_allclose(
             b.vy_m_s, single.vy_m_s, rtol=0, atol=1e-7 * point.sliding_velocity_m_s
         )

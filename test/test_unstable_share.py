@@ -1,4 +1,5 @@
-"""The risk kernel (model/unstable_share.py) against eq. (14) mode by mode and against analyse_batch."""
+"""The risk kernel (model/unstable_share.py)
+against eq. (14) mode by mode and against analyse_batch."""
 
 import numpy as np
 

@@ -138,7 +138,8 @@ def test_matching_without_episodes_or_observations():
 
 
 def _episodes_one_by_one(stamps, active, expiry):
-    """The episode rule with expiries written out sample by sample (the reference for EpisodeTracker)."""
+    """The episode rule with expiries written out sample by sample (the reference for
+    EpisodeTracker)."""
     episodes, held = [], 0.0
     for k, (stamp, on) in enumerate(zip(stamps, active)):
         if k:
@@ -161,7 +162,8 @@ def _episodes_one_by_one(stamps, active, expiry):
     st.lists(st.integers(1, 59), max_size=4),
 )
 def test_episodes_end_at_the_expiry_of_their_last_sample(steps, cuts):
-    """A gap longer than a sample's hold ends its episode there (a pause inside a squeal is no episode), in any batches."""
+    """A gap longer than a sample's hold ends its episode there (a pause inside a squeal is no
+    episode), in any batches."""
     stamps = np.cumsum([step for step, _, _ in steps])
     active = np.array([on for _, on, _ in steps])
     expiry = stamps + np.array([hold for _, _, hold in steps])

@@ -83,12 +83,13 @@ def kirchhoff_annulus(n, b, a, h, count):
             continue
         k = brentq(lambda x: np.linalg.det(_plate_conditions(n, x, b, a)), low, high, xtol=1e-14)
         coefficients = np.linalg.svd(_plate_conditions(n, k, b, a))[2][-1]
-        shape = lambda r: coefficients @ _bessel(n, k * r, 0)  # noqa: E731
+        # shape and the lambdas using it are called only within this iteration (B023 is moot)
+        shape = lambda r: coefficients @ _bessel(n, k * r, 0)  # noqa: E731, B023
         mass = (
             (2 * math.pi if n == 0 else math.pi)
             * RHO
             * h
-            * quad(lambda r: shape(r) ** 2 * r, b, a, limit=200)[0]
+            * quad(lambda r: shape(r) ** 2 * r, b, a, limit=200)[0]  # noqa: B023
         )
         found.append(
             (

@@ -1,4 +1,5 @@
-"""Squeal heard in microphone audio: tonal-prominence detection, streaming (numpy, scipy; no I/O, no ROS).
+"""Squeal heard in microphone audio: tonal-prominence detection, streaming (numpy, scipy; no I/O,
+no ROS).
 
 :class:`~.detector.SquealDetector` takes PCM samples as they come (any chunking, with the time
 of each chunk) and returns per analysis frame whether a prominent tone is present, its

@@ -9,7 +9,8 @@ chunking. A chunk that starts later than the one before ended (by more than half
 length, or one sample) starts a new stretch: a gap is a gap, no window spans it.
 
 **Tonal prominence: the prominence ratio of ECMA-418-1 (prominent discrete tones, 2nd ed.
-2022, clause 12; formerly ECMA-74 Annex D).** For a candidate tone at f₀ (each spectral peak in the band),
+2022, clause 12; formerly ECMA-74 Annex D).** For a candidate tone at f₀ (each spectral peak
+in the band),
 
     PR = 10 lg( W_M / ((W_L + W_U) / 2) )   dB
 
@@ -80,7 +81,8 @@ def critical_bandwidth_hz(frequency_hz):
 
 
 def prominence_criterion_db(frequency_hz, prominence_db: float = 9.0):
-    """The prominence ratio (dB) a tone at ``frequency_hz`` must exceed: ECMA-418-1's frequency dependence."""
+    """The prominence ratio (dB) a tone at ``frequency_hz`` must exceed:
+    ECMA-418-1's frequency dependence."""
     f = np.asarray(frequency_hz, dtype=float)
     return prominence_db + 10.0 * np.log10(1000.0 / np.minimum(f, 1000.0))
 
@@ -119,7 +121,8 @@ class DetectorSettings:
             raise ValueError(f"sample rate {self.sample_rate_hz!r} Hz must be positive")
         if round(self.frame_s * self.sample_rate_hz) < 16:
             raise ValueError(
-                f"frame_s = {self.frame_s} s is shorter than 16 samples at {self.sample_rate_hz:g} Hz"
+                f"frame_s = {self.frame_s} s is shorter than 16 samples at "
+                f"{self.sample_rate_hz:g} Hz"
             )
         if not self.band_low_hz < min(self.band_high_hz, self.sample_rate_hz / 2):
             raise ValueError(
@@ -131,7 +134,8 @@ class DetectorSettings:
     def from_parameters(
         cls, values: dict, sample_rate_hz: float | None = None
     ) -> DetectorSettings:
-        """From the parameter dictionary; ``sample_rate_hz`` overrides ``validation.audio.sample_rate_hz`` (a WAV's rate)."""
+        """From the parameter dictionary; ``sample_rate_hz`` overrides
+        ``validation.audio.sample_rate_hz`` (a WAV's rate)."""
         settings = {
             name: values[f"validation.audio.{name}"] for name in cls.__dataclass_fields__
         }  # the same names
@@ -178,7 +182,8 @@ class FrameResults:
 
 @dataclass(frozen=True)
 class AcousticEpisode:
-    """One heard squeal: ``start_s``, ``end_s``, ``frequency_hz`` (median), ``level_db`` (energetic mean)."""
+    """One heard squeal: ``start_s``, ``end_s``, ``frequency_hz`` (median),
+    ``level_db`` (energetic mean)."""
 
     start_s: float
     end_s: float
@@ -233,11 +238,12 @@ class SquealDetector:
         self.candidates = np.flatnonzero(usable)  # bins that may hold a tone
         if not len(self.candidates):
             raise ValueError(
-                f"no frequency in [{s.band_low_hz:g}, {s.band_high_hz:g}] Hz has its critical bands below "
-                f"Nyquist ({nyquist:g} Hz) at a frame of {s.frame_s:g} s"
+                f"no frequency in [{s.band_low_hz:g}, {s.band_high_hz:g}] Hz has its critical "
+                f"bands below Nyquist ({nyquist:g} Hz) at a frame of {s.frame_s:g} s"
             )
         self.band_high_hz = float(frequency[self.candidates[-1]])  # the effective upper limit
-        # band edges in cumulative-power coordinates: bin k covers [(k - 1/2), (k + 1/2)) bin widths
+        # band edges in cumulative-power coordinates:
+        # bin k covers [(k - 1/2), (k + 1/2)) bin widths
         self._edges = [e[self.candidates] / self.bin_hz + 0.5 for e in (low, f1, f2, high)]
         self._criterion = prominence_criterion_db(frequency[self.candidates], s.prominence_db)
         self._level_reference = s.level_reference
@@ -263,17 +269,18 @@ class SquealDetector:
         )
 
     def push(self, samples, end_time_s: float | None = None) -> FrameResults:
-        """Take a chunk of samples (sample units, full scale 1.0) whose last sample is at ``end_time_s``
-        (None: right after the previous chunk); the frames it completes.
+        """Take a chunk of samples (sample units, full scale 1.0) whose last sample is at
+        ``end_time_s`` (None: right after the previous chunk); the frames it completes.
 
         A chunk starting more than half its length (or one sample) after the expected time opens a
         new stretch (a gap: the run ends, :attr:`gaps` counts it); one starting half its length or
-        more before it overlaps what came and is dropped (:attr:`out_of_order`); anything in between
-        is taken as contiguous (log-time jitter)."""
+        more before it overlaps what came and is dropped (:attr:`out_of_order`); anything in
+        between is taken as contiguous (log-time jitter)."""
         return self.push_many([samples], [end_time_s])
 
     def push_many(self, chunks, end_times_s) -> FrameResults:
-        """:meth:`push` of several chunks in order, analysed together (one spectrogram per stretch: faster)."""
+        """:meth:`push` of several chunks in order, analysed together
+        (one spectrogram per stretch: faster)."""
         rate = self.settings.sample_rate_hz
         pending, parts = [], []
         for samples, end_time_s in zip(chunks, end_times_s):
@@ -408,7 +415,8 @@ class SquealDetector:
         return FrameResults(times, tonal, frequency, level, prominence, squeal)
 
     def _fundamental(self, prominent: np.ndarray, strongest: np.ndarray) -> np.ndarray:
-        """Per frame, the candidate index of the lowest prominent subharmonic of the strongest peak (or itself)."""
+        """Per frame, the candidate index of the lowest prominent subharmonic of the strongest
+        peak (or itself)."""
         choice = strongest.copy()
         frequency = self.candidates * self.bin_hz
         settled = np.zeros(len(choice), bool)
@@ -423,7 +431,8 @@ class SquealDetector:
         return choice
 
     def _track(self, times, tonal, frequency, band_power) -> np.ndarray:
-        """Runs of tonal frames into episodes; per frame whether its run has lasted ``min_duration_s``."""
+        """Runs of tonal frames into episodes;
+        per frame whether its run has lasted ``min_duration_s``."""
         squeal = np.zeros(len(times), bool)
         half_hop = 0.5 * self.hop / self.settings.sample_rate_hz
         after_tonal = np.concatenate(([self._run is not None], tonal[:-1]))

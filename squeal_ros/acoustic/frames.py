@@ -55,7 +55,8 @@ def check_frame(
 
 @dataclass
 class AudioCheck:
-    """Counts of frames and of each problem, and the first of each problem's times (s) for the report."""
+    """Counts of frames and of each problem, and the first of each problem's times (s) for the
+    report."""
 
     frames: int = 0
     samples: int = 0

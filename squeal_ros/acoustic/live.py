@@ -1,4 +1,5 @@
-"""The live side of the detector: one call per audio message, the latest verdict for topics and /diagnostics.
+"""The live side of the detector: one call per audio message, the latest verdict for topics and
+/diagnostics.
 
 The node (the only module importing rclpy) converts each audio message to samples at full
 scale 1.0 — ``np.asarray(msg.data, float) / 32768`` for Int16MultiArray, ``np.asarray(msg.data)``
@@ -28,14 +29,16 @@ class LiveListener:
     def __init__(self, settings: DetectorSettings):
         self.detector = SquealDetector(settings)
         self.check = AudioCheck()
-        self.observed = False  # the latest frame ends a run of prominent-tone frames of at least min_duration_s
+        # observed: the latest frame ends a run of prominent-tone frames of at least min_duration_s
+        self.observed = False
         self.frequency_hz = 0.0  # its tone's frequency while observed, else 0
         self.level_db = math.nan  # its tone's level (settings.level_unit) while observed
         self.frame_time_s: float | None = None  # centre of the latest analysed frame
 
     def on_frame(self, samples, end_time_s: float, sample_rate_hz: float | None = None) -> bool:
-        """Take one message's samples (full scale 1.0) whose last sample is at ``end_time_s`` (s), and the rate
-        it declares if any; True when a frame was analysed (the outputs are then to be published)."""
+        """Take one message's samples (full scale 1.0) whose last sample is at ``end_time_s`` (s),
+        and the rate it declares if any; True when a frame was analysed (the outputs are then to be
+        published)."""
         samples = np.asarray(samples, dtype=float).ravel()
         problems = check_frame(samples, 1.0, sample_rate_hz, self.detector.settings.sample_rate_hz)
         if not self.check.note(problems, end_time_s):
@@ -51,7 +54,8 @@ class LiveListener:
         return True
 
     def diagnostics(self) -> dict[str, str]:
-        """KeyValue pairs for /diagnostics: the verdict, the heard episodes so far and the audio's faults."""
+        """KeyValue pairs for /diagnostics: the verdict, the heard episodes so far and the audio's
+        faults."""
         values = {
             "observed_squeal": str(self.observed).lower(),
             "observed_frequency_hz": f"{self.frequency_hz:.2f}",

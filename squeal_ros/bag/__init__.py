@@ -2,7 +2,8 @@
 
 Pure Python + numpy (no rclpy).  :func:`iter_messages` yields every Message record as stored;
 :func:`iter_samples`/:func:`iter_sample_batches` decode numeric fields in bulk.  See
-:mod:`.reader`, :mod:`.writer`, :mod:`.messages` and :mod:`.container` (the MCAP parsing both share).
+:mod:`.reader`, :mod:`.writer`, :mod:`.messages` and :mod:`.container` (the MCAP parsing
+both share).
 """
 
 from .errors import BagCorruptError, BagEmptyError, BagError, BagNotFoundError, BagTopicError

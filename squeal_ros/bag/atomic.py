@@ -11,9 +11,11 @@ from pathlib import Path
 
 from ..usage import OutputError
 
-__all__ = ["AtomicFile", "apply_default_mode", "signals_deferred"]
+__all__ = ["AtomicFile", "apply_default_mode", "remove_pending", "signals_deferred"]
 
 _STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+# Temporary files of this process not yet renamed or removed: what an interrupt must remove.
+_PENDING: set[str] = set()
 
 
 def apply_default_mode(path, directory: bool = False) -> None:
@@ -36,10 +38,25 @@ def signals_deferred():
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
+def _remove(temporary: str) -> None:
+    if os.path.exists(temporary):
+        os.remove(temporary)
+    _PENDING.discard(temporary)
+
+
+def remove_pending() -> None:
+    """Remove every temporary file of this process not yet committed or aborted: after an
+    interrupt, including one that came before its owner could hold the :class:`AtomicFile`."""
+    with signals_deferred():
+        for temporary in list(_PENDING):
+            _remove(temporary)
+
+
 class AtomicFile:
-    """``path`` written through :attr:`file` (text, or bytes when ``binary``), renamed onto ``path``
-    by :meth:`commit`; :meth:`abort` removes it.  ``what`` names the content in errors: an OSError
-    while writing (a full disk) becomes an :class:`OutputError` naming the file and ``what``.
+    """``path`` written through :attr:`file` (text, or bytes when ``binary``), renamed onto
+    ``path`` by :meth:`commit`; :meth:`abort` removes it.  ``what`` names the content in errors:
+    an OSError while writing (a full disk) becomes an :class:`OutputError` naming the file and
+    ``what``.
 
     As a context manager it commits on success and aborts on any exception.
     """
@@ -48,9 +65,11 @@ class AtomicFile:
         self, path: str | os.PathLike, what: str, *, binary: bool = False, fsync: bool = True
     ):
         self.path, self.what, self._fsync, self._done = Path(path), what, fsync, False
-        descriptor, self.temporary = tempfile.mkstemp(
-            dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp"
-        )
+        with signals_deferred():  # a signal cannot leave a temporary file unregistered
+            descriptor, self.temporary = tempfile.mkstemp(
+                dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp"
+            )
+            _PENDING.add(self.temporary)
         self.file = (
             os.fdopen(descriptor, "wb")
             if binary
@@ -78,6 +97,7 @@ class AtomicFile:
             with signals_deferred():
                 apply_default_mode(self.temporary)
                 os.replace(self.temporary, self.path)
+                _PENDING.discard(self.temporary)
                 self._done = True
         except OSError as error:
             self.abort()
@@ -97,8 +117,7 @@ class AtomicFile:
             except OSError:
                 pass  # a full disk again: the file goes anyway
             finally:
-                if os.path.exists(self.temporary):
-                    os.remove(self.temporary)
+                _remove(self.temporary)
 
     def __enter__(self) -> AtomicFile:
         return self

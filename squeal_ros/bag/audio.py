@@ -68,14 +68,16 @@ class AudioFrame(NamedTuple):
 
 
 def schema_definitions(type_name: str, text: str) -> dict[str, tuple[Field, ...]]:
-    """Every message definition in a ros2msg schema text (the main type first, then each ``MSG:`` section)."""
+    """Every message definition in a ros2msg schema text
+    (the main type first, then each ``MSG:`` section)."""
     parts = _SECTION.split(text)
     names = [normalize_type(type_name)] + [normalize_type(name) for name in parts[1::2]]
     return {name: parse_msg(body, name.split("/")[0]) for name, body in zip(names, parts[0::2])}
 
 
 def decode_cdr(payload: bytes, type_name: str, definitions: dict[str, tuple[Field, ...]]) -> dict:
-    """A CDR message as nested dicts; sequences of primitives as numpy arrays (ValueError when malformed)."""
+    """A CDR message as nested dicts; sequences of primitives as numpy arrays
+    (ValueError when malformed)."""
     if payload[:2] != CDR_HEADER[:2]:
         raise ValueError("not little-endian plain CDR")
     buffer = memoryview(payload)[4:]
@@ -158,7 +160,8 @@ def _pcm(audio_data: dict) -> np.ndarray:
 
 
 def audio_samples(message: dict, type_name: str) -> tuple[np.ndarray, float | None]:
-    """(samples at full scale 1.0, declared rate in Hz or None) of a decoded audio message (module rules)."""
+    """(samples at full scale 1.0, declared rate in Hz or None) of a decoded audio message
+    (module rules)."""
     if type_name == "std_msgs/msg/Int16MultiArray":
         return np.asarray(message["data"], float) / 32768.0, None
     if type_name == "std_msgs/msg/Float32MultiArray":
@@ -173,7 +176,8 @@ def audio_samples(message: dict, type_name: str) -> tuple[np.ndarray, float | No
 
 
 def iter_audio_frames(info: BagInfo, topic: str) -> Iterator[AudioFrame]:
-    """Every message of ``topic`` as an :class:`AudioFrame`, in file order (:func:`.reader.iter_messages`);
+    """Every message of ``topic`` as an :class:`AudioFrame`, in file order
+    (:func:`.reader.iter_messages`);
     BagCorruptError after the last readable frame of a damaged bag.
 
     BagTopicError before anything is read when the topic is missing or not an audio type."""

@@ -1,4 +1,5 @@
-"""MCAP container parsing shared by every reader of squeal_ros.bag: structure scan and chunk loading.
+"""MCAP container parsing shared by every reader of squeal_ros.bag: structure scan and chunk
+loading.
 
 :func:`scan_file` walks the top-level records of one .mcap file with seeks only (chunk
 payloads are skipped) and returns its segments -- chunks, plus runs of records lying outside
@@ -74,7 +75,8 @@ class Damage(Exception):
 
 
 def scan_file(path: str, data_path: str = "") -> FileScan:
-    """The structure of the MCAP file ``data_path`` (default ``path``), named ``path`` in messages."""
+    """The structure of the MCAP file ``data_path`` (default ``path``), named ``path`` in
+    messages."""
     with open(data_path or path, "rb") as f:
         f.seek(0, 2)
         size = f.tell()
@@ -263,7 +265,7 @@ def _summary_record(op: int, content: bytes, summary: dict, pos: int) -> None:
     except (ValueError, struct.error, UnicodeDecodeError) as exc:
         raise Damage(
             pos, f"malformed {mc.op_name(op)} record in the summary at offset {pos} ({exc})"
-        )
+        ) from exc
 
 
 def _footer(f, scan: FileScan, pos: int, end: int, summary: dict) -> None:
@@ -327,9 +329,11 @@ def load_segment(f, seg: Segment) -> bytes:
             seg.compression, data, seg.uncompressed_size, partial=seg.truncated
         )
     except ValueError as exc:
-        raise Damage(seg.offset, f"{where}: {exc}")
+        raise Damage(seg.offset, f"{where}: {exc}") from exc
     except Exception as exc:  # zstd/lz4 errors
-        raise Damage(seg.offset, f"{where}: {seg.compression} data does not decompress ({exc})")
+        raise Damage(
+            seg.offset, f"{where}: {seg.compression} data does not decompress ({exc})"
+        ) from exc
     if seg.truncated:
         return records[: seg.uncompressed_size]
     if len(records) != seg.uncompressed_size:

@@ -185,7 +185,8 @@ def decompress(name: str, data, size: int, partial: bool = False) -> bytes:
 
 
 def decompress_whole(name: str, data) -> bytes:
-    """One standalone zstd/lz4 frame of unknown size (rosbag2 message compression); ValueError if cut short."""
+    """One standalone zstd/lz4 frame of unknown size (rosbag2 message compression); ValueError if
+    cut short."""
     if name == "zstd":
         import zstandard
 

@@ -220,7 +220,8 @@ def numeric_field_paths(type_name: str) -> list[str]:
 
 
 def validate_field_path(type_name: str, path: str) -> str:
-    """Return ``path`` if it names a numeric scalar of ``type_name``; else ValueError (one line)."""
+    """Return ``path`` if it names a numeric scalar of ``type_name``; else ValueError (one
+    line)."""
     name = _check_input_type(type_name)
     valid = numeric_field_paths(name)
     if path not in valid:
@@ -249,8 +250,8 @@ def gather(buf: np.ndarray, pos: np.ndarray, dtype: str) -> np.ndarray:
     return buf[pos[:, None] + _AR[dt.itemsize]].view(dt).reshape(-1)
 
 
-# representation identifier (first two bytes of a payload) -> (name, big-endian, largest alignment);
-# the plain encodings of ROS 2's final structs.  ROS 2 Jazzy writes CDR_LE.
+# representation identifier (first two bytes of a payload) -> (name, big-endian, largest
+# alignment); the plain encodings of ROS 2's final structs.  ROS 2 Jazzy writes CDR_LE.
 ENCAPSULATIONS = {
     0x0000: ("CDR_BE", True, 8),
     0x0001: ("CDR_LE", False, 8),
@@ -268,7 +269,8 @@ _OTHER_ENCAPSULATIONS = {
 
 
 def encapsulation_problem(payload_head: bytes) -> str | None:
-    """Why a payload starting with ``payload_head`` (its first 2+ bytes) is not decoded, or None."""
+    """Why a payload starting with ``payload_head`` (its first 2+ bytes) is not decoded, or
+    None."""
     if len(payload_head) < 4:
         return f"shorter than the 4-byte CDR encapsulation header ({len(payload_head)} bytes)"
     kind = int.from_bytes(payload_head[:2], "big")
@@ -326,7 +328,8 @@ class FieldDecoder:
     def _decode(
         self, buf: np.ndarray, start: np.ndarray, size: np.ndarray, big: bool, max_align: int
     ):
-        """(stamps or None, values, ok) of payloads of one encapsulation (byte order, largest alignment)."""
+        """(stamps or None, values, ok) of payloads of one encapsulation (byte order, largest
+        alignment)."""
         order = ">" if big else "<"
         limit = len(buf)
         body = start + 4
@@ -359,7 +362,8 @@ class FieldDecoder:
         return stamp, values, ok
 
     def decode(self, payload: bytes) -> tuple[int | None, float]:
-        """Decode one CDR payload; ValueError if it is malformed or of an encapsulation not decoded."""
+        """Decode one CDR payload; ValueError if it is malformed or of an encapsulation not
+        decoded."""
         buf = np.frombuffer(bytes(payload) + bytes(16), np.uint8)  # padding keeps gathers in range
         stamp, values, n_ok = self.decode_many(
             buf, np.zeros(1, np.int64), np.array([len(payload)])
@@ -420,7 +424,8 @@ def _all_defaults(_name: str, default):
 
 
 def _getter(value):
-    """``get(field name, default)`` of a message given as a mapping, an object, or None (all defaults)."""
+    """``get(field name, default)`` of a message given as a mapping, an object, or None (all
+    defaults)."""
     if value is None:
         return _all_defaults
     if isinstance(value, Mapping):
@@ -531,7 +536,8 @@ class _EncoderSource:
             default = _literal(f)
             self.line(
                 depth,
-                f"{x} = {get}({f.name!r}, {'None' if default is None else self.constant(default)})",
+                f"{x} = {get}({f.name!r}, "
+                f"{'None' if default is None else self.constant(default)})",
             )
             self.field(f, x, depth)
 
@@ -540,7 +546,8 @@ class _EncoderSource:
             size, code, _ = PRIMITIVES[f.type]
             self.line(
                 depth,
-                f"out += {self.pack(size, code)}({_CASTS.get(f.type, 'int')}(0 if {x} is None else {x}))",
+                f"out += {self.pack(size, code)}"
+                f"({_CASTS.get(f.type, 'int')}(0 if {x} is None else {x}))",
             )
         elif f.type in PRIMITIVES:
             self.line(depth, f"{self.constant(_prim_encoder(f.type, f.array))}(out, {x})")
@@ -563,7 +570,8 @@ class _EncoderSource:
                 self.line(depth, f"if len({items}) != {f.array}:")
                 self.line(
                     depth + 1,
-                    f"raise ValueError(f'{f.type}[{f.array}] needs {f.array} elements, got {{len({items})}}')",
+                    f"raise ValueError(f'{f.type}[{f.array}] needs {f.array} elements, "
+                    f"got {{len({items})}}')",
                 )
             self.line(depth, f"for {item} in {items}:")
             self.message(f.type, item, depth + 1)

@@ -120,7 +120,8 @@ class SampleBatch:
 # ---------------------------------------------------------------- opening
 @dataclass(frozen=True)
 class _Layout:
-    """The files of a bag and how rosbag2 compressed them (metadata.yaml compression_mode/format)."""
+    """The files of a bag and how rosbag2 compressed them (metadata.yaml
+    compression_mode/format)."""
 
     files: tuple[str, ...]
     directory: bool
@@ -129,7 +130,8 @@ class _Layout:
 
 
 def _regular_file(path: str) -> str:
-    """``path`` if it is a regular file; a named pipe, socket or device is bad usage (it would block)."""
+    """``path`` if it is a regular file; a named pipe, socket or device is bad usage (it would
+    block)."""
     if not os.path.isfile(path):
         raise BagError(
             f"{path} is not a regular file (a named pipe, socket or device?); give a .mcap file "
@@ -139,7 +141,8 @@ def _regular_file(path: str) -> str:
 
 
 def _metadata(meta: str) -> dict:
-    """The rosbag2_bagfile_information of ``metadata.yaml``; BagError of one line when it is not."""
+    """The rosbag2_bagfile_information of ``metadata.yaml``; BagError of one line when it is
+    not."""
     try:
         with open(meta) as f:
             document = yaml.safe_load(f)
@@ -214,8 +217,8 @@ def _scan_one(path: str, layout: _Layout) -> FileScan:
 
 
 def _scan_decompressed(path: str, compression: str) -> FileScan:
-    """Scan of a file rosbag2 compressed whole (``x.mcap.zstd``), through a decompressed temporary copy
-    (removed when the scan is dropped)."""
+    """Scan of a file rosbag2 compressed whole (``x.mcap.zstd``), through a decompressed temporary
+    copy (removed when the scan is dropped)."""
     copy = tempfile.NamedTemporaryFile(prefix="squeal_ros.", suffix=".mcap", delete=False)
     try:
         with open(path, "rb") as source, copy:
@@ -399,7 +402,8 @@ def _decode_segment(f, scan: FileScan, seg, k: int, wanted: dict):
     if scan.message_compression:
         buf, damage = decompress_messages(buf, scan.message_compression, seg)
     arr = np.frombuffer(buf, np.uint8)
-    # a damaged file is walked record by record, and so are decompressed messages (the index is the file's)
+    # a damaged file is walked record by record, and so are decompressed messages (the index is the
+    # file's)
     use_index = seg.indexed and scan.damage is None and not scan.message_compression
     by_cid = _indexed_positions(f, seg, arr, wanted) if use_index else None
     if by_cid is None and use_index:
@@ -602,7 +606,8 @@ def iter_messages(path: str | os.PathLike) -> Iterator[Message]:
 
 
 def _file_messages(scan: FileScan):
-    """Generator of one file's messages; returns the damage that ended it (None: read to its end)."""
+    """Generator of one file's messages; returns the damage that ended it (None: read to its
+    end)."""
     with open(scan.data_path, "rb") as f:
         for seg in scan.segments:
             try:

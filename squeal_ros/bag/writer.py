@@ -56,10 +56,10 @@ _MESSAGE_HEAD = np.dtype(
 )
 _HEAD = _MESSAGE_HEAD.itemsize  # bytes of a Message record before its CDR payload
 _NO_TIME = 2**63 - 1
-_BLOCK_BYTES = (
-    1 << 19
-)  # records of rows built at a time (bytes): fewer, larger numpy calls, bounded memory
-_RUN_ROWS = 32  # mean length (rows) of the runs of rows of one record layout from which runs are copied whole
+# records of rows built at a time (bytes): fewer, larger numpy calls, bounded memory
+_BLOCK_BYTES = 1 << 19
+# mean length (rows) of the runs of rows of one record layout from which runs are copied whole
+_RUN_ROWS = 32
 
 
 class _Topic:
@@ -155,7 +155,8 @@ class TailPayloads:
 
 
 def _spans(buf: np.ndarray, size: int) -> np.ndarray:
-    """Every ``size``-byte span of the uint8 array ``buf`` as one void item (item i starts at byte i)."""
+    """Every ``size``-byte span of the uint8 array ``buf`` as one void item (item i starts at
+    byte i)."""
     return np.ndarray((len(buf) - size + 1,), f"V{size}", buffer=buf, strides=(1,))
 
 
@@ -307,14 +308,16 @@ class ResultsWriter:
             payloads = np.asarray(payloads, dtype=np.uint8)
             if payloads.shape[:1] != lt.shape:
                 raise ValueError(
-                    f"{topic}: payloads must have one row per log time ({len(lt)}), got shape {payloads.shape}"
+                    f"{topic}: payloads must have one row per log time ({len(lt)}),"
+                    f" got shape {payloads.shape}"
                 )
             if lengths is not None and len(lt):
                 lengths = np.asarray(lengths, np.int64)
                 shortest, longest = int(lengths.min()), int(lengths.max())
                 if shortest < 0 or longest > payloads.shape[1]:
                     raise ValueError(
-                        f"{topic}: lengths must be between 0 and {payloads.shape[1]} bytes (the payloads' width)"
+                        f"{topic}: lengths must be between 0 and {payloads.shape[1]} bytes"
+                        " (the payloads' width)"
                     )
                 if shortest == longest:  # all of one length: cut the payloads to it
                     payloads, lengths = payloads[:, :shortest], None
@@ -593,7 +596,8 @@ class ResultsWriter:
     def _new_chunk(self) -> None:
         self._prefix = bytearray()  # schema/channel records, kept ahead of the messages
         self._buf = bytearray()  # message records
-        self._parts = []  # (offsets in _buf, log times (ns), channel ids) of its records, part by part
+        # (offsets in _buf, log times (ns), channel ids) of its records, part by part
+        self._parts = []
         self._start_singles()
 
     def _start_singles(self) -> None:

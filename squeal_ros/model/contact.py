@@ -126,7 +126,8 @@ def kalker_c22(a_over_b: float, poisson_ratio: float) -> float:
     lo, hi = KALKER_AXIS_RATIO_RANGE
     if not (lo <= a_over_b <= hi):
         raise ValueError(
-            f"contact ellipse axis ratio a/b = {a_over_b:.4g} is outside Kalker's table [{lo}, {hi}]"
+            f"contact ellipse axis ratio a/b = {a_over_b:.4g} is outside Kalker's table "
+            f"[{lo}, {hi}]"
         )
     if not (0.0 <= poisson_ratio <= 0.5):
         raise ValueError(f"poisson_ratio = {poisson_ratio!r} must be within [0, 0.5]")

@@ -32,7 +32,8 @@ _TINY_MU = 1e-12
 
 
 def normal_force(u_z, load_n, static_penetration_m):
-    """Hertz vertical force f_z(u_z) = N ((δ_s − u_z)/δ_s)^(3/2), eq. (4); 0 once u_z ≥ δ_s (loss of contact)."""
+    """Hertz vertical force f_z(u_z) = N ((δ_s − u_z)/δ_s)^(3/2), eq. (4); 0 once u_z ≥ δ_s (loss
+    of contact)."""
     closure = np.maximum(1.0 - np.asarray(u_z, dtype=float) / static_penetration_m, 0.0)
     return load_n * closure * np.sqrt(closure)
 
@@ -79,8 +80,10 @@ def linearise(
     """Analytic derivatives of eq. (4)–(7) at u_z = 0, v_y = 0 (eq. 11–13) and T_y (eq. 8).
 
     With x = K|α|/(μN), K = K(N) and μ = μ(α) (μ > 0 assumed):
-      ∂f_y/∂ξ   = γ V_x N (1 − e^−x) + K e^−x μ_s/μ          (so c_yy = (∂f_y/∂ξ) / V_x, since ξ = α − v_y/V_x)
-      ∂f_y/∂f_z = sgn α · μ ((1 − e^−x) − (x/3) e^−x)       (so k_yz = k_zz ∂f_y/∂f_z, since ∂f_z/∂u_z = −k_zz)
+      ∂f_y/∂ξ   = γ V_x N (1 − e^−x) + K e^−x μ_s/μ
+                  (so c_yy = (∂f_y/∂ξ) / V_x, since ξ = α − v_y/V_x)
+      ∂f_y/∂f_z = sgn α · μ ((1 − e^−x) − (x/3) e^−x)
+                  (so k_yz = k_zz ∂f_y/∂f_z, since ∂f_z/∂u_z = −k_zz)
       k_zz = 3N / (2 δ_s)
     c_yy is the same, bit for bit, as :func:`lateral_damping` gives.
     """

@@ -55,13 +55,15 @@ def growth_rate_db_s(real_part):
 
 
 def approximate_growth_rates(wheel: ModalBasis, c_yy, phi_y):
-    """Re(λ_i) ≈ −(η_i ω_i + Φ_yi² c_yy) / 2 (eq. 14), in 1/s; broadcasts c_yy (P,) with Φ_y (P, n)."""
+    """Re(λ_i) ≈ −(η_i ω_i + Φ_yi² c_yy) / 2 (eq. 14), in 1/s;
+    broadcasts c_yy (P,) with Φ_y (P, n)."""
     c_yy = np.asarray(c_yy, dtype=float)[..., None]
     return -0.5 * (wheel.modal_damping + phi_y**2 * c_yy)
 
 
 def approximate_critical_damping(wheel: ModalBasis, gamma_s_per_m, load_n, phi_y):
-    """η_ci = |γ| N Φ_yi² / ω_i (eq. 15): the damping factor under which mode i squeals once saturated."""
+    """η_ci = |γ| N Φ_yi² / ω_i (eq. 15):
+    the damping factor under which mode i squeals once saturated."""
     weakening = np.abs(np.asarray(gamma_s_per_m, dtype=float) * np.asarray(load_n, dtype=float))
     return weakening[..., None] * phi_y**2 / wheel.omega
 
@@ -110,7 +112,8 @@ def _shares(energy):
 
 
 def _assignments(costs) -> np.ndarray:
-    """Least-cost perfect matchings of B square cost matrices (B, n, n): the column of each row (B, n).
+    """Least-cost perfect matchings of B square cost matrices (B, n, n):
+    the column of each row (B, n).
 
     The Hungarian algorithm with row and column potentials (Kuhn 1955, in its O(n³) form),
     run on all B matrices in lockstep with masks, so numpy does the inner loops (and
@@ -171,7 +174,8 @@ def _participation(displacements, roots, omega):
 
 
 def _modal_shares(modal, roots, omega):
-    """:func:`_participation` of displacements with the modes first, ``modal`` (n, ..., roots): (..., roots, n)."""
+    """:func:`_participation` of displacements with the modes first,
+    ``modal`` (n, ..., roots): (..., roots, n)."""
     stiffness = (omega**2).reshape((-1,) + (1,) * roots.ndim)
     return _shares((modal.real**2 + modal.imag**2) * (stiffness + (roots.real**2 + roots.imag**2)))
 
@@ -243,7 +247,9 @@ _LOCUS_PER_DECADE = 10
 _LOCUS_TOL = (
     1e-8  # relative error of the interpolated roots aimed at, checked at each interval's midpoint
 )
-_LOCUS_MIN_WIDTH = 1e-6  # relative width under which an interval still missing is left to dense eig (a point falls there with a chance of ~1e-6)
+# relative width under which an interval still missing is left to dense eig (a point falls there
+# with a chance of ~1e-6)
+_LOCUS_MIN_WIDTH = 1e-6
 _NEWTON_TOL = 1e-7  # last step ≤ this × |s|: quadratic convergence leaves an error ~ 1e-14 |s|
 _VIETA_TOL = (
     1e-9  # Σ roots = −trace C within this × max |root| (catches two roots converged onto one)
@@ -254,7 +260,8 @@ _LOCUS_LOCK = threading.Lock()
 
 
 def _locus_roots(d, w2, u, c):
-    """Roots (K, 2n) of P at the values c (K,), by dense eig; at c = 0 each mode's own, −d_i/2 ± j (ω_i² − d_i²/4)^½."""
+    """Roots (K, 2n) of P at the values c (K,), by dense eig;
+    at c = 0 each mode's own, −d_i/2 ± j (ω_i² − d_i²/4)^½."""
     n = d.size
     matrix = np.zeros((c.size, 2 * n, 2 * n))
     matrix[:, :n, n:] = np.eye(n)
@@ -267,7 +274,8 @@ def _locus_roots(d, w2, u, c):
 
 
 def _locus_polish(d, w2, u, c, roots, iterations=8):
-    """Newton on P from roots (K, 2n) close to those at c (K,): the roots, and where they converged and Vieta holds (K,)."""
+    """Newton on P from roots (K, 2n) close to those at c (K,):
+    the roots, and where they converged and Vieta holds (K,)."""
     x, y = roots.real.T.copy(), roots.imag.T.copy()
     modes = tuple(v[:, None, None] for v in (d, w2, u**2))
     active, converged = np.arange(c.size), np.zeros(c.size, dtype=bool)
@@ -317,7 +325,8 @@ def _continuation(s0, g0, s1, g1):
 
 
 def _miss(guess, exact):
-    """(M,) largest relative distance from either root set (M, 2n) to the nearest root of the other."""
+    """(M,) largest relative distance from either root set (M, 2n)
+    to the nearest root of the other."""
     distance = np.abs(guess[:, :, None] - exact[:, None, :]) / (np.abs(exact) + 1.0)[:, None, :]
     return np.maximum(distance.min(axis=2).max(axis=1), distance.min(axis=1).max(axis=1))
 
@@ -573,7 +582,8 @@ class _RootLocus:
         return self._built.segments
 
     def table(self, c) -> _LocusTable:
-        """The table, with every segment that a value of c (P,) falls in built (the last one also for c above or NaN)."""
+        """The table, with every segment that a value of c (P,) falls in built
+        (the last one also for c above or NaN)."""
         built = self._built  # read once: the table and its flags belong together
         if built.complete:
             return built.table
@@ -642,7 +652,8 @@ def tabulate(wheel: ModalBasis) -> None:
 
 
 def _locus_rows(wheel: ModalBasis, u, z):
-    """The wheel table row equal to each point's Φ_y where its Φ_z is 0, else −1 (u, z (..., n) → (...))."""
+    """The wheel table row equal to each point's Φ_y where its Φ_z is 0, else −1
+    (u, z (..., n) → (...))."""
     on_row = ((u[..., None, :] == wheel.phi_y) & (z[..., None, :] == 0)).all(axis=-1)
     if len(wheel.phi_y) == 1:
         return np.where(on_row[..., 0], 0, -1)
@@ -680,7 +691,8 @@ def _newton_step(x, y, d, w2, u2, c):
 
 
 def _owner_prices(share, owners):
-    """Dual prices μ (..., n) under which the owners (..., 2n) are optimal for the shares (..., 2n roots, n modes).
+    """Dual prices μ (..., n) under which the owners (..., 2n) are optimal for the shares
+    (..., 2n roots, n modes).
 
     Owners maximise Σ log share over the assignments of two roots per mode exactly when
     prices exist under which each root's owner maximises share × μ (LP duality), i.e.
@@ -712,7 +724,8 @@ def _shortest_paths(length):
 
 
 def _optimal_owners(energy, members, pair_modes, prices):
-    """Whether the owners ``members`` maximise the total log-participation (P,), where the shares are finite (R, P).
+    """Whether the owners ``members`` maximise the total log-participation (P,),
+    where the shares are finite (R, P).
 
     ``energy`` (n modes, R, P) the representatives' participation before normalising
     per root; ``members`` (2n, P) the representatives of mode 0's two roots, mode 1's,
@@ -728,7 +741,8 @@ def _optimal_owners(energy, members, pair_modes, prices):
 
 
 def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
-    """Eq. (10) with Φ_z = 0 at points c (P,) on one locus: growth and ω_d (P, n), and which points were solved (P,).
+    """Eq. (10) with Φ_z = 0 at points c (P,) on one locus: growth and ω_d (P, n),
+    and which points were solved (P,).
 
     Newton from the interpolated roots, each point until its own steps are below
     _NEWTON_TOL; solved where that happened, the pairs stayed off the real axis and
@@ -851,7 +865,8 @@ def batch_eigenvalues(
 
 
 def loop_gains(wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z, omega):
-    """Loop gains (H, H1, H2) of the lateral contact force over circular frequencies ω (Appendix B).
+    """Loop gains (H, H1, H2) of the lateral contact force over circular frequencies ω
+    (Appendix B).
 
     Mobilities (B.9): [[H_yy, H_yz], [H_yz, H_zz]] = jω Φ (−ω² + 2jωΞΩ + Ω²)⁻¹ Φᵀ;
     H1 = (k_yz/k_zz) (−H_yz / (H_zz + jω/k_zz)) (B.7);

@@ -466,7 +466,8 @@ def _integrate(wheel, contact, points, velocities, duration_s, h, vertical, prog
             history_z[history_count : history_count + kept] = normal[1:][keep] + load
         history_count += kept
         done = window + 1
-        # at equilibrium: set the state to exactly zero (no denormals); stop when all runs are there
+        # at equilibrium: set the state to exactly zero (no denormals);
+        # stop when all runs are there
         last = state[-1]
         norm = np.sqrt((last[:, n:] ** 2 + (last[:, :n] * wheel.omega) ** 2).sum(axis=-1))
         rest = norm < EQUILIBRIUM_FLOOR
@@ -508,12 +509,14 @@ def _integrate(wheel, contact, points, velocities, duration_s, h, vertical, prog
 
 def _newton_failed():
     return RuntimeError(
-        f"the contact forces did not converge in {_MAX_NEWTON} Newton iterations; reduce time_step_s"
+        f"the contact forces did not converge in {_MAX_NEWTON} Newton iterations; "
+        "reduce time_step_s"
     )
 
 
 def _lateral_window(state, force, propagator, load0, load1, phi_y, a_yy, v, slope, law, tolerance):
-    """Advance ``state``/``force`` over one window with f_z = N; returns v_y and ∂f_y/∂v_y at its end.
+    """Advance ``state``/``force`` over one window with f_z = N;
+    returns v_y and ∂f_y/∂v_y at its end.
 
     Per step: v_y(t+h) = v_free + a_yy (f_y − T_y)(t+h), solved by Newton from the law at t.
     Runs that have converged keep their values while others iterate, so that a batch gives
@@ -527,6 +530,7 @@ def _lateral_window(state, force, propagator, load0, load1, phi_y, a_yy, v, slop
         new += f[:, None] * load0
         v_free = np.einsum("bi,bi->b", new[:, n:], phi_y)
         v_base, f_base, slope_base = v, f, slope
+        f_end = f_base  # f_end of a zero step; the first iteration sets it before any read
         pending = None
         for _ in range(_MAX_NEWTON):
             step = (v_free - v_base + a_yy * f_base) / (1.0 - a_yy * slope_base)
@@ -566,7 +570,8 @@ def _coupled_window(
 
     u_z(t+h) = u_free + a_zz (f_z − N) + a_zy (f_y − T_y),
     v_y(t+h) = v_free + a_yz (f_z − N) + a_yy (f_y − T_y).
-    ``contact_state`` is the tuple returned by the law; returns (u_z, v_y, contact_state) at the end.
+    ``contact_state`` is the tuple returned by the law;
+    returns (u_z, v_y, contact_state) at the end.
     """
     n = phi_y.shape[1]
     lateral0, lateral1, vertical0, vertical1 = loads
@@ -579,6 +584,7 @@ def _coupled_window(
         u_free = np.einsum("bi,bi->b", new[:, :n], phi_z)
         v_free = np.einsum("bi,bi->b", new[:, n:], phi_y)
         u_b, v_b, g_b, g_u_b, f_b, f_u_b, f_v_b = u, v, g, g_u, f, f_u, f_v
+        g_end, f_end = g_b, f_b  # of a zero step; the first iteration sets them before any read
         pending = None
         for _ in range(_MAX_NEWTON):
             r_u = u_free - u_b + a_zz * g_b + a_zy * f_b

@@ -16,7 +16,8 @@ from .wheel import ModalBasis
 __all__ = ["instability_limit", "unstable_share"]
 
 _POINTS_PER_BLOCK = 128  # keeps the (points, draws) temporaries in cache
-_TABLE_LIMITS: dict = {}  # (f, η, Φ_y table) bytes → instability_limit of each table row, for a few wheels
+# (f, η, Φ_y table) bytes → instability_limit of each table row, for a few wheels
+_TABLE_LIMITS: dict = {}
 _TABLE_LIMITS_SIZE = 8
 
 
@@ -33,7 +34,8 @@ def instability_limit(wheel: ModalBasis, phi_y) -> np.ndarray:
 
 
 def _table_limits(wheel: ModalBasis) -> np.ndarray:
-    """instability_limit of each row of the wheel's Φ_y table, computed once per wheel (a few are kept)."""
+    """instability_limit of each row of the wheel's Φ_y table, computed once per wheel (a few are
+    kept)."""
     key = (wheel.natural_frequency_hz.tobytes(), wheel.damping.tobytes(), wheel.phi_y.tobytes())
     limits = _TABLE_LIMITS.get(key)
     if limits is None:

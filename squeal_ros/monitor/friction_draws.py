@@ -11,7 +11,8 @@ _BITS = 30  # binary digits of each coordinate
 
 def _columns(dimension: int) -> list[int]:
     """Generating matrix of Sobol's first (identity) or second (Pascal's triangle mod 2) dimension,
-    column j (the weight of bit j of the point index) as an integer, most significant bit = first digit."""
+    column j (the weight of bit j of the point index) as an integer,
+    most significant bit = first digit."""
     columns = []
     for j in range(_BITS):
         if dimension == 0:

@@ -22,7 +22,8 @@ COUNTS = REJECTED, OUT_OF_ORDER, FUTURE, UNSET = range(4)
 
 
 class InputChannels:
-    """Samples of C inputs (SI value, stamp in s): per input the last good one is kept until it goes stale.
+    """Samples of C inputs (SI value, stamp in s): per input the last good one is kept until it
+    goes stale.
 
     A sample's stamp is judged first: it is rejected when it is not finite, unset (0) or
     further than ``max_future_s`` ahead of the sample's reference time (when it has one);
@@ -83,7 +84,8 @@ class InputChannels:
     def valid_stamps(
         stamps_s: np.ndarray, reference_s: np.ndarray | None, max_future_s: float
     ) -> tuple[np.ndarray, ...]:
-        """Per sample: whether its stamp is valid, unset (0), and too far ahead of its reference (P,) each."""
+        """Per sample: whether its stamp is valid, unset (0), and too far ahead of its reference
+        (P,) each."""
         unset = stamps_s == 0.0
         with np.errstate(invalid="ignore"):
             future = (
@@ -96,11 +98,11 @@ class InputChannels:
     def latest_before(
         self, stamps_s: np.ndarray, index: np.ndarray, valid: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(latest valid stamp of each sample's input before it (P,), the same per input after each sample (P + 1, C))."""
+        """(latest valid stamp of each sample's input before it (P,), the same per input after
+        each sample (P + 1, C))."""
         count, inputs = len(stamps_s), len(self.value)
-        own = (
-            np.arange(count) + 1
-        ) * inputs + index  # flat index of each sample's input in the row after it
+        # flat index of each sample's input in the row after it
+        own = (np.arange(count) + 1) * inputs + index
         latest = np.full((count + 1, inputs), -np.inf)
         latest[0] = self.latest_stamp_s
         latest.put(own, np.where(valid, stamps_s, -np.inf))
@@ -120,11 +122,11 @@ class InputChannels:
         """Take P samples in arrival order (float arrays: stamp s, SI value; ``index`` their input;
         ``reference_s`` their reference times, s, or None).
 
-        ``low``, ``high``: the valid range per input (finite). Returns whether each sample is in order
-        (its stamp valid and not earlier than any before it on its input) (P,); the inputs' values
-        and stamps before these samples followed by the samples' own (C + P,) each; and, before the
-        samples (row 0) and after each (row k + 1), per input: the index into those of its
-        last good value (P + 1, C) and the counts of :data:`COUNTS` (4, P + 1, C).
+        ``low``, ``high``: the valid range per input (finite). Returns whether each sample is in
+        order (its stamp valid and not earlier than any before it on its input) (P,); the inputs'
+        values and stamps before these samples followed by the samples' own (C + P,) each; and,
+        before the samples (row 0) and after each (row k + 1), per input: the index into those of
+        its last good value (P + 1, C) and the counts of :data:`COUNTS` (4, P + 1, C).
         The state is then that after the last sample.
         """
         count, inputs = len(stamps_s), len(self.value)

@@ -109,18 +109,18 @@ class Assessment:
     max_growth_rate_db_s: float | None
     mode_names: tuple[str, ...]
     growth_rate_db_s: tuple[float, ...] | None
-    rejected: dict[
-        str, int
-    ]  # samples with an invalid stamp (non-finite, unset, future) or value, per input
+    # samples with an invalid stamp (non-finite, unset, future) or value, per input
+    rejected: dict[str, int]
     out_of_order: dict[str, int]  # samples older than the previous one, per input
-    future: dict[
-        str, int
-    ]  # of the rejected: stamped more than monitor.max_future_s after their reference time
+    # of the rejected: stamped more than monitor.max_future_s after their reference time
+    future: dict[str, int]
     unset: dict[str, int]  # of the rejected: stamp 0 (unset header.stamp)
-    resets: int  # times time went back by more than monitor.time_jump_tolerance_s so far (each a reset)
+    # times time went back by more than monitor.time_jump_tolerance_s so far (each a reset)
+    resets: int
 
     def flat(self) -> dict[str, Any]:
-        """Every field but the message by name, per-mode and per-input ones as ``growth_rate_db_s.<mode>``, ``rejected.<input>``..."""
+        """Every field but the message by name, per-mode and per-input ones as
+        ``growth_rate_db_s.<mode>``, ``rejected.<input>``..."""
         flat = {}
         for field in fields(self):
             value = getattr(self, field.name)
@@ -243,8 +243,9 @@ def _assessment(
     resets: int,
     ages: list[float],
 ) -> Assessment:
-    """One :class:`Assessment` from plain values (NaN where None; ``unstable`` 1, 0 or −1), ``context`` giving
-    the fields of :class:`AssessmentColumns` every row shares (mode and input names, ...)."""
+    """One :class:`Assessment` from plain values (NaN where None; ``unstable`` 1, 0 or −1),
+    ``context`` giving the fields of :class:`AssessmentColumns` every row shares (mode and input
+    names, ...)."""
     inputs = {name: _optional(value) for name, value in inputs.items()}
     modelled = condition == MODEL
     alpha_c = _optional(alpha_c)
@@ -299,7 +300,10 @@ def _message(context, condition: int, inputs: dict, results: dict, ages: list[fl
             f"outside the model: friction mu_s + gamma |V_x alpha| = {_friction(inputs):.3g} <= 0"
         )
     if condition == STATIONARY:
-        return f"stationary: |V_x| = {abs(inputs['speed']):.3g} m/s below {context.stationary_limit_m_s:g} m/s"
+        return (
+            f"stationary: |V_x| = {abs(inputs['speed']):.3g} m/s"
+            f" below {context.stationary_limit_m_s:g} m/s"
+        )
     r = results
     margin = (
         "no alpha_c (gamma >= 0)"
@@ -307,14 +311,18 @@ def _message(context, condition: int, inputs: dict, results: dict, ages: list[fl
         else f"|alpha| - alpha_c = {1e3 * r['margin_rad']:+.2f} mrad"
     )
     if r["unstable"]:
-        verdict = f"{r['predicted_mode']} unstable at {r['predicted_frequency_hz']:.0f} Hz, {r['max_growth_rate_db_s']:+.3g} dB/s"
+        verdict = (
+            f"{r['predicted_mode']} unstable at {r['predicted_frequency_hz']:.0f} Hz, "
+            f"{r['max_growth_rate_db_s']:+.3g} dB/s"
+        )
     else:
         verdict = f"stable, max growth {r['max_growth_rate_db_s']:+.3g} dB/s"
     return f"risk {r['risk']:.2f}, {margin}, {verdict}"
 
 
 def _concatenate(parts: list[tuple[int, AssessmentColumns]]) -> AssessmentColumns:
-    """The assessments of consecutive parts of the samples as one (each part: its first sample's index, its columns)."""
+    """The assessments of consecutive parts of the samples as one (each part: its first sample's
+    index, its columns)."""
     first = parts[0][1]
     joined = {}
     for field in fields(AssessmentColumns):
@@ -359,7 +367,8 @@ class _Settings:
     @property
     def max_lead_s(self) -> float:
         """How far (s) a held stamp may be ahead of the time it is judged at: a sample may lead its
-        reference by ``max_future_s`` and time may go back by ``jump_tolerance_s`` without a reset."""
+        reference by ``max_future_s`` and time may go back by ``jump_tolerance_s`` without a
+        reset."""
         return self.max_future_s + self.jump_tolerance_s
 
 
@@ -441,7 +450,8 @@ class Monitor:
 
     @property
     def resets(self) -> int:
-        """How often time went back by more than ``monitor.time_jump_tolerance_s`` so far (each a reset)."""
+        """How often time went back by more than ``monitor.time_jump_tolerance_s`` so far (each a
+        reset)."""
         return self._resets
 
     def update(self, sample: Sample, reference_s: float | None = None) -> Assessment | None:
@@ -449,7 +459,8 @@ class Monitor:
         brings, or None when it brings none (rate-limited, an invalid stamp, out of order).
 
         The rules of :meth:`process_arrays` for one sample, without its arrays (the live path's
-        speed): the same assessments, bit for bit. ValueError when the input is unknown or not in use.
+        speed): the same assessments, bit for bit. ValueError when the input is unknown or not in
+        use.
         """
         input_ = self._index.get(sample.name)
         if input_ is None:
@@ -486,7 +497,8 @@ class Monitor:
     def process(
         self, samples: Iterable[Sample], reference_s: Iterable[float] | None = None
     ) -> list[Assessment]:
-        """Take many samples (and their reference times, s): exactly the assessments :meth:`update` would give one by one."""
+        """Take many samples (and their reference times, s): exactly the assessments
+        :meth:`update` would give one by one."""
         samples = list(samples)
         columns, _ = self.process_arrays(
             *self._arrays(samples), reference_s=None if reference_s is None else list(reference_s)
@@ -496,8 +508,9 @@ class Monitor:
     def process_arrays(
         self, stamps_s, input_index, values, probes=(), reference_s=None
     ) -> tuple[AssessmentColumns, list[Assessment | None]]:
-        """Take samples as arrays in arrival order: stamp (s), input (index into :attr:`inputs`), SI value,
-        and the reference time (s) at which each arrived (None: unknown).
+        """Take samples as arrays in arrival order: stamp (s), input (index into
+        :attr:`inputs`), SI value, and the reference time (s) at which each arrived (None:
+        unknown).
 
         Gives the assessments :meth:`update` would give sample by sample, as columns, and for
         each probe ``(k, now_s)`` what :meth:`current` would give at ``now_s`` once the first
@@ -520,11 +533,11 @@ class Monitor:
                 f"{len(stamps)} stamps, {len(index)} input indices, {len(values)} values"
                 f" and {'no' if reference is None else len(reference)} reference times"
             )
-        if len(index) and index.view(np.uintp).max() >= len(
-            self._names
-        ):  # negative ones too: huge as unsigned
+        # negative ones too: huge as unsigned
+        if len(index) and index.view(np.uintp).max() >= len(self._names):
             raise ValueError(
-                f"input indices must be within [0, {len(self._names) - 1}] (inputs {', '.join(self._names)})"
+                f"input indices must be within [0, {len(self._names) - 1}]"
+                f" (inputs {', '.join(self._names)})"
             )
         probes = [(int(k), float(now_s)) for k, now_s in probes]
         probed: list[Assessment | None] = [None] * len(probes)
@@ -575,7 +588,8 @@ class Monitor:
         )
 
     def _assess_one(self, now: float) -> Assessment:
-        """The assessment at monitor time ``now`` (s) from the inputs held: the rules of :meth:`_assess` for one."""
+        """The assessment at monitor time ``now`` (s) from the inputs held: the rules of
+        :meth:`_assess` for one."""
         s, channels = self._settings, self._channels
         inputs = dict(zip(self._unused, s.fallback.tolist()))
         inputs.update(zip(self._names, channels.value.tolist()))
@@ -624,8 +638,9 @@ class Monitor:
         )
 
     def _first_jump(self, stamps, index, reference) -> int:
-        """Index of the first sample at which time goes back by more than the tolerance (len: none):
-        its reference time behind the latest before it, or its valid stamp behind its input's latest."""
+        """Index of the first sample at which time goes back by more than the tolerance (len:
+        none): its reference time behind the latest before it, or its valid stamp behind its
+        input's latest."""
         s = self._settings
         first = len(stamps)
         if reference is not None:
@@ -640,7 +655,8 @@ class Monitor:
         return min(first, int(back[0])) if len(back) else first
 
     def _reset(self) -> None:
-        """Time went back: forget the held inputs, the monitor clock, the rate limit and the status (counts stay)."""
+        """Time went back: forget the held inputs, the monitor clock, the rate limit and the
+        status (counts stay)."""
         self._channels.clear()
         self._clock_s = self._last_due_s = self._reference_s = -math.inf
         self._latch = StatusLatch()
@@ -649,7 +665,8 @@ class Monitor:
     def _process_part(
         self, stamps, index, values, reference, probes
     ) -> tuple[AssessmentColumns, list[Assessment | None]]:
-        """:meth:`process_arrays` for samples without a reset among them (probes' k into these samples)."""
+        """:meth:`process_arrays` for samples without a reset among them (probes' k into these
+        samples)."""
         before = self._last
         in_order, clock, (held_values, held_stamps, last_good, counts) = self._ingest(
             stamps, index, values, reference
@@ -755,8 +772,9 @@ class Monitor:
             stale, STALE_INPUTS, np.where(slow, STATIONARY, np.where(friction, MODEL, OUTSIDE))
         ).astype(np.int8)
         rows = (condition == MODEL).nonzero()[0] if not probe else np.zeros(0, dtype=np.intp)
-        # copies for the model, not views into the held columns: with views, numpy 1.26 on AVX-512 gave
-        # results differing in the last bit with the memory layout (update and process disagreed)
+        # copies for the model, not views into the held columns: with views, numpy 1.26 on AVX-512
+        # gave results differing in the last bit with the memory layout (update and process
+        # disagreed)
         parts = [
             rows[start : start + _POINTS_PER_CALL]
             for start in range(0, len(rows), _POINTS_PER_CALL)
@@ -829,9 +847,9 @@ class Monitor:
         )
 
     def _alpha_c(self, speed, load, mu, gamma) -> np.ndarray:
-        """α_c at operating points (critical_creepage), computed where (V_x, N, μ_s, γ) differ bit for
-        bit from the point before's (the first point's: from the previous call's last) and repeated
-        elsewhere: α_c does not depend on α, and a sample mostly brings a new α alone."""
+        """α_c at operating points (critical_creepage), computed where (V_x, N, μ_s, γ) differ bit
+        for bit from the point before's (the first point's: from the previous call's last) and
+        repeated elsewhere: α_c does not depend on α, and a sample mostly brings a new α alone."""
         key = np.array([speed, load, mu, gamma])
         last_key, last_alpha_c = self._last_alpha_c
         if (
@@ -850,7 +868,8 @@ class Monitor:
         return alpha_c
 
     def _risk(self, point: list[np.ndarray]) -> np.ndarray:
-        """Share of the draws with an unstable mode, per point; measured mu_s/gamma replace their draws."""
+        """Share of the draws with an unstable mode, per point; measured mu_s/gamma replace their
+        draws."""
         draws = self._settings.draws
         alpha, speed, load, mu, gamma, offset = point
         mu = mu[:, None] if "mu_s" in self._index else draws.mu_s[None, :]
@@ -891,12 +910,14 @@ class Monitor:
         )
         if offset_low > offset_high:
             raise ParameterError(
-                f"inputs.lateral_offset.min/max do not overlap the wheel's offsets [{table_low}, {table_high}] m"
+                "inputs.lateral_offset.min/max do not overlap the wheel's offsets"
+                f" [{table_low}, {table_high}] m"
             )
         ranges["lateral_offset"] = (offset_low, offset_high)
         if not table_low <= values["operating.lateral_offset_m"] <= table_high:
             raise ParameterError(
-                f"operating.lateral_offset_m must be within the wheel's offsets [{table_low}, {table_high}] m"
+                "operating.lateral_offset_m must be within the wheel's offsets"
+                f" [{table_low}, {table_high}] m"
             )
         rate = values["monitor.max_rate_hz"]
         return _Settings(

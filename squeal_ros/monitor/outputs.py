@@ -48,7 +48,8 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 
 
 def growth_rates_layout(mode_names) -> dict:
-    """The MultiArrayLayout of squeal/growth_rates: one dimension labelled with the comma-joined mode names."""
+    """The MultiArrayLayout of squeal/growth_rates: one dimension labelled with the comma-joined
+    mode names."""
     size = len(mode_names)
     return {
         "dim": [{"label": ",".join(mode_names), "size": size, "stride": size}],
@@ -87,7 +88,8 @@ def outputs(assessment: Assessment) -> list[tuple[str, Any]]:
 
 
 def output_columns(columns: AssessmentColumns) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """The rules of :func:`outputs` for many assessments: topic -> (published, contents), in publishing order.
+    """The rules of :func:`outputs` for many assessments: topic -> (published, contents), in
+    publishing order.
 
     ``published`` (A,) says which assessments publish the topic; contents, one per
     assessment (meaningless where not published): floats, the predicted mode's index (−1:
@@ -116,7 +118,8 @@ _TEXT_BY_TYPE = {
 
 
 def text(value) -> str:
-    """A value as a diagnostic KeyValue holds it: "" for None, true/false, status names, else str()."""
+    """A value as a diagnostic KeyValue holds it: "" for None, true/false, status names, else
+    str()."""
     convert = _TEXT_BY_TYPE.get(type(value))
     return str(value) if convert is None else convert(value)
 

@@ -34,7 +34,8 @@ class Thresholds:
     error_off: float
 
     def level(self, current: Status, risk):
-        """The level a risk (a float, or an array of them) calls for, given the current status (STALE starts afresh)."""
+        """The level a risk (a float, or an array of them) calls for, given the current status
+        (STALE starts afresh)."""
         error_at = self.error_off if current is Status.ERROR else self.error_on
         warn_at = self.warn_off if current in (Status.WARN, Status.ERROR) else self.warn_on
         if not isinstance(risk, np.ndarray):
@@ -62,7 +63,8 @@ class StatusLatch:
     def step(
         self, imposed: int, risk: float, stamp_s: float, thresholds: Thresholds, hold_s: float
     ) -> int:
-        """The status of one assessment (the rule of :meth:`run` for a sequence of one, without numpy)."""
+        """The status of one assessment (the rule of :meth:`run` for a sequence of one, without
+        numpy)."""
         status = self.status
         level = int(thresholds.level(status, risk)) if imposed < 0 else imposed
         if level != status and (
@@ -83,7 +85,8 @@ class StatusLatch:
         risks, stamps = np.asarray(risks, dtype=float), np.asarray(stamps_s, dtype=float)
         count = len(stamps)
         driven = imposed < 0
-        exits = {}  # per status visited: the status each assessment calls for, and where that is another
+        # per status visited: the status each assessment calls for, and where that is another
+        exits = {}
 
         def leaving(current: Status) -> tuple[np.ndarray, np.ndarray]:
             if current not in exits:

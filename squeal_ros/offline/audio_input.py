@@ -1,4 +1,5 @@
-"""Microphone audio for the replay, from a bag topic or a WAV file beside the bag, through the squeal detector.
+"""Microphone audio for the replay, from a bag topic or a WAV file beside the bag, through the
+squeal detector.
 
 **In a bag**: ``validation.audio.topic`` (matched like every topic), of a type of
 :data:`squeal_ros.bag.audio.AUDIO_MESSAGE_TYPES` (the fields read are listed there). A frame's
@@ -41,7 +42,8 @@ _WAV_FRAME_S = 0.1  # WAV samples checked as one frame
 
 @dataclass
 class HeardSqueal:
-    """What the microphone heard: episodes, per-frame results (for the plot) and the audio's faults."""
+    """What the microphone heard: episodes, per-frame results (for the plot) and the audio's
+    faults."""
 
     source: str  # the bag topic or the WAV path
     settings: DetectorSettings
@@ -58,14 +60,16 @@ class HeardSqueal:
 
     @property
     def rate_mismatch(self) -> bool:
-        """The log times imply a rate more than RATE_TOLERANCE off the configured one (a wrong sample_rate_hz)."""
+        """The log times imply a rate more than RATE_TOLERANCE off the configured one (a wrong
+        sample_rate_hz)."""
         return (
             self.implied_rate_hz is not None
             and abs(self.implied_rate_hz / self.settings.sample_rate_hz - 1) > RATE_TOLERANCE
         )
 
     def track(self) -> EpisodeTracker:
-        """The heard squeal as an observed-squeal record (active inside an episode), for the validation."""
+        """The heard squeal as an observed-squeal record (active inside an episode), for the
+        validation."""
         tracker = EpisodeTracker()
         if self.first_s is None:
             return tracker
@@ -97,8 +101,8 @@ class HeardSqueal:
 
 
 def _detect(source: str, settings: DetectorSettings, frames) -> HeardSqueal:
-    """Check each ``(end time s, samples or None, declared rate or None)`` frame and run the good ones
-    through the detector, ``_FRAMES_PER_PUSH`` at a time; bag damage ends the audio."""
+    """Check each ``(end time s, samples or None, declared rate or None)`` frame and run the good
+    ones through the detector, ``_FRAMES_PER_PUSH`` at a time; bag damage ends the audio."""
     heard, detector = HeardSqueal(source, settings), SquealDetector(settings)
     parts, chunks, ends = [], [], []
     first = None  # (end time s, samples counted before it) of the first good frame
@@ -150,7 +154,8 @@ def listen_bag(info: BagInfo, topic: str, values: dict) -> HeardSqueal:
 
 
 def read_wav(path: str) -> tuple[float, np.ndarray]:
-    """(sample rate in Hz, the first channel at full scale 1.0) of a WAV file; ValueError naming what is wrong."""
+    """(sample rate in Hz, the first channel at full scale 1.0) of a WAV file; ValueError naming
+    what is wrong."""
     try:
         rate, data = wavfile.read(path, mmap=False)
     except (OSError, ValueError) as error:
@@ -167,7 +172,8 @@ def read_wav(path: str) -> tuple[float, np.ndarray]:
 
 
 def wav_start_s(start_iso: str | None, offset_s: float | None, bag_start_ns: int | None) -> float:
-    """Time (s since the epoch) of a WAV's first sample (module rules); ValueError naming the option."""
+    """Time (s since the epoch) of a WAV's first sample (module rules); ValueError naming the
+    option."""
     if start_iso is not None:
         try:
             moment = datetime.fromisoformat(start_iso.replace("Z", "+00:00"))
@@ -185,8 +191,8 @@ def wav_start_s(start_iso: str | None, offset_s: float | None, bag_start_ns: int
 
 
 def listen_wav(path: str, start_s: float, values: dict) -> HeardSqueal:
-    """Run the detector over a WAV file whose first sample is at ``start_s`` (s), at the file's own rate,
-    checked in frames of ``_WAV_FRAME_S``."""
+    """Run the detector over a WAV file whose first sample is at ``start_s`` (s), at the file's own
+    rate, checked in frames of ``_WAV_FRAME_S``."""
     rate, samples = read_wav(path)
     size = max(1, int(_WAV_FRAME_S * rate))
     frames = (

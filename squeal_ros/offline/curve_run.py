@@ -66,7 +66,8 @@ class CurveRun:
         return 2 * (self.straight_length_m + self.transition_length_m) + self.curve_length_m
 
     def curvature_fraction(self, position_m):
-        """Local curvature over 1/R (0 on straights, 1 in the circular curve, linear in transitions)."""
+        """Local curvature over 1/R (0 on straights, 1 in the circular curve, linear in
+        transitions)."""
         s = np.asarray(position_m, dtype=float)
         entry = self.straight_length_m
         body = entry + self.transition_length_m
@@ -78,14 +79,16 @@ class CurveRun:
         return np.minimum(rising, falling)
 
     def speed(self, position_m):
-        """Speed profile (m/s): straight speed, braking/accelerating linearly over the transitions."""
+        """Speed profile (m/s): straight speed, braking/accelerating linearly over the
+        transitions."""
         fraction = self.curvature_fraction(position_m)
         return (
             self.straight_speed_m_s + (self.curve_speed_m_s - self.straight_speed_m_s) * fraction
         )
 
     def profile(self, rate_hz: float) -> RunProfile:
-        """Noise-free time histories sampled at ``rate_hz``, integrating position from the speed profile."""
+        """Noise-free time histories sampled at ``rate_hz``, integrating position from the speed
+        profile."""
         step = 1.0 / rate_hz
         positions, times = [0.0], [0.0]
         while positions[-1] < self.length_m:
@@ -107,7 +110,8 @@ class CurveRun:
 
 @dataclass(frozen=True)
 class RunProfile:
-    """Time histories of one run: time (s), position (m), speed (m/s), angle of attack (rad), load (N)."""
+    """Time histories of one run: time (s), position (m), speed (m/s), angle of attack (rad), load
+    (N)."""
 
     time_s: np.ndarray
     position_m: np.ndarray

@@ -1,9 +1,11 @@
-"""``squeal-ros fleet``: replay a fleet of recordings in parallel on a Dask cluster, with fleet tables.
+"""``squeal-ros fleet``: replay a fleet of recordings in parallel on a Dask cluster, with fleet
+tables.
 
-Each bag is one task running the replay's per-bag function (:func:`squeal_ros.offline.replay.replay_bag`)
-and one pass over its position topic; the per-bag records are gathered into ``runs`` and ``episodes``
-tables. A worker that dies costs only its bag (retried), Ctrl-C or SIGTERM keeps the finished bags, and a
-rerun resumes. The README's "Fleet processing" section states the rules (bags, tables, faults, clusters).
+Each bag is one task running the replay's per-bag function
+(:func:`squeal_ros.offline.replay.replay_bag`) and one pass over its position topic; the per-bag
+records are gathered into ``runs`` and ``episodes`` tables. A worker that dies costs only its bag
+(retried), Ctrl-C or SIGTERM keeps the finished bags, and a rerun resumes. The README's "Fleet
+processing" section states the rules (bags, tables, faults, clusters).
 """
 
 from __future__ import annotations
@@ -109,7 +111,8 @@ EPISODE_COLUMNS = {
     "longitude_deg": float,
     "x_m": float,
     "y_m": float,
-    # the heard squeal this predicted episode was matched to (validation.acoustic matches), else None
+    # the heard squeal this predicted episode was matched to (validation.acoustic matches),
+    # else None
     "observed_frequency_hz": float,
     "observed_mode": str,
     "observed_mode_distance_percent": float,
@@ -149,8 +152,8 @@ def _is_bag_directory(path: Path) -> bool:
 
 
 def _search(root: Path) -> Iterator[Path]:
-    """Bags under the folder ``root``, sorted: rosbag2 directories (not descended into) and ``*.mcap`` files,
-    without hidden entries and our own ``*.results.mcap``."""
+    """Bags under the folder ``root``, sorted: rosbag2 directories (not descended into) and
+    ``*.mcap`` files, without hidden entries and our own ``*.results.mcap``."""
     for folder, directories, files in os.walk(root):
         directories.sort()
         bags = [
@@ -170,8 +173,9 @@ def _search(root: Path) -> Iterator[Path]:
 
 
 def find_bags(paths: Sequence[str], output_dir: str) -> list[FleetBag]:
-    """The bags the PATHs name, each with its output folder (DIR, or DIR/<its folder relative to PATH> for a bag
-    found in a folder); UsageError when a PATH has none or two bags would share outputs."""
+    """The bags the PATHs name, each with its output folder (DIR, or DIR/<its folder relative to
+    PATH> for a bag found in a folder); UsageError when a PATH has none or two bags would share
+    outputs."""
     bags, seen, owners = [], set(), {}
     for given in paths:
         root = Path(os.path.abspath(given))
@@ -217,7 +221,8 @@ def parameters_fingerprint(config: ReplayConfig) -> str:
 
 
 def resumable_record(bag: FleetBag, fingerprint: str) -> dict | None:
-    """The bag's stored record when its outputs are complete, newer than the bag and of these parameters, else None."""
+    """The bag's stored record when its outputs are complete, newer than the bag and of these
+    parameters, else None."""
     outputs = [bag.output(suffix) for suffix in (*OUTPUT_SUFFIXES, RECORD_SUFFIX)]
     try:
         record = json.loads(outputs[-1].read_text(encoding="utf-8"))
@@ -254,10 +259,11 @@ def _vehicle(bag: FleetBag, values: dict) -> str:
 
 
 def positions_at(info: BagInfo, values: dict, stamps_s: Sequence[float]) -> dict[str, list[float]]:
-    """Position columns at ``stamps_s`` (stamp seconds) from the bag's position topic, interpolated linearly in time
-    and held before the first and after the last fix; {} without one.
+    """Position columns at ``stamps_s`` (stamp seconds) from the bag's position topic, interpolated
+    linearly in time and held before the first and after the last fix; {} without one.
 
-    One streaming pass over that topic only; a damaged bag gives the positions read before the damage.
+    One streaming pass over that topic only; a damaged bag gives the positions read before the
+    damage.
     """
     wanted = values["position.topic"]
     try:
@@ -299,7 +305,8 @@ def _identity(bag: FleetBag, values: dict) -> dict:
 
 
 def _record(bag: FleetBag, values: dict, info: BagInfo | None, summary: dict) -> dict:
-    """The bag's table rows: ``{"run": row, "episodes": [rows]}`` (:data:`RUN_COLUMNS`, :data:`EPISODE_COLUMNS`)."""
+    """The bag's table rows: ``{"run": row, "episodes": [rows]}`` (:data:`RUN_COLUMNS`,
+    :data:`EPISODE_COLUMNS`)."""
     identity = _identity(bag, values)
     episodes = summary["episodes"]
     validation = summary["validation"] or {}
@@ -360,7 +367,8 @@ def _acoustic_run_columns(acoustic: dict | None) -> dict:
 
 
 def _acoustic_episode_columns(acoustic: dict | None, start_s: float) -> dict:
-    """The heard tone of the first hit matched to the predicted episode starting at ``start_s`` (None elsewhere)."""
+    """The heard tone of the first hit matched to the predicted episode starting at ``start_s``
+    (None elsewhere)."""
     match = next(
         (m for m in (acoustic or {}).get("matches", []) if m["predicted_start_s"] == start_s), {}
     )
@@ -386,7 +394,8 @@ def _write_text(path: Path, text: str, what: str) -> None:
 
 
 def _remove_partial_outputs(bags: Sequence[FleetBag]) -> None:
-    """Remove the temporary files (``.<name><suffix>.*.tmp``) that stopped workers left for ``bags``."""
+    """Remove the temporary files (``.<name><suffix>.*.tmp``) that stopped workers left for
+    ``bags``."""
     for bag in bags:
         for suffix in (*OUTPUT_SUFFIXES, RECORD_SUFFIX):
             for partial in Path(bag.output_dir).glob(f".{glob.escape(bag.name + suffix)}.*.tmp"):
@@ -394,7 +403,8 @@ def _remove_partial_outputs(bags: Sequence[FleetBag]) -> None:
 
 
 def process_bag(bag: FleetBag, config: ReplayConfig, fingerprint: str) -> dict:
-    """The fleet's task: replay one bag (:func:`replay_bag`), then store and return its record with ``fingerprint``.
+    """The fleet's task: replay one bag (:func:`replay_bag`), then store and return its record with
+    ``fingerprint``.
 
     A bag the replay refuses (not MCAP, empty, a topic missing) gets a record with that error.
     """
@@ -419,7 +429,8 @@ def process_bag(bag: FleetBag, config: ReplayConfig, fingerprint: str) -> dict:
 def start_local_cluster(workers: int):
     """A Dask LocalCluster on 127.0.0.1 without dashboard: ``workers`` processes of one thread.
 
-    A bag whose worker died is retried :data:`ALLOWED_FAILURES` times; each worker holds one bag at a time.
+    A bag whose worker died is retried :data:`ALLOWED_FAILURES` times; each worker holds one bag at
+    a time.
     """
     import dask
     from distributed import LocalCluster
@@ -444,7 +455,8 @@ def start_local_cluster(workers: int):
 
 
 def dask_setup(worker) -> None:
-    """Dask preload hook of the local cluster's workers: Ctrl-C is for the fleet process, which stops them."""
+    """Dask preload hook of the local cluster's workers: Ctrl-C is for the fleet process, which
+    stops them."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -455,11 +467,12 @@ def iter_fleet(
     workers: int | None = None,
     force: bool = False,
 ) -> Iterator[tuple[FleetBag, dict, bool]]:
-    """``(bag, record, resumed)`` per bag as it is done: resumed ones first, then the others as the cluster finishes them.
+    """``(bag, record, resumed)`` per bag as it is done: resumed ones first, then the others as the
+    cluster finishes them.
 
-    The cluster is the one at ``scheduler``, else a local one of ``workers`` processes (default: one per core),
-    started only when a bag needs replaying. Closing the iterator, or an exception such as KeyboardInterrupt
-    while it waits, cancels the bags not done.
+    The cluster is the one at ``scheduler``, else a local one of ``workers`` processes (default:
+    one per core), started only when a bag needs replaying. Closing the iterator, or an exception
+    such as KeyboardInterrupt while it waits, cancels the bags not done.
     """
     from distributed import Client, as_completed
 
@@ -509,7 +522,8 @@ def iter_fleet(
 def _failure(outcome) -> str:
     """Why a task gave no record: its workers died, it raised, or the cluster cancelled it.
 
-    ``outcome`` is as_completed's (type, exception, traceback) of a failed task, or the CancelledError.
+    ``outcome`` is as_completed's (type, exception, traceback) of a failed task, or the
+    CancelledError.
     """
     from distributed import KilledWorker
 
@@ -555,9 +569,11 @@ def _write_parquet(path: Path, rows: list[dict], columns: dict) -> None:
 
 
 def write_tables(records: Sequence[dict], output_dir: str) -> list[Path]:
-    """The ``runs`` and ``episodes`` tables of ``records`` in ``output_dir`` (CSV, JSON Lines, Parquet with pyarrow), each atomically.
+    """The ``runs`` and ``episodes`` tables of ``records`` in ``output_dir`` (CSV, JSON Lines,
+    Parquet with pyarrow), each atomically.
 
-    Without pyarrow, a Parquet table left by an earlier run is removed (it would disagree with the others).
+    Without pyarrow, a Parquet table left by an earlier run is removed (it would disagree with the
+    others).
     """
     parquet = importlib.util.find_spec("pyarrow") is not None
     written = []
@@ -661,7 +677,8 @@ def _fleet_total(
 
 
 def run_fleet_cli(args) -> int:
-    """``squeal-ros fleet``: 0 when every bag is complete, 3 when one is not, 130 on Ctrl-C, 143 on SIGTERM; UsageError otherwise."""
+    """``squeal-ros fleet``: 0 when every bag is complete, 3 when one is not, 130 on Ctrl-C, 143 on
+    SIGTERM; UsageError otherwise."""
     if importlib.util.find_spec("distributed") is None:
         raise UsageError("fleet needs Dask: pip install 'squeal_ros[fleet]'")
     config = load_config(args.params_file)
@@ -705,21 +722,25 @@ def run_fleet_cli(args) -> int:
     for record in done:
         if not record["run"]["complete"]:
             print(
-                f"squeal-ros: warning: {record['run']['bag']} is incomplete: {record['run']['error']}",
+                f"squeal-ros: warning: {record['run']['bag']} is incomplete: "
+                f"{record['run']['error']}",
                 file=sys.stderr,
             )
     if args.json:
         print(json.dumps(total, allow_nan=False), flush=True)
     elif not args.quiet:
         print(
-            f"fleet: {total['done']} of {len(bags)} bags done ({total['resumed']} resumed), {total['complete']} complete, "
-            f"{total['incomplete']} incomplete; {total['episodes']} episodes, {total['time_at_risk_s']:.1f} s at risk "
-            f"in {total['duration_s']:.1f} s recorded; tables {Path(args.output_dir, '{runs,episodes}')}.*",
+            f"fleet: {total['done']} of {len(bags)} bags done ({total['resumed']} resumed), "
+            f"{total['complete']} complete, {total['incomplete']} incomplete; "
+            f"{total['episodes']} episodes, {total['time_at_risk_s']:.1f} s at risk "
+            f"in {total['duration_s']:.1f} s recorded; "
+            f"tables {Path(args.output_dir, '{runs,episodes}')}.*",
             flush=True,
         )
     if interrupted:
         print(
-            f"squeal-ros: interrupted after {total['done']} of {len(bags)} bags; run the same command again to resume",
+            f"squeal-ros: interrupted after {total['done']} of {len(bags)} bags; "
+            "run the same command again to resume",
             file=sys.stderr,
         )
         return exit_code_of_stop(stop)

@@ -66,9 +66,9 @@ class SensorSetup:
 
 @dataclass(frozen=True)
 class ObservedSqueal:
-    """Observed squeal at check instants: ``time_s``, ``observed`` (bool), ``level_db`` (rms of v_y, dB re
-    1e-9 m/s) and the simulated vibration's ``harmonics`` per instant ((frequency Hz, level dB re the
-    fundamental), fundamental first; empty where the wheel is linearly stable)."""
+    """Observed squeal at check instants: ``time_s``, ``observed`` (bool), ``level_db`` (rms of
+    v_y, dB re 1e-9 m/s) and the simulated vibration's ``harmonics`` per instant ((frequency Hz,
+    level dB re the fundamental), fundamental first; empty where the wheel is linearly stable)."""
 
     time_s: np.ndarray
     observed: np.ndarray
@@ -121,8 +121,8 @@ def observed_squeal(
 
 @dataclass(frozen=True)
 class Microphone:
-    """A wayside microphone, the radiation model of the squealing wheel and the noise (SI units; levels in
-    dB re 20 µPa at the microphone). See :func:`microphone_pressure`."""
+    """A wayside microphone, the radiation model of the squealing wheel and the noise (SI units;
+    levels in dB re 20 µPa at the microphone). See :func:`microphone_pressure`."""
 
     distance_m: float = 7.5  # from the wheel (the pass-by distance of ISO 3095)
     sample_rate_hz: float = 16000.0
@@ -168,13 +168,13 @@ def microphone_pressure(
     (eq. 9, :func:`observed_squeal`): its rms level at each check instant (the growth from the
     seed vibration, interpolated in dB between instants) carrying the waveform of the simulated
     vibration at the latest instant — its fundamental and harmonics with their relative levels,
-    held until the next instant (a change of the squealing mode is a jump), phases integrated. The wheel face radiates
-    it as a plane radiator of area S = π R² with radiation efficiency σ into a half space (the
-    ground is rigid and the wheel is close to it): W = ρc S σ <v²>, <v²> = β v_y², p² = ρc W / (2π r²),
-    so p(t) = ρc √(σ β S / (2π)) v_y(t − r/c) / r. Assumptions: far field (r ≫ R), σ constant (true
-    above the coincidence of the wheel's axial modes, ~1 kHz), one wheel, no directivity, Doppler
-    shift, air absorption or the other wheels; the microphone stands still beside the wheel (the
-    distance does not change along the run).
+    held until the next instant (a change of the squealing mode is a jump), phases integrated.
+    The wheel face radiates it as a plane radiator of area S = π R² with radiation efficiency σ
+    into a half space (the ground is rigid and the wheel is close to it): W = ρc S σ <v²>,
+    <v²> = β v_y², p² = ρc W / (2π r²), so p(t) = ρc √(σ β S / (2π)) v_y(t − r/c) / r.
+    Assumptions: far field (r ≫ R), σ constant (true above the coincidence of the wheel's axial
+    modes, ~1 kHz), one wheel, no directivity, Doppler shift, air absorption or the other wheels;
+    the microphone stands still beside the wheel (the distance does not change along the run).
 
     **Rolling noise**: band-limited random noise (second-order band-pass over ``rolling_band_hz``)
     at ``rolling_level_db`` + 30 lg(V / V_ref), V the speed along the run. **Sensor noise**: white
@@ -236,11 +236,13 @@ def _audio_stream(
     observed, profile, microphone: Microphone, values: dict, wheel_radius_m: float, seed: int
 ):
     """(type, log stamps s, messages, description) of the microphone topic: frames of ``frame_s``
-    stamped with their last sample, Int16MultiArray or Float32MultiArray as ``validation.audio.type``."""
+    stamped with their last sample, Int16MultiArray or Float32MultiArray as
+    ``validation.audio.type``."""
     type_name = values["validation.audio.type"]
     if type_name not in AUDIO_WRITE_TYPES:
         raise ValueError(
-            f"make-bag --audio writes {' or '.join(AUDIO_WRITE_TYPES)}, not validation.audio.type = {type_name}"
+            f"make-bag --audio writes {' or '.join(AUDIO_WRITE_TYPES)}, "
+            f"not validation.audio.type = {type_name}"
         )
     time, pressure = microphone_pressure(
         observed, profile, microphone, wheel_radius_m, np.random.default_rng([seed, 1])
@@ -271,7 +273,8 @@ def _audio_stream(
 
 
 def _nested(field_path: str, value) -> dict:
-    """{"a": {"b": value}} for "a.b" (the message shape :func:`squeal_ros.bag.messages.encode` takes)."""
+    """{"a": {"b": value}} for "a.b" (the message shape :func:`squeal_ros.bag.messages.encode`
+    takes)."""
     message = value
     for part in reversed(field_path.split(".")):
         message = {part: message}
@@ -279,7 +282,8 @@ def _nested(field_path: str, value) -> dict:
 
 
 def _track_positions(run: CurveRun, position_m):
-    """Planar (east, north) coordinates (m) of the track at distances ``position_m`` from its start."""
+    """Planar (east, north) coordinates (m) of the track at distances ``position_m`` from its
+    start."""
     grid = np.linspace(0.0, run.length_m, 4001)
     heading = np.concatenate(
         [[0.0], np.cumsum(np.diff(grid) * run.curvature_fraction(grid[1:]) / run.radius_m)]
@@ -302,10 +306,12 @@ def write_run_bag(
     max_growth_s: float = 1.5,
     microphone: Microphone | None = None,
 ) -> dict:
-    """Write the run as a rosbag2 directory at ``path``; returns a small description of what was written.
+    """Write the run as a rosbag2 directory at ``path``; returns a small description of what was
+    written.
 
     With ``microphone``, the bag also carries the sound at it on ``validation.audio.topic``
-    (:func:`microphone_pressure`), from a noise stream of its own (the other topics are unchanged)."""
+    (:func:`microphone_pressure`), from a noise stream of its own (the other topics are
+    unchanged)."""
     rng = np.random.default_rng(seed)
     profile = run.profile(
         max(sensors.alpha_rate_hz, sensors.load_rate_hz, sensors.odometry_rate_hz)

@@ -1,11 +1,12 @@
 """``squeal-ros replay``: recorded bags through the node's squeal monitor, results as files.
 
 Each bag is streamed through :class:`~squeal_ros.monitor.Monitor` exactly as the node would see it
-under ``ros2 bag play --clock``, so the assessments are the node's; they are streamed out as a results
-bag, a CSV table and a JSON summary, each written atomically. The README's "Offline replay" section
-states the rules (inputs and topic matching, outputs, episodes, validation, damage and exit codes);
-its "Acoustic validation" section those of the audio (``validation.audio.topic`` in the bag or
-``--audio FILE.wav`` beside it, :mod:`.audio_input`), whose heard squeal gives ``validation.acoustic``.
+under ``ros2 bag play --clock``, so the assessments are the node's; they are streamed out as a
+results bag, a CSV table and a JSON summary, each written atomically. The README's "Offline replay"
+section states the rules (inputs and topic matching, outputs, episodes, validation, damage and exit
+codes); its "Acoustic validation" section those of the audio (``validation.audio.topic`` in the bag
+or ``--audio FILE.wav`` beside it, :mod:`.audio_input`), whose heard squeal gives
+``validation.acoustic``.
 """
 
 from __future__ import annotations
@@ -93,7 +94,8 @@ _ROWS_PER_FORMAT = 1 << 14  # CSV rows formatted per call
 def diagnostic_array(
     assessment: Assessment, stamp_ns: int, hardware_id: str, node_name: str = NODE_NAME
 ) -> dict:
-    """The node's /diagnostics message (DiagnosticArray fields) for ``assessment`` at ``stamp_ns`` (ns)."""
+    """The node's /diagnostics message (DiagnosticArray fields)
+    for ``assessment`` at ``stamp_ns`` (ns)."""
     return {
         "header": {"stamp": stamp_ns, "frame_id": ""},
         "status": [diagnostic_status(assessment, node_name, hardware_id)],
@@ -113,7 +115,8 @@ class ReplayConfig:
 
 
 def load_config(params_file: str | None) -> ReplayConfig:
-    """The node's configuration from a parameter file (defaults without one); UsageError when invalid."""
+    """The node's configuration from a parameter file (defaults without one);
+    UsageError when invalid."""
     try:
         values = params.load_params_file(params_file) if params_file else params.defaults()
         monitor = Monitor(values)
@@ -156,10 +159,12 @@ def _check_field(parameter: str, type_name: str, field: str) -> None:
 
 
 def match_topic(wanted: str, topics: Iterable[str]) -> str | None:
-    """The bag topic a parameter's topic names, None when there is none; LookupError when several fit.
+    """The bag topic a parameter's topic names, None when there is none;
+    LookupError when several fit.
 
-    ``/x`` must be in the bag as given; ``x`` matches ``/x``, else the one topic ending in ``/x``. A bag topic
-    recorded without its leading slash (``x``, as some rosbag2 bags hold them) counts as ``/x``.
+    ``/x`` must be in the bag as given; ``x`` matches ``/x``, else the one topic ending in ``/x``.
+    A bag topic recorded without its leading slash (``x``, as some rosbag2 bags hold them)
+    counts as ``/x``.
     """
     absolute = {topic if topic.startswith("/") else "/" + topic: topic for topic in topics}
     if wanted.startswith("/"):
@@ -176,7 +181,8 @@ def match_topic(wanted: str, topics: Iterable[str]) -> str | None:
 
 @dataclass(frozen=True)
 class BagPlan:
-    """One bag, checked: where its outputs go and the selections to read (None when nothing is readable)."""
+    """One bag, checked: where its outputs go and the selections to read
+    (None when nothing is readable)."""
 
     path: str  # as given
     name: str
@@ -205,7 +211,8 @@ def bag_name(path: Path) -> str:
 def _selection(
     info: BagInfo, label: str, prefix: str, values: dict, required: bool = True
 ) -> tuple[str, str, str] | None:
-    """(bag topic, type, field) of ``prefix``.topic/type/field; None when absent and not required, else UsageError."""
+    """(bag topic, type, field) of ``prefix``.topic/type/field;
+    None when absent and not required, else UsageError."""
     wanted, type_name = values[f"{prefix}.topic"], normalize_type(values[f"{prefix}.type"])
     try:
         topic = match_topic(wanted, info.topics)
@@ -216,12 +223,14 @@ def _selection(
             return None
         expected = wanted if wanted.startswith("/") else f"/{wanted} or .../{wanted}"
         raise UsageError(
-            f"{info.path}: {label}: no topic {expected} ({type_name}); the bag has: {info.describe_topics()}"
+            f"{info.path}: {label}: no topic {expected} ({type_name}); "
+            f"the bag has: {info.describe_topics()}"
         )
     found = info.topics[topic].type
     if found != type_name:
         raise UsageError(
-            f"{info.path}: {label}: topic {topic} has type {found or '(none)'} in the bag, not {type_name} ({prefix}.type)"
+            f"{info.path}: {label}: topic {topic} has type {found or '(none)'} in the bag, "
+            f"not {type_name} ({prefix}.type)"
         )
     return topic, type_name, values[f"{prefix}.field"]
 
@@ -258,7 +267,8 @@ def _plan(path: str, config: ReplayConfig) -> BagPlan:
 
 
 def _audio_topic(info: BagInfo, values: dict) -> str | None:
-    """The bag topic of ``validation.audio.topic`` (None when unset or absent; UsageError when of another type)."""
+    """The bag topic of ``validation.audio.topic``
+    (None when unset or absent; UsageError when of another type)."""
     if not values["validation.audio.topic"]:
         return None
     try:
@@ -285,7 +295,8 @@ def _bag_directory(path: Path) -> Path | None:
 def plan_bags(
     paths: Sequence[str], config: ReplayConfig, output_dir: str | os.PathLike
 ) -> tuple[Path, list[BagPlan]]:
-    """Check every bag and the output paths before anything is replayed; (output folder, plans) or UsageError."""
+    """Check every bag and the output paths before anything is replayed;
+    (output folder, plans) or UsageError."""
     folder = Path(output_dir).resolve()
     if folder.exists() and not folder.is_dir():
         raise UsageError(f"--output-dir {output_dir}: not a directory")
@@ -317,7 +328,8 @@ def plan_bags(
 
 
 def sample_stamps_s(batch: SampleBatch) -> np.ndarray:
-    """Sample stamps in s: header.stamp as the node takes it (sec + 1e-9 nanosec) for stamped types, else the log time."""
+    """Sample stamps in s: header.stamp as the node takes it (sec + 1e-9 nanosec)
+    for stamped types, else the log time."""
     seconds, nanoseconds = np.divmod(batch.stamp_ns, 1_000_000_000)
     header = seconds.astype(np.float64) + 1e-9 * nanoseconds.astype(np.float64)
     return np.where(
@@ -356,8 +368,8 @@ def _stamps_ns(
 
 
 def table_columns(columns: AssessmentColumns, log_ns: np.ndarray, stamp_ns: np.ndarray) -> list:
-    """The CSV columns of assessments in the order of the header: log_time_ns, then :meth:`Assessment.flat`
-    with the stamps written from their integer nanoseconds ``stamp_ns``."""
+    """The CSV columns of assessments in the order of the header: log_time_ns, then
+    :meth:`Assessment.flat` with the stamps written from their integer nanoseconds ``stamp_ns``."""
     c = columns
     table = [
         integer(log_ns),
@@ -415,7 +427,8 @@ class _Replay:
             [values[f"inputs.{name}.scale"] for name in self.names], dtype=float
         )
         self.period_ns = max(1, round(values["diagnostics.period_s"] * 1e9))
-        # after this long without a message (ns) every input is stale: ticks stop until the next message
+        # after this long without a message (ns) every input is stale:
+        # ticks stop until the next message
         self.quiet_ns = (
             round((values["monitor.max_future_s"] + values["monitor.stale_timeout_s"]) * 1e9)
             + self.period_ns
@@ -438,9 +451,8 @@ class _Replay:
             8 * config.wheel.size,
         )
         self.alarms = EpisodeTracker()
-        self.details: list[
-            list
-        ] = []  # per episode: [peak risk, (max growth dB/s, mode, frequency Hz) at the largest growth]
+        # per episode: [peak risk, (max growth dB/s, mode, frequency Hz) at the largest growth]
+        self.details: list[list] = []
         self.counts = dict.fromkeys(("tp", "fp", "fn", "tn"), 0)
         self.results, self.table = ResultsWriter(plan.output(folder, RESULTS)), None
         try:
@@ -461,7 +473,8 @@ class _Replay:
             self.table.abort()
 
     def feed(self, batch: SampleBatch) -> None:
-        """Take one batch of input samples (log-time order); diagnostics at every tick they pass."""
+        """Take one batch of input samples (log-time order);
+        diagnostics at every tick they pass."""
         log_ns = batch.log_time_ns
         for index, count in enumerate(
             np.bincount(batch.input_index, minlength=len(self.names)).tolist()
@@ -529,7 +542,8 @@ class _Replay:
         self.last = columns
 
     def _tabulate(self, table: list[Column] | None = None) -> None:
-        """CSV rows, formatted a few thousand at a time (the formatting costs per call as well as per row)."""
+        """CSV rows, formatted a few thousand at a time
+        (the formatting costs per call as well as per row)."""
         if table is not None:
             self.pending.append(table)
             self.pending_rows += len(table[0])
@@ -571,7 +585,8 @@ class _Replay:
         self.results.write_rows(log_ns, messages, diagnostics)
 
     def _note(self, columns: AssessmentColumns, episodes: np.ndarray) -> None:
-        """Fold the assessments of each episode into its peak risk and the prediction at its largest growth rate."""
+        """Fold the assessments of each episode into its peak risk
+        and the prediction at its largest growth rate."""
         growth = columns.max_growth_rate_db_s
         for episode in np.unique(episodes[episodes >= 0]).tolist():
             rows = np.flatnonzero(episodes == episode)
@@ -663,7 +678,8 @@ class _Replay:
         }
 
     def _acoustic(self, rows: list[dict]) -> dict:
-        """``validation.acoustic``: mode and frequency against the heard squeal, and the audio's account."""
+        """``validation.acoustic``: mode and frequency against the heard squeal,
+        and the audio's account."""
         heard = self.heard
         return {
             **match_acoustic(
@@ -693,7 +709,8 @@ class _Counter:
 def _read_observed(
     plan: BagPlan, config: ReplayConfig, counter: _Counter
 ) -> tuple[EpisodeTracker, str | None]:
-    """First pass: the observed-squeal record as episodes, and the damage that ended it (or None)."""
+    """First pass: the observed-squeal record as episodes,
+    and the damage that ended it (or None)."""
     topic, type_name, field = plan.validation
     observed, threshold = EpisodeTracker(), config.values["validation.threshold"]
     try:
@@ -711,7 +728,8 @@ def _read_observed(
 
 
 def heard_squeal(plan: BagPlan, config: ReplayConfig) -> HeardSqueal | None:
-    """The squeal heard in the bag's audio topic or the WAV file beside it (the WAV wins), None without audio."""
+    """The squeal heard in the bag's audio topic or the WAV file beside it (the WAV wins),
+    None without audio."""
     if plan.wav is not None:
         return listen_wav(*plan.wav, config.values)
     if plan.audio is not None and plan.info is not None:
@@ -720,7 +738,8 @@ def heard_squeal(plan: BagPlan, config: ReplayConfig) -> HeardSqueal | None:
 
 
 def replay_bag(plan: BagPlan, config: ReplayConfig, folder: Path, progress=None) -> dict:
-    """Replay one planned bag into ``folder``; its summary (``complete`` false when the bag was damaged).
+    """Replay one planned bag into ``folder``;
+    its summary (``complete`` false when the bag was damaged).
 
     ``progress(fraction)``, when given, is called as messages are read (e.g. a ProgressBar).
     """
@@ -776,7 +795,8 @@ def configure_replay_parser(parser) -> None:
     parser.add_argument(
         "--audio",
         metavar="FILE.wav",
-        help="microphone recording beside the (one) bag: squeal heard in it validates the prediction",
+        help="microphone recording beside the (one) bag: "
+        "squeal heard in it validates the prediction",
     )
     start = parser.add_mutually_exclusive_group()
     start.add_argument(
@@ -793,7 +813,8 @@ def configure_replay_parser(parser) -> None:
     parser.add_argument(
         "--plot",
         metavar="FILE.png",
-        help="spectrogram of the audio with the detections, the predicted frequency and the risk (one bag; needs matplotlib)",
+        help="spectrogram of the audio with the detections, the predicted frequency and the risk "
+        "(one bag; needs matplotlib)",
     )
     parser.set_defaults(handler=run_replay_cli)
 
@@ -808,7 +829,8 @@ def add_replay_command(subparsers) -> None:
 
 
 def summary_line(summary: dict) -> str:
-    """One line of a bag's summary: assessments, episodes and their mode, time at risk, validation."""
+    """One line of a bag's summary:
+    assessments, episodes and their mode, time at risk, validation."""
     risk, episodes = summary["time_at_risk_fraction"], summary["episodes"]
     line = f"{summary['assessments']} assessments, {len(episodes)} episodes"
     if episodes:
@@ -823,14 +845,19 @@ def summary_line(summary: dict) -> str:
     lead, f1 = check["median_onset_lead_s"], check["f1"]
     return (
         line
-        + f"; against {check['topic']}: {check['hits']} of {check['observed_episodes']} squeals predicted, "
-        f"{check['misses']} missed, {check['false_alarms']} false alarms, F1 {'n/a' if f1 is None else f'{f1:.2f}'}"
+        + (
+            f"; against {check['topic']}: "
+            f"{check['hits']} of {check['observed_episodes']} squeals predicted, "
+            f"{check['misses']} missed, {check['false_alarms']} false alarms, "
+            f"F1 {'n/a' if f1 is None else f'{f1:.2f}'}"
+        )
         + ("" if lead is None else f", onset lead {lead:.2f} s (median)")
     )
 
 
 def _with_wav(plans: list[BagPlan], config: ReplayConfig, args) -> list[BagPlan]:
-    """The plans with ``--audio`` attached (one bag only), the WAV checked before anything is replayed."""
+    """The plans with ``--audio`` attached (one bag only),
+    the WAV checked before anything is replayed."""
     if args.audio is None:
         if args.audio_start is not None or args.audio_offset is not None:
             raise UsageError("--audio-start and --audio-offset need --audio FILE.wav")
@@ -850,7 +877,8 @@ def _with_wav(plans: list[BagPlan], config: ReplayConfig, args) -> list[BagPlan]
 
 
 def skip_own_outputs(paths: Sequence[str]) -> list[str]:
-    """``paths`` without our own results bags (``*.results.mcap``), with one line on stderr naming those skipped."""
+    """``paths`` without our own results bags (``*.results.mcap``),
+    with one line on stderr naming those skipped."""
     ours = [path for path in map(str, paths) if path.endswith(RESULTS)]
     bags = [path for path in map(str, paths) if not path.endswith(RESULTS)]
     if not bags:
@@ -859,17 +887,19 @@ def skip_own_outputs(paths: Sequence[str]) -> list[str]:
         )
     if ours:
         print(
-            f"squeal-ros: skipping {len(ours)} results {'bag' if len(ours) == 1 else 'bags'} of an earlier replay "
-            f"(*{RESULTS}): {', '.join(ours)}",
+            f"squeal-ros: skipping {len(ours)} results {'bag' if len(ours) == 1 else 'bags'} "
+            f"of an earlier replay (*{RESULTS}): {', '.join(ours)}",
             file=sys.stderr,
         )
     return bags
 
 
 def run_replay_cli(args) -> int:
-    """``squeal-ros replay``: 0 when every bag was complete, 3 when one was damaged; UsageError otherwise.
+    """``squeal-ros replay``: 0 when every bag was complete, 3 when one was damaged;
+    UsageError otherwise.
 
-    Our own ``*.results.mcap`` among the BAGs (``replay *.mcap`` run again) are skipped, saying so once.
+    Our own ``*.results.mcap`` among the BAGs (``replay *.mcap`` run again) are skipped,
+    saying so once.
     """
     bags = skip_own_outputs(args.bags)
     config = load_config(args.params_file)

@@ -1,5 +1,5 @@
-"""``squeal-ros replay BAG --plot FILE.png``: the replay of one bag as one figure (data gathered here, drawn by
-:func:`squeal_ros.plots.plot_replay`).
+"""``squeal-ros replay BAG --plot FILE.png``: the replay of one bag as one figure (data gathered
+here, drawn by :func:`squeal_ros.plots.plot_replay`).
 
 It reads back what the replay wrote (``<name>.assessments.csv``, ``<name>.summary.json``), runs the
 detector over the audio again (the bag's topic or the WAV file) and takes the audio's short-time
@@ -26,7 +26,8 @@ MAX_PLOT_S = 3600.0  # longest audio drawn (s from its start)
 
 
 def audio_samples_on_grid(plan: BagPlan, rate_hz: float, start_s: float) -> np.ndarray:
-    """The audio from ``start_s`` (s) on one grid of ``rate_hz``, zeros in gaps and where frames were bad."""
+    """The audio from ``start_s`` (s) on one grid of ``rate_hz``, zeros in gaps and where frames
+    were bad."""
     if plan.wav is not None:
         rate, samples = read_wav(plan.wav[0])
         offset = int(round((plan.wav[1] - start_s) * rate))

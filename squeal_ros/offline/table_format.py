@@ -50,7 +50,8 @@ one of exactly 10**(digits-1) is retried one lower (the smallest E that fits is 
 
 Why: the replay writes one row per input sample, and Python's ``%`` formatting costs ~10 µs a
 row; this costs a few µs (figures: README, Performance; ``bench/bench_table_format.py``). Rows
-are rendered a whole call of the replay at a time, as a rendering costs per call as well as per row.
+are rendered a whole call of the replay at a time, as a rendering costs per call as well as per
+row.
 """
 
 from __future__ import annotations
@@ -89,13 +90,12 @@ _T4 = (
 )
 _T4HI = _T4 << _U64(32)  # the same 4 characters in bytes 4..7
 _NONZERO4 = _DIGITS4 != 0
-_LAST_NZ4 = np.where(
-    _NONZERO4.any(axis=1), 4 - np.argmax(_NONZERO4[:, ::-1], axis=1), 0
-)  # 1 + last non-zero digit
-_FIRST_NZ4 = np.where(
-    _NONZERO4.any(axis=1), np.argmax(_NONZERO4, axis=1), 4
-)  # first non-zero digit
-# for group q of a rendering: characters up to its last non-zero digit (0: none) / its first non-zero digit (99: none)
+# 1 + last non-zero digit
+_LAST_NZ4 = np.where(_NONZERO4.any(axis=1), 4 - np.argmax(_NONZERO4[:, ::-1], axis=1), 0)
+# first non-zero digit
+_FIRST_NZ4 = np.where(_NONZERO4.any(axis=1), np.argmax(_NONZERO4, axis=1), 4)
+# for group q of a rendering: characters up to its last non-zero digit (0: none) / its first
+# non-zero digit (99: none)
 _LAST_NZ_Q = [np.where(_LAST_NZ4 > 0, _LAST_NZ4 + 4 * q, 0).astype(np.intp) for q in range(5)]
 _FIRST_NZ_Q = [np.where(_FIRST_NZ4 < 4, _FIRST_NZ4 + 4 * q, 99).astype(np.intp) for q in range(5)]
 _P10F = np.array([10.0**k for k in range(23)])  # the exactly representable powers of ten
@@ -175,7 +175,8 @@ def _shift_bytes(words: list[np.ndarray], nbytes: int, nout: int) -> list[np.nda
 
 
 def _or_at(words: list[np.ndarray], rows: np.ndarray, value: np.ndarray, pos: np.ndarray) -> None:
-    """words[j][rows] |= value put at byte ``pos`` >= 0 (a value of at most 8 bytes, top bit clear)."""
+    """words[j][rows] |= value put at byte ``pos`` >= 0 (a value of at most 8 bytes, top bit
+    clear)."""
     q = pos >> 3
     r = (pos & 7).astype(np.uint64) << _U64(3)
     low = value << r  # the part in word q
@@ -625,7 +626,8 @@ def _render_integer(col: Column, v: np.ndarray, sep: int) -> list[np.ndarray]:
 
 
 def _fraction_tail(f: np.ndarray, decimals: int) -> tuple[list[np.ndarray], int]:
-    """The words of ``.`` and the ``decimals`` digits of the integers f (0 <= f < 10**decimals), and the length."""
+    """The words of ``.`` and the ``decimals`` digits of the integers f (0 <= f < 10**decimals),
+    and the length."""
     fgroups = -(-decimals // 4)
     fwords = _group_words(_groups(f, fgroups))
     skip = 4 * fgroups - decimals  # leading zeros of the rendering that are not decimals
@@ -792,20 +794,23 @@ def _chunk_words(columns: list[Column], seps: list[int], start: int, stop: int) 
 
 def format_rows(columns: Sequence[Column]) -> bytes:
     """CSV text of the rows of equal-length columns: fields joined by ``,``, every row ended
-    by ``\\n`` (``b""`` for zero rows). ValueError when the lengths differ or there is no column."""
+    by ``\\n`` (``b""`` for zero rows). ValueError when the lengths differ or there is no
+    column."""
     columns = list(columns)
     if not columns:
         raise ValueError("format_rows needs at least one column")
     for i, col in enumerate(columns):
         if not isinstance(col, Column):
             raise TypeError(
-                f"column {i} is not a Column (make it with integer(), real(), fixed(), boolean() or category())"
+                f"column {i} is not a Column"
+                " (make it with integer(), real(), fixed(), boolean() or category())"
             )
     n = len(columns[0])
     for i, col in enumerate(columns):
         if len(col) != n:
             raise ValueError(
-                f"column {i} {col.name!r} has {len(col)} values, column 0 {columns[0].name!r} has {n}"
+                f"column {i} {col.name!r} has {len(col)} values,"
+                f" column 0 {columns[0].name!r} has {n}"
             )
     if n == 0:
         return b""

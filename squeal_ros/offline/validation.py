@@ -120,7 +120,8 @@ class EpisodeTracker:
         return [(start, self.last_s if end is None else end) for start, end in self._episodes]
 
     def state_at(self, stamps_s) -> np.ndarray:
-        """The latest value at or before each stamp: 1 active, 0 inactive, -1 before the first sample."""
+        """The latest value at or before each stamp: 1 active, 0 inactive, -1 before the first
+        sample."""
         stamps_s = np.asarray(stamps_s, dtype=float)
         starts = np.array([start for start, _ in self._episodes], dtype=float)
         ends = np.array(
@@ -172,7 +173,8 @@ def match_episodes(
     record: tuple[float, float] | None,
     tolerance_s: float = DEFAULT_TOLERANCE_S,
 ) -> dict:
-    """Hits, misses, false alarms and median onset lead (s) of episodes sorted by start (module rules).
+    """Hits, misses, false alarms and median onset lead (s) of episodes sorted by start (module
+    rules).
 
     ``record`` is the (first, last) stamp (s) of the observed samples, None when there is none;
     predicted episodes wholly outside it (beyond the tolerance) are not false alarms.

@@ -140,7 +140,8 @@ class AxisymmetricSection:
     def modes(
         self, n: int, max_frequency_hz: float, min_frequency_hz: float = 1.0, batch: int = 12
     ):
-        """Natural frequencies (Hz, ascending) and mass-normalised shapes (N_dofs, k) of harmonic n.
+        """Natural frequencies (Hz, ascending) and mass-normalised shapes (N_dofs, k)
+        of harmonic n.
 
         Every mode from ``min_frequency_hz`` (below it: rigid-body motions of a free wheel,
         dropped) up to ``max_frequency_hz``, by scipy's shift-invert Lanczos (eigsh) around 0.
@@ -150,7 +151,8 @@ class AxisymmetricSection:
         m_free = mass[self.free_dofs][:, self.free_dofs].tocsc()
         size = len(self.free_dofs)
         shift = -((2 * math.pi * min_frequency_hz) ** 2)
-        # (K − σM)⁻¹ once per harmonic, ordered for a symmetric matrix (a third less fill than COLAMD)
+        # (K − σM)⁻¹ once per harmonic, ordered for a symmetric matrix
+        # (a third less fill than COLAMD)
         factor = splu((k_free - shift * m_free).tocsc(), permc_spec="MMD_AT_PLUS_A")
         inverse = LinearOperator(k_free.shape, matvec=factor.solve, dtype=float)
         count = min(batch, size - 2)

@@ -62,7 +62,8 @@ def _nodes_and_elements(gmsh, element_type: int, dim: int):
 
 
 def triangulate(profile: Profile, size_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Straight-sided triangles of edge ≈ ``size_m`` filling the polygon, every polygon vertex a node.
+    """Straight-sided triangles of edge ≈ ``size_m`` filling the polygon, every polygon vertex a
+    node.
 
     Returns points (2, N) as (r, z) and triangles (3, T).
     """
@@ -77,7 +78,8 @@ def triangulate(profile: Profile, size_m: float) -> tuple[np.ndarray, np.ndarray
 
 
 def revolve_tetrahedra(profile: Profile, size_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Tetrahedra of edge ≈ ``size_m`` filling the solid of revolution of the section about the z axis.
+    """Tetrahedra of edge ≈ ``size_m`` filling the solid of revolution of the section about the
+    z axis.
 
     Returns points (3, N) as (x, y, z) with r = √(x² + y²), and tetrahedra (4, T).
     """

@@ -79,7 +79,8 @@ class WheelModes:
 
 
 def paper_damping(mode: WheelMode, bore: str) -> float:
-    """The paper's structural damping factors (Section 4.1): 1 % for n = 0, 1 on the axle, else 0.01 %."""
+    """The paper's structural damping factors (Section 4.1): 1 % for n = 0, 1 on the axle, else
+    0.01 %."""
     return 1.0e-2 if bore == "clamped" and mode.harmonic <= 1 else 1.0e-4
 
 
@@ -95,7 +96,8 @@ def _nodal_circles(values: np.ndarray, radius: np.ndarray) -> int:
 
 
 def _names(modes: list[tuple]) -> list[str]:
-    """mLn for axial modes, Rn / Cn (mRn / mCn with nodal circles) otherwise; repeats get _2, _3."""
+    """mLn for axial modes, Rn / Cn (mRn / mCn with nodal circles) otherwise; repeats get _2,
+    _3."""
     names, seen = [], {}
     for kind, m, n in modes:
         letter = {"axial": "L", "radial": "R", "circumferential": "C"}[kind]
@@ -148,7 +150,8 @@ def compute_wheel_modes(
     at_bore = meshed.r_m <= meshed.r_m.min() + 1e-9
     if bore == "clamped" and not np.any(at_bore & np.roll(at_bore, -1)):
         raise ProfileError(
-            "--bore clamped needs the bore as an edge at the section's smallest radius (two points at that r)"
+            "--bore clamped needs the bore as an edge at the section's smallest radius"
+            " (two points at that r)"
         )
     points, triangles = triangulate(meshed, mesh_size_m)
     read_vertices = [int(np.argmin(np.hypot(points[0] - r, points[1] - z))) for r, z in reads]

@@ -1,4 +1,5 @@
-"""A wheel's cross-section: the closed polygon (r, z) of the half-plane r ≥ 0, and its contact points.
+"""A wheel's cross-section: the closed polygon (r, z) of the half-plane r ≥ 0,
+and its contact points.
 
 r is the distance from the axle centre line and z the axial coordinate, both in m.
 """
@@ -36,7 +37,8 @@ def _segments_cross(p1, p2, q1, q2) -> bool:
 
 @dataclass(frozen=True)
 class Profile:
-    """A validated cross-section polygon, counter-clockwise in (r, z), without the closing point."""
+    """A validated cross-section polygon, counter-clockwise in (r, z),
+    without the closing point."""
 
     r_m: np.ndarray
     z_m: np.ndarray
@@ -62,7 +64,8 @@ class Profile:
             )
         if r.min() <= 0:
             raise ProfileError(
-                f"{where}: every r_m must be > 0 (the section lies off the axle centre line, with a bore), got {r.min()!r}"
+                f"{where}: every r_m must be > 0 "
+                f"(the section lies off the axle centre line, with a bore), got {r.min()!r}"
             )
         step = np.hypot(np.roll(r, -1) - r, np.roll(z, -1) - z)
         if step.min() <= 1e-9 * max(np.ptp(r), np.ptp(z)):
@@ -100,7 +103,8 @@ class Profile:
         hits = (low <= z_m) & (z_m <= high) & (high > low)
         if not hits.any():
             raise ProfileError(
-                f"contact z = {z_m:g} m lies outside the section's z range [{z.min():g}, {z.max():g}] m"
+                f"contact z = {z_m:g} m lies outside the section's z range "
+                f"[{z.min():g}, {z.max():g}] m"
             )
         t = (z_m - z[hits]) / (z2[hits] - z[hits])
         return float(np.max(r[hits] + t * (r2[hits] - r[hits])))
@@ -120,6 +124,7 @@ class Profile:
         contact = face - side * NOMINAL_ROLLING_LINE_M
         if not (z[rim].min() < contact < z[rim].max()):
             raise ProfileError(
-                f"the nominal rolling line ({NOMINAL_ROLLING_LINE_M} m from the rim face at z = {face} m) lies off the rim: give --contact-z"
+                f"the nominal rolling line ({NOMINAL_ROLLING_LINE_M} m from the rim face "
+                f"at z = {face} m) lies off the rim: give --contact-z"
             )
         return float(contact)
