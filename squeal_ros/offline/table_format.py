@@ -418,37 +418,41 @@ def category(index, labels: Sequence[str], name: str = "") -> Column:
 
 
 # ---------------------------------------------------------------------------- real fields
-# A real field: bytes 0-1 are NUL and the separator (positive) or the separator and '-'
-# (negative), the characters follow from byte 2; NULs after them.
+# A real field, byte by byte: [slot][digits before the point]['.'][digits after it][e+XX]
+# then NULs. The slot is two bytes: NUL and the separator (positive), or the separator and '-'.
+_NO_ROWS = np.empty(0, dtype=np.intp)
 
 
 class _RealLayout:
     """Tables of the real fields of one number of digits and one separator.
 
-    The digit string is the ``width``-character rendering of M * mult[c] (c = clip(E, -5,
-    digits) + 5, the exponent class): M's digits, led by the zeros of ``0.000ddd`` when
-    -4 <= E < 0. ``ipos[c]`` of them stand before the point."""
+    A value of mantissa M and exponent E (:func:`_decimal_mantissa`) has the exponent class
+    c = clip(E, -5, digits) + 5. Its digit string is the ``width``-character rendering of
+    M * scale[c]: M's digits, led by the zeros of ``0.000ddd`` when -4 <= E < 0, zeros after.
+    The first ``point_code[c] // 2`` of its characters stand before the point; the tables
+    below are indexed by code = point_code[c] + negative."""
 
     def __init__(self, digits: int, sep: int):
         self.width = width = max(16, digits + 4)
         self.ngroups = -(-width // 4)
         self.lead = 4 * self.ngroups - width  # characters of the rendering that are always zeros
         e = np.arange(-5, digits + 1)
-        self.sci = (e < -4) | (e >= digits)
-        shift = np.where(~self.sci & (e < 0), width - digits + e, width - digits)
-        self.mult = (10 ** shift.astype(object)).astype(
+        self.scientific = (e < -4) | (e >= digits)
+        shift = np.where(~self.scientific & (e < 0), width - digits + e, width - digits)
+        self.scale = (10 ** shift.astype(object)).astype(
             np.uint64 if self.ngroups == 5 else np.int64
         )
-        self.ipos2 = (2 * np.where(self.sci | (e < 0), 1, e + 1)).astype(
-            np.intp
-        )  # 2 * ipos; + 1 when negative
-        self.nwords = 3
-        ns = -(-width // 8)
-        # indexed by k = 2 * ipos + negative: the bytes of the digit string before the point
-        self.before = _byte_table(2 * width + 2, ns, lambda k, b: np.where(b < k // 2, 0xFF, 0))
+        before_point = np.where(self.scientific | (e < 0), 1, e + 1)
+        self.point_code = (2 * before_point).astype(np.intp)
+        self.nwords = 3  # the longest field: slot, 16 characters, point, e-308
+        string_words = -(-width // 8)
+        codes = 2 * width + 2
+        # by code: the mask of the digit string's bytes before the point
+        self.before_point = _byte_table(
+            codes, string_words, lambda k, b: np.where(b < k // 2, 0xFF, 0)
+        )
 
-        # and the point at byte ipos + 2 with the sign slot
-        def point_and_slot(k, b):
+        def slot_and_point(k, b):
             negative = k % 2 == 1
             return (
                 np.where(b == k // 2 + 2, _DOT, 0)
@@ -456,11 +460,12 @@ class _RealLayout:
                 + np.where(b == 1, np.where(negative, _MINUS, sep), 0)
             )
 
-        self.point = _byte_table(2 * width + 2, self.nwords, point_and_slot)
-        self.keep = _prefix_masks(self.nwords)
+        # by code: the slot and the point at byte 2 + digits before it
+        self.slot_and_point = _byte_table(codes, self.nwords, slot_and_point)
+        self.keep = _prefix_masks(self.nwords)  # by length: the mask of its bytes
         self.slot = [_U64(sep << 8), _U64(sep | _MINUS << 8)]  # positive, negative
         self.inf = _U64(int.from_bytes(b"inf", "little") << 16)
-        texts = [b"e%+03d" % ex for ex in range(-400, 401)]
+        texts = [b"e%+03d" % ex for ex in range(-400, 401)]  # by E + 400
         self.suffix = np.array([int.from_bytes(t, "little") for t in texts], dtype=np.uint64)
         self.suffix_len = np.array([len(t) for t in texts], dtype=np.intp)
 
@@ -470,92 +475,143 @@ def _real_layout(digits: int, sep: int) -> _RealLayout:
     return _RealLayout(digits, sep)
 
 
-def _render_real(col: Column, x: np.ndarray, sep: int) -> list[np.ndarray]:
+def _render_real(col: Column, x: np.ndarray, sep: int) -> list:
+    """The words of the fields ``'%.{digits}g' % x`` (NaN: empty), see :class:`_RealLayout`.
+
+    The idea: M, the value correctly rounded to ``digits`` significant digits, is an exact
+    integer, and the %g text is its digits with the point put in and trailing zeros cut. So M
+    (scaled to bring in the zeros of ``0.000ddd``) is written as one fixed-width digit string
+    in uint64 words; a mask splits the words at the point, and the part before it moves up two
+    bytes (room for the slot), the part after three (the slot and the point); a length mask
+    drops the trailing zeros, and the point when no digit follows. ``e+XX``, NaN and inf are
+    put in last. Returns (word, mask) pairs when nothing is put in last (the mask is applied
+    while the words are stored), else the words."""
     digits = col.options["digits"]
     lay = _real_layout(digits, sep)
-    neg = np.signbit(x)
+    negative = np.signbit(x)
+    mantissa, exponent, special = _real_decimals(x, digits)
+    exponent_class = exponent + 5
+    if exponent.min() < -5 or exponent.max() > digits:
+        np.clip(exponent_class, 0, digits + 5, out=exponent_class)
+    digit_words, significant = _digit_string(lay, mantissa, exponent_class)
+    code = np.take(lay.point_code, exponent_class)
+    code += negative
+    before_point = code >> 1
+    length = np.maximum(significant, before_point)  # the digits shown
+    length += significant > before_point  # the point, when a digit follows it
+    length += 2  # the slot
+    scientific = _NO_ROWS
+    if exponent.min() < -4 or exponent.max() >= digits:
+        scientific = np.flatnonzero(np.take(lay.scientific, exponent_class))
+    longest = int(length.max())  # >= 3, and NaN or inf (5 bytes at most) fit in the first word
+    if scientific.size:
+        suffix_len = np.take(lay.suffix_len, exponent[scientific] + 400)
+        longest = max(longest, int((length[scientific] + suffix_len).max()))
+    nwords = (longest + 7) // 8
+    words = _put_point(lay, digit_words, code, int(before_point.max()), nwords)
+    keep = [np.take(lay.keep[j], length) for j in range(nwords)]
+    if not scientific.size and not special.size:
+        return list(zip(words, keep))
+    for word, mask in zip(words, keep):
+        word &= mask
+    if scientific.size:
+        suffix = np.take(lay.suffix, exponent[scientific] + 400)
+        _or_at(words, scientific, suffix, length[scientific])
+    if special.size:
+        _write_special(lay, words, x, negative, special)
+    return words
+
+
+def _real_decimals(x: np.ndarray, digits: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M, E, special): the decimal mantissa and exponent of |x| (:func:`_decimal_mantissa`),
+    M = 0 and E = 0 for zeros, NaN and infinities; special: the rows of NaN and infinities."""
     a = np.abs(x)
-    special = regular = None
-    if not (a.min() > 0 and a.max() < np.inf):  # zeros, infinities or NaN (NaN fails both)
-        regular = (a > 0) & (a < np.inf)
-        a = np.where(regular, a, 1.0)
-    m, e = _decimal_mantissa(a, digits)
-    if regular is not None:
-        irregular = np.flatnonzero(~regular)
-        m[irregular] = 0.0  # zero: digits "0", E = 0
-        e[irregular] = 0
-        special = irregular[x[irregular] != 0]  # NaN and inf, written below
-    emin, emax = int(e.min()), int(e.max())
-    c = e + 5
-    if emin < -5 or emax > digits:
-        np.clip(c, 0, digits + 5, out=c)
-    n = m.astype(lay.mult.dtype)
-    n *= np.take(lay.mult, c)
+    if a.min() > 0 and a.max() < np.inf:  # NaN fails both
+        mantissa, exponent = _decimal_mantissa(a, digits)
+        return mantissa, exponent, _NO_ROWS
+    regular = (a > 0) & (a < np.inf)
+    mantissa, exponent = _decimal_mantissa(np.where(regular, a, 1.0), digits)
+    irregular = np.flatnonzero(~regular)
+    mantissa[irregular] = 0.0  # zero: the digit "0", E = 0
+    exponent[irregular] = 0
+    return mantissa, exponent, irregular[x[irregular] != 0]
+
+
+def _digit_string(
+    lay: _RealLayout, mantissa: np.ndarray, exponent_class: np.ndarray
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """The words of the digit string (``lay.width`` characters from byte 0) and the number of
+    its characters up to the last non-zero one (0 for M = 0)."""
+    n = mantissa.astype(lay.scale.dtype)
+    n *= np.take(lay.scale, exponent_class)
     groups = _groups(n, lay.ngroups)
-    s = _group_words(groups)
-    lsig = np.take(_LAST_NZ_Q[0], groups[0])
+    words = _group_words(groups)
+    significant = np.take(_LAST_NZ_Q[0], groups[0])
     for q in range(1, lay.ngroups):
-        np.maximum(lsig, np.take(_LAST_NZ_Q[q], groups[q]), out=lsig)
+        np.maximum(significant, np.take(_LAST_NZ_Q[q], groups[q]), out=significant)
     if lay.lead:  # the first characters of the rendering are zeros that are never shown
-        s = _shift_bytes(s, -lay.lead, len(s))
-        lsig -= lay.lead
-        np.maximum(lsig, 0, out=lsig)
-    k = np.take(lay.ipos2, c)
-    k += neg
-    ipos = k >> 1
-    length = np.maximum(lsig, ipos)
-    length += lsig > ipos
-    length += 2
-    sci = np.flatnonzero(np.take(lay.sci, c)) if emin < -4 or emax >= digits else None
-    total = length
-    if sci is not None and sci.size:
-        total = length.copy()
-        total[sci] += np.take(lay.suffix_len, e[sci] + 400)
-    if special is not None and special.size:
-        total = total.copy() if total is length else total
-        total[special] = np.where(np.isnan(x[special]), 2, 5)
-    nw = (int(total.max()) + 7) // 8
-    # the point goes in after ipos digits: [slot][digits < ipos]['.'][digits >= ipos]
-    ipos_max = int(ipos.max())
-    y = [np.take(lay.point[j], k) if j == 0 or ipos_max + 2 >= 8 * j else None for j in range(nw)]
-    tmp = np.empty_like(s[0])
-    for j, w in enumerate(s):
-        if ipos_max > 8 * j:  # some points fall in this word: split it
-            lo = np.take(lay.before[j], k)
-            lo &= w
-            hi = np.bitwise_xor(w, lo, out=w)
+        words = _shift_bytes(words, -lay.lead, len(words))
+        significant -= lay.lead
+        np.maximum(significant, 0, out=significant)
+    return words, significant
+
+
+def _put_point(
+    lay: _RealLayout,
+    digit_words: list[np.ndarray],
+    code: np.ndarray,
+    most_before: int,
+    nwords: int,
+) -> list[np.ndarray]:
+    """``nwords`` words of [slot][digits before the point]['.'][digits after it][more digits]:
+    each digit word is split at the point by mask (``most_before``: the most digits before a
+    point) and its parts shifted up over the words of the slot and the point. Works on the
+    digit words in place."""
+    words = [
+        np.take(lay.slot_and_point[j], code) if j == 0 or most_before + 2 >= 8 * j else None
+        for j in range(nwords)
+    ]
+    shifted = np.empty_like(digit_words[0])
+    for j, word in enumerate(digit_words):
+        if most_before > 8 * j:  # some points fall in this word: split it
+            before = np.take(lay.before_point[j], code)
+            before &= word
+            after = np.bitwise_xor(word, before, out=word)
         else:
-            lo, hi = None, w
-        for dst, part, shift in ((j, lo, 16), (j, hi, 24), (j + 1, lo, -48), (j + 1, hi, -40)):
-            if dst >= nw or part is None:
+            before, after = None, word
+        # by 2 bytes before the point, 3 after it: within word j, and the overflow into j + 1
+        for dst, part, bits in (
+            (j, before, 16),
+            (j, after, 24),
+            (j + 1, before, -48),
+            (j + 1, after, -40),
+        ):
+            if dst >= nwords or part is None:
                 continue
-            if shift > 0:
-                np.left_shift(part, _U64(shift), out=tmp)
+            if bits > 0:
+                np.left_shift(part, _U64(bits), out=shifted)
             else:
-                np.right_shift(part, _U64(-shift), out=tmp)
-            if y[dst] is None:
-                y[dst] = tmp.copy()
+                np.right_shift(part, _U64(-bits), out=shifted)
+            if words[dst] is None:
+                words[dst] = shifted.copy()
             else:
-                y[dst] |= tmp
-    keep = [np.take(lay.keep[j], length) for j in range(nw)]
-    for j in range(nw):
-        if y[j] is None:
-            y[j] = np.zeros_like(s[0])
-    if sci is None or not sci.size:
-        if special is None or not special.size:
-            return list(zip(y, keep))  # the mask is applied while the words are stored
-    for w, kp in zip(y, keep):
-        w &= kp
-    if sci is not None and sci.size:
-        _or_at(y, sci, np.take(lay.suffix, e[sci] + 400), length[sci])
-    if special is not None and special.size:
-        for w in y:
-            w[special] = 0
-        nan = np.isnan(x[special])
-        y[0][special] = np.where(
-            nan, lay.slot[0], np.where(neg[special], lay.slot[1] | lay.inf, lay.slot[0] | lay.inf)
-        )
-    return y
+                words[dst] |= shifted
+    return [np.zeros_like(digit_words[0]) if w is None else w for w in words]
+
+
+def _write_special(
+    lay: _RealLayout,
+    words: list[np.ndarray],
+    x: np.ndarray,
+    negative: np.ndarray,
+    special: np.ndarray,
+) -> None:
+    """Overwrite the rows ``special`` with the slot alone (NaN) or the slot and ``inf``."""
+    for word in words:
+        word[special] = 0
+    nan = np.isnan(x[special])
+    infinity = np.where(negative[special], lay.slot[1] | lay.inf, lay.slot[0] | lay.inf)
+    words[0][special] = np.where(nan, lay.slot[0], infinity)
 
 
 # ----------------------------------------------------------------------- right-aligned fields
