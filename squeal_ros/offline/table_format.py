@@ -563,16 +563,16 @@ def _put_point(
     most_before: int,
     nwords: int,
 ) -> list[np.ndarray]:
-    """``nwords`` words of [slot][digits before the point]['.'][digits after it][more digits]:
-    each digit word is split at the point by mask (``most_before``: the most digits before a
-    point) and its parts shifted up over the words of the slot and the point. Works on the
-    digit words in place."""
+    """``nwords`` words of [slot][digits before the point]['.'][digits after it] (and the digit
+    string's trailing zeros, for the length mask to cut): each digit word is split at the point
+    by a mask (``most_before``: the most digits before a point) and its parts shifted up over
+    the words of the slot and the point. Works on the digit words in place."""
     words = [
         np.take(lay.slot_and_point[j], code) if j == 0 or most_before + 2 >= 8 * j else None
         for j in range(nwords)
     ]
     shifted = np.empty_like(digit_words[0])
-    for j, word in enumerate(digit_words):
+    for j, word in enumerate(digit_words[:nwords]):
         if most_before > 8 * j:  # some points fall in this word: split it
             before = np.take(lay.before_point[j], code)
             before &= word
@@ -580,23 +580,29 @@ def _put_point(
         else:
             before, after = None, word
         # by 2 bytes before the point, 3 after it: within word j, and the overflow into j + 1
-        for dst, part, bits in (
-            (j, before, 16),
-            (j, after, 24),
-            (j + 1, before, -48),
-            (j + 1, after, -40),
-        ):
-            if dst >= nwords or part is None:
-                continue
-            if bits > 0:
-                np.left_shift(part, _U64(bits), out=shifted)
-            else:
-                np.right_shift(part, _U64(-bits), out=shifted)
-            if words[dst] is None:
-                words[dst] = shifted.copy()
-            else:
-                words[dst] |= shifted
+        _or_shifted(words, j, before, 16, shifted)
+        _or_shifted(words, j, after, 24, shifted)
+        if j + 1 < nwords:
+            _or_shifted(words, j + 1, before, -48, shifted)
+            _or_shifted(words, j + 1, after, -40, shifted)
     return [np.zeros_like(digit_words[0]) if w is None else w for w in words]
+
+
+def _or_shifted(
+    words: list, dst: int, part: np.ndarray | None, bits: int, scratch: np.ndarray
+) -> None:
+    """words[dst] |= part shifted up by ``bits`` (down when negative); a None word takes a copy,
+    a None part is nothing. ``scratch``: an array like part to shift into."""
+    if part is None:
+        return
+    if bits > 0:
+        np.left_shift(part, _U64(bits), out=scratch)
+    else:
+        np.right_shift(part, _U64(-bits), out=scratch)
+    if words[dst] is None:
+        words[dst] = scratch.copy()
+    else:
+        words[dst] |= scratch
 
 
 def _write_special(
