@@ -17,8 +17,9 @@ import struct
 import tempfile
 import zlib
 from array import array
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from functools import partial
+from typing import NamedTuple
 
 import numpy as np
 import yaml
@@ -182,6 +183,191 @@ def _copy_spans(
             _spans(dst, size)[dst_starts[pick]] = _spans(src, size)[src_starts[pick]]
 
 
+class _Column(NamedTuple):
+    """One topic's messages over R rows, for :meth:`ResultsWriter._write_columns`."""
+
+    channel: int | np.ndarray  # channel id, or (R,) uint16 ids row by row
+    present: np.ndarray | None  # (R,) bool: the row holds this message; None: every row does
+    payloads: np.ndarray  # (R, L) uint8 CDR payloads with their header
+    lengths: np.ndarray | None  # (R,) int64 used bytes of each payload; None: all L
+
+    @property
+    def head_channel(self) -> int:
+        """The channel id in the column's template head (0 when ids vary row by row)."""
+        return 0 if isinstance(self.channel, np.ndarray) else self.channel
+
+    @property
+    def complete(self) -> bool:
+        """Every row holds a record of the full width (the record sizes never change)."""
+        return self.present is None and self.lengths is None
+
+    def rows(self, rows: slice) -> _Column:
+        """The column's rows ``rows``."""
+        return _Column(*(x[rows] if isinstance(x, np.ndarray) else x for x in self))
+
+
+class _Interleaved(NamedTuple):
+    """A message written as by :meth:`ResultsWriter.write` just before row ``row``."""
+
+    row: int
+    topic: str
+    log_time_ns: int
+    value: object
+
+
+class _Records(NamedTuple):
+    """The Message records of R rows, laid out one after the other in ``data``."""
+
+    data: np.ndarray  # uint8 bytes of the records
+    offsets: np.ndarray  # int64 start of every record in data
+    log_times: np.ndarray  # int64 log time (ns) of every record
+    channels: np.ndarray  # uint16 channel id of every record
+    row_firsts: np.ndarray  # (R + 1,) index of the first record of every row, and the end
+
+
+def _message_records(
+    layout: _RowLayout, lt: np.ndarray, pt: np.ndarray, columns: list[_Column]
+) -> _Records:
+    """The Message records of rows of ``columns`` logged at ``lt`` and published at ``pt``.
+
+    Rows whose record sizes stay the same for long runs are copied run by run
+    (:func:`_fill_by_runs`); when the sizes change every few rows, spans of one matrix of
+    all rows are copied instead (:func:`_fill_by_spans`).
+    """
+    heads = _record_heads(layout, lt, pt, columns)
+    sizes, changes = _record_sizes(layout, columns)
+    ends = np.cumsum(sizes.reshape(-1))
+    offsets = ends - sizes.reshape(-1)  # of every (row, column) record, absent ones too
+    data = np.empty(int(ends[-1]), np.uint8)
+    runs = [0, *(np.flatnonzero(changes) + 1).tolist(), len(lt)]
+    if (len(runs) - 1) * _RUN_ROWS <= len(lt):
+        _fill_by_runs(data, offsets, heads, sizes, columns, runs)
+    else:
+        _fill_by_spans(data, offsets, heads, sizes, columns, layout)
+    return _present_records(data, offsets, lt, heads, sizes, columns)
+
+
+def _record_heads(
+    layout: _RowLayout, lt: np.ndarray, pt: np.ndarray, columns: list[_Column]
+) -> np.ndarray:
+    """(R, K * _HEAD) uint8: the head of every (row, column) Message record, present or not."""
+    head_bytes = np.repeat(layout.heads.view(np.uint8)[None, :], len(lt), axis=0)
+    heads = head_bytes.view(_MESSAGE_HEAD)
+    heads["lt"], heads["pt"] = lt[:, None], pt[:, None]
+    for k, column in enumerate(columns):
+        if isinstance(column.channel, np.ndarray):
+            heads["ch"][:, k] = column.channel
+        if column.lengths is not None:
+            heads["len"][:, k] = 22 + column.lengths
+    return head_bytes
+
+
+def _record_sizes(layout: _RowLayout, columns: list[_Column]) -> tuple[np.ndarray, np.ndarray]:
+    """(R, K) int64 size (bytes) of every record, 0 where absent, and (R - 1,) bool: the sizes
+    change from one row to the next."""
+    rows = len(columns[0].payloads)
+    sizes = np.repeat(layout.widths[None, :], rows, axis=0)
+    changes = np.zeros(max(rows - 1, 0), bool)
+    for k, column in enumerate(columns):
+        if column.lengths is not None:
+            sizes[:, k] = _HEAD + column.lengths
+        if column.present is not None:
+            sizes[:, k] *= column.present
+        if not column.complete:
+            changes |= sizes[1:, k] != sizes[:-1, k]
+    return sizes, changes
+
+
+def _head_column(heads: np.ndarray, k: int) -> np.ndarray:
+    """(R, _HEAD) uint8 heads of column ``k`` of the (R, K * _HEAD) ``heads``."""
+    return heads[:, _HEAD * k : _HEAD * (k + 1)]
+
+
+def _fill_by_runs(
+    data: np.ndarray,
+    offsets: np.ndarray,
+    heads: np.ndarray,
+    sizes: np.ndarray,
+    columns: list[_Column],
+    runs: list[int],
+) -> None:
+    """Write the records into ``data`` run by run (rows ``runs[i]`` up to ``runs[i + 1]`` have
+    records of the same sizes): each run is a matrix, one concatenation of heads and payloads
+    cut to size."""
+    count = len(columns)
+    for first, stop in zip(runs, runs[1:]):
+        row = sizes[first].tolist()
+        blocks = [
+            part
+            for k, size in enumerate(row)
+            if size
+            for part in (
+                _head_column(heads[first:stop], k),
+                columns[k].payloads[first:stop, : size - _HEAD],
+            )
+        ]
+        if blocks:
+            start = int(offsets[first * count])
+            run = data[start : start + (stop - first) * sum(row)]
+            np.concatenate(blocks, axis=1, out=run.reshape(stop - first, -1))
+
+
+def _fill_by_spans(
+    data: np.ndarray,
+    offsets: np.ndarray,
+    heads: np.ndarray,
+    sizes: np.ndarray,
+    columns: list[_Column],
+    layout: _RowLayout,
+) -> None:
+    """Write the records into ``data`` from one matrix of every row's heads and whole payloads:
+    per row one span for each incomplete column together with the complete columns before
+    it, one vectorised copy per distinct span size."""
+    matrix = np.concatenate(
+        [
+            part
+            for k, column in enumerate(columns)
+            for part in (_head_column(heads, k), column.payloads)
+        ],
+        axis=1,
+    ).reshape(-1)
+    record_starts = offsets.reshape(len(sizes), -1)
+    row_starts = np.arange(0, matrix.size, layout.width)
+    first = 0
+    for k, column in enumerate(columns):
+        if not column.complete or k == len(columns) - 1:  # columns first..k: one span per row
+            _copy_spans(
+                data,
+                record_starts[:, first],
+                matrix,
+                row_starts + layout.starts[first],
+                sizes[:, first : k + 1].sum(axis=1),
+            )
+            first = k + 1
+
+
+def _present_records(
+    data: np.ndarray,
+    offsets: np.ndarray,
+    lt: np.ndarray,
+    heads: np.ndarray,
+    sizes: np.ndarray,
+    columns: list[_Column],
+) -> _Records:
+    """The index of the records in ``data``, leaving out those of absent messages."""
+    count = len(columns)
+    log_times = np.repeat(lt, count)
+    channels = np.ascontiguousarray(heads.view(_MESSAGE_HEAD)["ch"]).reshape(-1)
+    if all(column.present is None for column in columns):
+        return _Records(
+            data, offsets, log_times, channels, np.arange(0, (len(lt) + 1) * count, count)
+        )
+    kept = sizes > 0
+    flat = kept.reshape(-1)
+    row_firsts = np.concatenate([[0], np.cumsum(kept.sum(axis=1))])
+    return _Records(data, offsets[flat], log_times[flat], channels[flat], row_firsts)
+
+
 class ResultsWriter:
     """Context manager writing one MCAP file.
 
@@ -285,7 +471,9 @@ class ResultsWriter:
         cols = self._columns(topic, log_times_ns, values, publish_times_ns)
         if cols is not None:
             t, lt, pt, vals = cols
-            self._write_columns(lt, pt, [(t.cid, None, _fixed_payloads(t.layout, vals), None)])
+            self._write_columns(
+                lt, pt, [_Column(t.cid, None, _fixed_payloads(t.layout, vals), None)]
+            )
 
     def write_rows(self, log_times_ns, messages, interleaved=()) -> None:
         """Write R rows of messages in bulk: row r holds, in the order given, one message of each
@@ -322,8 +510,8 @@ class ResultsWriter:
                 if shortest == longest:  # all of one length: cut the payloads to it
                     payloads, lengths = payloads[:, :shortest], None
             present = np.asarray(present, bool)
-            columns.append((t.cid, None if present.all() else present, payloads, lengths))
-        interleaved = list(interleaved)
+            columns.append(_Column(t.cid, None if present.all() else present, payloads, lengths))
+        interleaved = [_Interleaved(*message) for message in interleaved]
         cuts = [row for row, *_ in interleaved]
         if cuts and (cuts != sorted(cuts) or cuts[0] < 0 or cuts[-1] > len(lt)):
             raise ValueError(
@@ -346,7 +534,9 @@ class ResultsWriter:
             return
         if len({t.layout for t, *_ in cols}) > 1:  # payloads of different sizes: topic by topic
             for t, lt, pt, vals in cols:
-                self._write_columns(lt, pt, [(t.cid, None, _fixed_payloads(t.layout, vals), None)])
+                self._write_columns(
+                    lt, pt, [_Column(t.cid, None, _fixed_payloads(t.layout, vals), None)]
+                )
             return
         lt = np.concatenate([c[1] for c in cols])
         order = np.argsort(lt, kind="stable")
@@ -354,7 +544,9 @@ class ResultsWriter:
         vals = np.concatenate([c[3] for c in cols])
         lt = lt[order]
         self._write_columns(
-            lt, lt, [(ch[order], None, _fixed_payloads(cols[0][0].layout, vals[order]), None)]
+            lt,
+            lt,
+            [_Column(ch[order], None, _fixed_payloads(cols[0][0].layout, vals[order]), None)],
         )
 
     def _columns(self, topic: str, log_times_ns, values, publish_times_ns):
@@ -380,140 +572,60 @@ class ResultsWriter:
         return t, lt, pt, vals
 
     def _write_columns(
-        self, lt: np.ndarray, pt: np.ndarray, columns: list, interleaved: list = ()
+        self, lt: np.ndarray, pt: np.ndarray, columns: list[_Column], interleaved: list = ()
     ) -> None:
         """Write R rows of Message records: row r holds, column by column, a record logged at
         ``lt[r]`` and published at ``pt[r]`` (int64 ns) wherever the column's message is present;
-        the ``interleaved`` messages (as for :meth:`write_rows`) go before their rows.
+        the ``interleaved`` messages (:class:`_Interleaved`) go before their rows.
 
-        ``columns``: (channel id, or (R,) of them; present (R,) bool, or None for all; payloads
-        (R, L) uint8; lengths (R,) int64 of their used bytes, or None for all L).
+        Rows are built in blocks of about ``_BLOCK_BYTES`` to bound memory.
         """
-        interleaved = iter(interleaved)
-        message = next(interleaved, None)
+        pending = iter(interleaved)
+        message = next(pending, None)
         if columns:
             layout = self._row_layout(
-                [0 if isinstance(cid, np.ndarray) else cid for cid, *_ in columns],
-                [payloads.shape[1] for _, _, payloads, _ in columns],
+                [column.head_channel for column in columns],
+                [column.payloads.shape[1] for column in columns],
             )
             step = max(1, _BLOCK_BYTES // layout.width)
             for start in range(0, len(lt), step):
                 rows = slice(start, start + step)
-                data, offsets, log_times, channels, row_firsts = self._records(
-                    layout,
-                    lt[rows],
-                    pt[rows],
-                    [
-                        [x[rows] if isinstance(x, np.ndarray) else x for x in column]
-                        for column in columns
-                    ],
+                records = _message_records(
+                    layout, lt[rows], pt[rows], [column.rows(rows) for column in columns]
                 )
-                done = 0
-                while (
-                    message is not None and message[0] < start + step
-                ):  # the records before it, then it
-                    upto = int(row_firsts[message[0] - start])
-                    end = offsets[upto] if upto < len(offsets) else len(data)
-                    self._append(
-                        data[:end], offsets[done:upto], log_times[done:upto], channels[done:upto]
-                    )
-                    self.write(*message[1:])
-                    done, message = upto, next(interleaved, None)
-                self._append(data, offsets[done:], log_times[done:], channels[done:])
+                message = self._append_block(records, start, start + step, message, pending)
         while message is not None:
-            self.write(*message[1:])
-            message = next(interleaved, None)
+            self.write(message.topic, message.log_time_ns, message.value)
+            message = next(pending, None)
 
-    def _records(self, layout: _RowLayout, lt: np.ndarray, pt: np.ndarray, columns: list) -> tuple:
-        """The Message records of rows of ``columns`` (as for :meth:`_write_columns`):
-        (uint8 bytes, int64 record starts, log times, uint16 channel ids, (R + 1,) index of the
-        first record of every row and of the end).
+    def _append_block(
+        self,
+        records: _Records,
+        first_row: int,
+        stop_row: int,
+        message: _Interleaved | None,
+        pending: Iterator[_Interleaved],
+    ) -> _Interleaved | None:
+        """Append the records of rows ``first_row`` up to ``stop_row``, writing each interleaved
+        message (``message``, then those of ``pending``) before its row; returns the first
+        message that comes after these rows (or None)."""
+        done = 0
+        while message is not None and message.row < stop_row:
+            upto = int(records.row_firsts[message.row - first_row])
+            self._append_records(records, done, upto)
+            self.write(message.topic, message.log_time_ns, message.value)
+            done, message = upto, next(pending, None)
+        self._append_records(records, done, len(records.offsets))
+        return message
 
-        Runs of rows with records of the same sizes are each a matrix of records, made by one
-        concatenation of the heads and payloads cut to size; when the runs are short (the
-        sizes change within a few rows), spans of one matrix of every row's heads and whole
-        payloads are copied out instead (a column with the complete columns before it), one
-        copy per distinct span size.
-        """
-        rows, count = len(lt), len(columns)
-        head_bytes = np.repeat(layout.heads.view(np.uint8)[None, :], rows, axis=0)
-        heads = head_bytes.view(_MESSAGE_HEAD)
-        heads["lt"], heads["pt"] = lt[:, None], pt[:, None]
-        sizes = np.repeat(
-            layout.widths[None, :], rows, axis=0
-        )  # (R, K) record sizes, 0 where absent
-        changes = np.zeros(max(rows - 1, 0), bool)  # between rows: the sizes of the records change
-        for k, (cid, present, _, lengths) in enumerate(columns):
-            if isinstance(cid, np.ndarray):
-                heads["ch"][:, k] = cid
-            if lengths is not None:
-                heads["len"][:, k] = 22 + lengths
-                sizes[:, k] = _HEAD + lengths
-            if present is not None:
-                sizes[:, k] *= present
-            if lengths is not None or present is not None:
-                changes |= sizes[1:, k] != sizes[:-1, k]
-        ends = np.cumsum(sizes.reshape(-1))
-        offsets = ends - sizes.reshape(-1)  # of every (row, column) record, absent ones too
-        data = np.empty(int(ends[-1]), np.uint8)
-        runs = [0, *(np.flatnonzero(changes) + 1).tolist(), rows]
-        if (len(runs) - 1) * _RUN_ROWS <= rows:
-            for first, stop in zip(runs, runs[1:]):
-                row = sizes[first].tolist()
-                blocks = [
-                    part
-                    for k, size in enumerate(row)
-                    if size
-                    for part in (
-                        head_bytes[first:stop, _HEAD * k : _HEAD * (k + 1)],
-                        columns[k][2][first:stop, : size - _HEAD],
-                    )
-                ]
-                if blocks:
-                    start = int(offsets[first * count])
-                    np.concatenate(
-                        blocks,
-                        axis=1,
-                        out=data[start : start + (stop - first) * sum(row)].reshape(
-                            stop - first, -1
-                        ),
-                    )
-        else:
-            matrix = np.concatenate(
-                [
-                    part
-                    for k, (_, _, payloads, _) in enumerate(columns)
-                    for part in (head_bytes[:, _HEAD * k : _HEAD * (k + 1)], payloads)
-                ],
-                axis=1,
-            )
-            complete = [present is None and lengths is None for _, present, _, lengths in columns]
-            starts, row_starts, first = (
-                offsets.reshape(rows, -1),
-                np.arange(0, matrix.size, layout.width),
-                0,
-            )
-            for k, is_complete in enumerate(complete):
-                if not is_complete or k == count - 1:  # columns first..k: one span per row
-                    _copy_spans(
-                        data,
-                        starts[:, first],
-                        matrix.reshape(-1),
-                        row_starts + layout.starts[first],
-                        sizes[:, first : k + 1].sum(axis=1),
-                    )
-                    first = k + 1
-        log_times, channels = np.repeat(lt, count), np.ascontiguousarray(heads["ch"]).reshape(-1)
-        if all(present is None for _, present, _, _ in columns):
-            return data, offsets, log_times, channels, np.arange(0, (rows + 1) * count, count)
-        kept = sizes > 0
-        flat = kept.reshape(-1)
-        return (
-            data,
-            offsets[flat],
-            log_times[flat],
-            channels[flat],
-            np.concatenate([[0], np.cumsum(kept.sum(axis=1))]),
+    def _append_records(self, records: _Records, first: int, stop: int) -> None:
+        """Append records ``first`` up to ``stop`` of ``records``."""
+        end = records.offsets[stop] if stop < len(records.offsets) else len(records.data)
+        self._append(
+            records.data[:end],
+            records.offsets[first:stop],
+            records.log_times[first:stop],
+            records.channels[first:stop],
         )
 
     def _row_layout(self, cids: list[int], payload_widths: list[int]) -> _RowLayout:
