@@ -873,15 +873,22 @@ def _build_parser() -> argparse.ArgumentParser:
         "profile", metavar="PROFILE.csv", help="cross-section polygon, columns r_m,z_m"
     )
     wheel_modes.add_argument("--output", metavar="WHEEL.yaml", help="wheel file to write")
+    # the wheel's steel is the contact's: one declaration of E and nu (parameters.py)
+    young_modulus = params.spec("contact.young_modulus_pa").default
+    poisson_ratio = params.spec("contact.poisson_ratio").default
     wheel_modes.add_argument(
         "--young-modulus",
         type=_finite_float,
-        default=210e9,
+        default=young_modulus,
         metavar="PA",
-        help="Pa (default 2.1e11)",
+        help=f"Pa (default {young_modulus:g}, contact.young_modulus_pa)",
     )
     wheel_modes.add_argument(
-        "--poisson-ratio", type=_finite_float, default=0.3, metavar="X", help="(default 0.3)"
+        "--poisson-ratio",
+        type=_finite_float,
+        default=poisson_ratio,
+        metavar="X",
+        help=f"(default {poisson_ratio:g}, contact.poisson_ratio)",
     )
     wheel_modes.add_argument(
         "--density",
