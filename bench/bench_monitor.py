@@ -30,6 +30,7 @@ import numpy as np  # noqa: E402
 from squeal_ros.model.reference import KMH, REFERENCE, TABLE1_RANGES  # noqa: E402
 from squeal_ros.model.stability import analyse_batch  # noqa: E402
 from squeal_ros.monitor import Monitor, Sample  # noqa: E402
+from squeal_ros.monitor import monitor as monitor_module  # noqa: E402
 from squeal_ros.parameters import contact_law, defaults  # noqa: E402
 from squeal_ros.wheel_file import load_wheel  # noqa: E402
 
@@ -47,18 +48,43 @@ def sample_stream(updates, seed=0):
     return samples
 
 
-class TimedModel(Monitor):
-    """A Monitor that records how long each call of the model takes (s)."""
+class TimedParts(Monitor):
+    """A Monitor that records, per single-sample assessment with the model, the time (s) of its
+    parts: the nominal analysis (the analyse_batch call), the risk and alpha_c."""
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        self.model_s = []
+        self.parts = {"nominal": 0.0, "risk": 0.0, "alpha_c": 0.0}
 
-    def _model(self, point):
+    def _timed(self, part, call, *args, **kwargs):
         start = time.perf_counter()
-        result = super()._model(point)
-        self.model_s.append(time.perf_counter() - start)
+        result = call(*args, **kwargs)
+        self.parts[part] += time.perf_counter() - start
         return result
+
+    def _risk_one(self, point):
+        return self._timed("risk", super()._risk_one, point)
+
+    def _alpha_c_one(self, *key):
+        return self._timed("alpha_c", super()._alpha_c_one, *key)
+
+    def timed_update(self, sample, reference_s):
+        """(time of update (s), the parts' times (s) or None when the model did not run)."""
+        self.parts = dict.fromkeys(self.parts, 0.0)
+        nominal = monitor_module.analyse_batch
+
+        def timed_nominal(*args, **kwargs):
+            return self._timed("nominal", nominal, *args, **kwargs)
+
+        monitor_module.analyse_batch = timed_nominal
+        try:
+            start = time.perf_counter()
+            assessment = self.update(sample, reference_s)
+            elapsed = time.perf_counter() - start
+        finally:
+            monitor_module.analyse_batch = nominal
+        modelled = assessment is not None and assessment.growth_rate_db_s is not None
+        return elapsed, dict(self.parts) if modelled else None
 
 
 def bench_updates(wheel, updates):
@@ -90,18 +116,22 @@ def bench_updates(wheel, updates):
             f"p99 {1e6 * np.percentile(times, 99):5.0f} us, "
             f"{1 / times.mean():6.0f} updates/s, {risks}/{len(samples)} with a risk{default}"
         )
-    timed = TimedModel({}, wheel)
-    times = []
+    timed = TimedParts({}, wheel)
+    totals, parts = [], []
     for sample in samples:
-        start = time.perf_counter()
-        timed.update(sample, sample.stamp_s)
-        times.append(time.perf_counter() - start)
-    whole, model = np.median(times), np.median(timed.model_s)
+        elapsed, part = timed.timed_update(sample, sample.stamp_s)
+        if part is not None:
+            totals.append(elapsed)
+            parts.append([part["nominal"], part["risk"], part["alpha_c"]])
+    totals, parts = np.array(totals), np.array(parts)
+    own = totals - parts.sum(axis=1)
+    nominal, risk, alpha_c = np.median(parts, axis=0)
     print(
-        f"   defaults, with reference times: median {1e6 * whole:5.0f} us "
-        f"= model {1e6 * model:5.0f} us"
-        " (nominal coupled analysis, 256-draw risk, alpha_c)"
-        f" + monitor {1e6 * (whole - model):4.0f} us"
+        "   defaults, with reference times, the single-sample assessments with the model"
+        f" ({len(totals)}): median {1e6 * np.median(totals):5.0f} us"
+        " (goal <= 150 us; the medians of its parts: "
+        f"monitor {1e6 * np.median(own):4.0f} us, nominal coupled analysis {1e6 * nominal:4.0f} us,"
+        f" 256-draw risk {1e6 * risk:4.0f} us, alpha_c {1e6 * alpha_c:4.1f} us)"
     )
     limited = Monitor({"monitor.max_rate_hz": 1.0}, wheel)
     times = []

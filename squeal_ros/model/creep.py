@@ -108,7 +108,8 @@ def linearise(
 
 def _friction_state(magnitude, speed, load, mu_s, gamma_s_per_m, creep_coefficient):
     """μ = μ_s + γ V_x |α| floored (eq. 7) and −x = −K|α|/(μN), of the broadcast shape."""
-    mu = np.maximum(mu_s + gamma_s_per_m * (speed * magnitude), _TINY_MU)  # eq. (7), floored
+    mu = mu_s + gamma_s_per_m * (speed * magnitude)  # eq. (7)
+    mu = np.maximum(mu, _TINY_MU, out=mu if isinstance(mu, np.ndarray) else None)  # floored
     return mu, -(creep_coefficient * magnitude / load) / mu
 
 
@@ -130,14 +131,23 @@ def lateral_damping(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: Cont
     ∂f_y/∂ξ = γ V_x N + e^−x (K μ_s/μ − γ V_x N). Broadcasts its arguments, in place: for
     many friction draws per operating point pass the point's values with shape (P, 1) and
     the draws' mu_s, gamma with shape (1, D), so that what depends on the point alone is
-    computed once per point.
+    computed once per point. One point may also come as Python floats ``alpha``,
+    ``speed_m_s``, ``load_n`` (the draws as arrays or floats): what depends on the point
+    alone is then float arithmetic, the same IEEE operations in the same order, so the same
+    bits as in an array (the live monitor's one-point risk; issue 11: a single-sample
+    assessment within 150 µs median).
     """
-    magnitude = np.abs(np.asarray(alpha, dtype=float))
-    speed = np.asarray(speed_m_s, dtype=float)
-    load = np.asarray(load_n, dtype=float)
-    creep_coefficient = contact.creep_coefficient(load)
+    if type(alpha) is float and type(speed_m_s) is float and type(load_n) is float:
+        magnitude, speed, load = abs(alpha), speed_m_s, load_n
+        creep_coefficient = float(contact.creep_coefficient(load))
+    else:
+        magnitude = np.abs(np.asarray(alpha, dtype=float))
+        speed = np.asarray(speed_m_s, dtype=float)
+        load = np.asarray(load_n, dtype=float)
+        creep_coefficient = contact.creep_coefficient(load)
     mu, minus_x = _friction_state(magnitude, speed, load, mu_s, gamma_s_per_m, creep_coefficient)
-    return _damping(mu, np.exp(minus_x), speed, load, mu_s, gamma_s_per_m, creep_coefficient)
+    decay = np.exp(minus_x, out=minus_x if isinstance(minus_x, np.ndarray) else None)
+    return _damping(mu, decay, speed, load, mu_s, gamma_s_per_m, creep_coefficient)
 
 
 def critical_creepage(speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw):

@@ -13,7 +13,7 @@ from .contact import ContactLaw
 from .creep import lateral_damping
 from .wheel import ModalBasis
 
-__all__ = ["instability_limit", "unstable_share"]
+__all__ = ["instability_limit", "point_unstable_share", "unstable_share"]
 
 _POINTS_PER_BLOCK = 128  # keeps the (points, draws) temporaries in cache
 # (f, η, Φ_y table) bytes → instability_limit of each table row, for a few wheels
@@ -45,6 +45,14 @@ def _table_limits(wheel: ModalBasis) -> np.ndarray:
     return limits
 
 
+def _limit(wheel: ModalBasis, offsets):
+    """instability_limit at lateral offsets (P,) or one (a float): one for all where the wheel's
+    amplitudes, so the limit, do not depend on the offset (its one table row's), else (P, 1)."""
+    if len(wheel.offsets_m) == 1:
+        return _table_limits(wheel)[0]
+    return instability_limit(wheel, wheel.amplitudes(np.atleast_1d(offsets))[0])[:, None]
+
+
 def unstable_share(
     wheel: ModalBasis,
     contact: ContactLaw,
@@ -69,12 +77,7 @@ def unstable_share(
     )
     mu_s, gamma = np.atleast_2d(mu_s), np.atleast_2d(gamma_s_per_m)
     draws = max(mu_s.shape[1], gamma.shape[1])  # they broadcast
-    if (
-        len(wheel.offsets_m) == 1
-    ):  # the amplitudes, so the limit, do not depend on the offset: one for all
-        limit = _table_limits(wheel)[0]
-    else:
-        limit = instability_limit(wheel, wheel.amplitudes(offset)[0])[:, None]
+    limit = _limit(wheel, offset)
     share = np.empty(alpha.shape)
     for start in range(0, alpha.size, _POINTS_PER_BLOCK):
         block = slice(start, start + _POINTS_PER_BLOCK)
@@ -88,3 +91,27 @@ def unstable_share(
         )
         share[block] = (c_yy < (limit[block] if np.ndim(limit) else limit)).sum(axis=1) / draws
     return share
+
+
+def point_unstable_share(
+    wheel: ModalBasis,
+    contact: ContactLaw,
+    alpha_rad: float,
+    speed_m_s: float,
+    load_n: float,
+    lateral_offset_m: float,
+    mu_s,
+    gamma_s_per_m,
+) -> float:
+    """:func:`unstable_share` of one operating point, the same bit for bit, without its (P,)
+    arrays: the point's values as floats (SI), the D draws of ``mu_s`` and ``gamma_s_per_m``
+    (s/m) with shape (D,), or a measured value as a float.
+
+    The live monitor's one-point risk (issue 11: a single-sample assessment within 150 µs
+    median): :func:`~squeal_ros.model.creep.lateral_damping` takes the point as floats.
+    """
+    limit = _limit(wheel, lateral_offset_m)
+    c_yy = lateral_damping(alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, contact)
+    return np.count_nonzero(c_yy < (limit.item() if np.ndim(limit) else limit)) / max(
+        np.size(mu_s), np.size(gamma_s_per_m)
+    )

@@ -69,11 +69,12 @@ class InputChannels:
         in_order = valid and stamp_s >= latest
         good = in_order and low <= value <= high
         out_of_order = valid and not in_order
-        counts = self.counts
-        counts[REJECTED, input_] += not (good or out_of_order)
-        counts[OUT_OF_ORDER, input_] += out_of_order
-        counts[FUTURE, input_] += future
-        counts[UNSET, input_] += unset
+        if not good:  # a good sample counts nowhere (the usual case: no numpy element writes)
+            counts = self.counts
+            counts[REJECTED, input_] += not out_of_order
+            counts[OUT_OF_ORDER, input_] += out_of_order
+            counts[FUTURE, input_] += future
+            counts[UNSET, input_] += unset
         if in_order:
             self.latest_stamp_s[input_] = stamp_s
         if good:

@@ -26,6 +26,7 @@ assessments, bit for bit, however they are batched:
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 from typing import Any
@@ -34,7 +35,7 @@ import numpy as np
 
 from ..model.creep import critical_creepage
 from ..model.stability import analyse_batch, tabulate
-from ..model.unstable_share import unstable_share
+from ..model.unstable_share import point_unstable_share, unstable_share
 from ..model.wheel import ModalBasis
 from ..parameters import (
     INPUTS,
@@ -118,6 +119,16 @@ class Assessment:
     # times time went back by more than monitor.time_jump_tolerance_s so far (each a reset)
     resets: int
 
+    @classmethod
+    def _from_fields(cls, values: dict[str, Any]) -> Assessment:
+        """The assessment of ``values``, every field's value by name in declaration order: the
+        same in every way as ``Assessment(**values)``, without the generated ``__init__``'s
+        frozen setattr per field (10 µs; issue 11: a single-sample assessment within 150 µs
+        median)."""
+        assessment = object.__new__(cls)
+        assessment.__dict__.update(values)
+        return assessment
+
     def flat(self) -> dict[str, Any]:
         """Every field but the message by name, per-mode and per-input ones as
         ``growth_rate_db_s.<mode>``, ``rejected.<input>``..."""
@@ -141,6 +152,10 @@ MODEL, STALE_INPUTS, STATIONARY, OUTSIDE = range(4)
 
 # The status each condition imposes (−1: the risk decides).
 _IMPOSED = np.array([-1, Status.STALE, Status.OK, Status.ERROR], dtype=np.int8)
+_IMPOSED_LEVELS = tuple(_IMPOSED.tolist())  # the same as ints, for one assessment
+_STATUSES = tuple(Status)  # Status by value (faster than Status(value))
+# (V_x, N, mu_s, gamma) as bytes: the key of the alpha_c cache (the bytes of a float64 column)
+_ALPHA_C_KEY = struct.Struct("4d")
 
 
 def _friction(inputs: Mapping[str, Any]):
@@ -249,41 +264,41 @@ def _assessment(
     inputs = {name: _optional(value) for name, value in inputs.items()}
     modelled = condition == MODEL
     alpha_c = _optional(alpha_c)
-    results = dict(
-        alpha_c_rad=alpha_c,
-        margin_rad=abs(inputs["alpha"]) - alpha_c if alpha_c is not None else None,
-        unstable=None if unstable < 0 else bool(unstable),
-        risk=_optional(risk),
-        predicted_mode=context.mode_names[index] if index >= 0 else None,
-        predicted_frequency_hz=_optional(frequency_hz),
-        max_growth_rate_db_s=float(growth.max()) if modelled else None,
-    )
     rejected, out_of_order, future, unset = counts
-    return Assessment(
-        stamp_s=stamp_s,
-        status=Status(status),
-        message=_message(context, condition, inputs, results, ages),
-        alpha_rad=inputs["alpha"],
-        speed_m_s=inputs["speed"],
-        load_n=inputs["load"],
-        lateral_offset_m=inputs["lateral_offset"],
-        mu_s=inputs["mu_s"],
-        gamma_s_per_m=inputs["gamma"],
-        stationary=condition == STATIONARY,
-        risk_samples=context.risk_samples,
-        mode_names=context.mode_names,
-        growth_rate_db_s=tuple(growth.tolist()) if modelled else None,
-        rejected=rejected,
-        out_of_order=out_of_order,
-        future=future,
-        unset=unset,
-        resets=resets,
-        **results,
-    )
+    values = {  # the fields in declaration order
+        "stamp_s": stamp_s,
+        "status": _STATUSES[status],
+        "message": "",  # from the others, below
+        "alpha_rad": inputs["alpha"],
+        "speed_m_s": inputs["speed"],
+        "load_n": inputs["load"],
+        "lateral_offset_m": inputs["lateral_offset"],
+        "mu_s": inputs["mu_s"],
+        "gamma_s_per_m": inputs["gamma"],
+        "stationary": condition == STATIONARY,
+        "alpha_c_rad": alpha_c,
+        "margin_rad": abs(inputs["alpha"]) - alpha_c if alpha_c is not None else None,
+        "unstable": None if unstable < 0 else bool(unstable),
+        "risk": _optional(risk),
+        "risk_samples": context.risk_samples,
+        "predicted_mode": context.mode_names[index] if index >= 0 else None,
+        "predicted_frequency_hz": _optional(frequency_hz),
+        "max_growth_rate_db_s": float(growth.max()) if modelled else None,
+        "mode_names": context.mode_names,
+        "growth_rate_db_s": tuple(growth.tolist()) if modelled else None,
+        "rejected": rejected,
+        "out_of_order": out_of_order,
+        "future": future,
+        "unset": unset,
+        "resets": resets,
+    }
+    values["message"] = _message(context, condition, inputs, values, ages)
+    return Assessment._from_fields(values)
 
 
 def _message(context, condition: int, inputs: dict, results: dict, ages: list[float]) -> str:
-    """The one-line message of an assessment (:func:`_assessment`'s arguments)."""
+    """The one-line message of an assessment (:func:`_assessment`'s arguments; ``results``: its
+    fields by name)."""
     if condition == STALE_INPUTS:
         stale = [
             f"no valid {name} sample"
@@ -410,10 +425,8 @@ class Monitor:
         self._last_due_s = -math.inf
         self._resets = 0
         self._latch = StatusLatch()
-        self._last_alpha_c = (
-            np.full((4, 1), np.nan),
-            np.full(1, np.nan),
-        )  # (V_x, N, μ_s, γ) and α_c of the last point modelled
+        # (V_x, N, μ_s, γ) as _ALPHA_C_KEY bytes and α_c of the last point modelled
+        self._last_alpha_c = (_ALPHA_C_KEY.pack(*[math.nan] * 4), math.nan)
         self._last: AssessmentColumns | Assessment | None = None  # materialised when first read
         self._no_growth = np.full(
             self.wheel.size, np.nan
@@ -589,14 +602,13 @@ class Monitor:
 
     def _assess_one(self, now: float) -> Assessment:
         """The assessment at monitor time ``now`` (s) from the inputs held: the rules of
-        :meth:`_assess` for one."""
+        :meth:`_assess` for one, in floats (issue 11: a single-sample assessment within 150 µs
+        median), the same bit for bit."""
         s, channels = self._settings, self._channels
         inputs = dict(zip(self._unused, s.fallback.tolist()))
         inputs.update(zip(self._names, channels.value.tolist()))
-        ages = [
-            math.inf if math.isnan(age) else age
-            for age in (now - stamp for stamp in channels.stamp_s.tolist())
-        ]
+        ages = [now - stamp for stamp in channels.stamp_s.tolist()]  # floats: ±1e308 give ±inf
+        ages = [math.inf if math.isnan(age) else age for age in ages]
         if any(age > s.stale_timeout_s or age < -s.max_lead_s for age in ages):
             condition = STALE_INPUTS
         elif abs(inputs["speed"]) < s.stationary_limit_m_s:
@@ -607,18 +619,13 @@ class Monitor:
         alpha_c = frequency = risk = math.nan
         index, unstable = -1, -1
         if condition == MODEL:
-            columns = self._model([np.array([inputs[name]]) for name in _MODEL_INPUTS])
-            alpha_c, growth, index, frequency, risk = (column[0] for column in columns)
-            alpha_c, index, frequency, risk = (
-                alpha_c.item(),
-                index.item(),
-                frequency.item(),
-                risk.item(),
+            alpha_c, growth, index, frequency, risk = self._model_one(
+                [inputs[name] for name in _MODEL_INPUTS]
             )
             unstable = int(index >= 0)
         elif condition == STATIONARY:
             risk, unstable = 0.0, 0
-        status = self._latch.step(int(_IMPOSED[condition]), risk, now, s.thresholds, s.hold_s)
+        status = self._latch.step(_IMPOSED_LEVELS[condition], risk, now, s.thresholds, s.hold_s)
         counts = [dict(zip(self._names, row)) for row in channels.counts.tolist()]
         return _assessment(
             s,
@@ -729,16 +736,18 @@ class Monitor:
             times = clock[candidates]
             chosen, last = [], self._last_due_s
             k = 0
-            while k < len(times):
-                j = max(k, int(np.searchsorted(times, last + period, side="left")))
-                while j > k and times[j - 1] - last >= period:
-                    j -= 1
-                while j < len(times) and not times[j] - last >= period:
-                    j += 1
-                if j == len(times):
-                    break
-                chosen.append(j)
-                last, k = float(times[j]), j + 1
+            # hostile stamps (±1e308): a difference beyond the largest float is ±inf, as meant
+            with np.errstate(over="ignore"):
+                while k < len(times):
+                    j = max(k, int(np.searchsorted(times, last + period, side="left")))
+                    while j > k and times[j - 1] - last >= period:
+                        j -= 1
+                    while j < len(times) and not times[j] - last >= period:
+                        j += 1
+                    if j == len(times):
+                        break
+                    chosen.append(j)
+                    last, k = float(times[j]), j + 1
             due = candidates[np.array(chosen, dtype=np.intp)]
         if len(due):
             self._last_due_s = float(clock[due[-1]])
@@ -846,26 +855,70 @@ class Monitor:
             risk,
         )
 
+    def _model_one(self, point: list[float]) -> tuple:
+        """:meth:`_model` at one operating point (floats), the same bit for bit without its (P,)
+        columns (issue 11: a single-sample assessment within 150 µs median): alpha_c, growth
+        rates (modes,), predicted mode (−1: stable), its frequency and the risk."""
+        point[1] = abs(point[1])
+        s = self._settings
+        batch = analyse_batch(
+            self.wheel,
+            self._contact,
+            *[np.array([value]) for value in point],
+            s.analysis_method,
+            solver="secular",
+        )
+        growth = batch.growth_rate_db_s[0]
+        predicted = bool((growth > 0).any())
+        index = int(growth.argmax()) if predicted else -1
+        frequency = batch.frequency_hz.item(0, index) if predicted else math.nan
+        risk = self._risk_one(point) if s.draws else float(predicted)
+        return self._alpha_c_one(*point[1:5]), growth, index, frequency, risk
+
     def _alpha_c(self, speed, load, mu, gamma) -> np.ndarray:
         """α_c at operating points (critical_creepage), computed where (V_x, N, μ_s, γ) differ bit
-        for bit from the point before's (the first point's: from the previous call's last) and
-        repeated elsewhere: α_c does not depend on α, and a sample mostly brings a new α alone."""
+        for bit from the point before's (the first point's: from the last point modelled before)
+        and repeated elsewhere: α_c does not depend on α, and a sample mostly brings a new α
+        alone."""
         key = np.array([speed, load, mu, gamma])
         last_key, last_alpha_c = self._last_alpha_c
-        if (
-            key.shape[1] == 1 and key.tobytes() == last_key.tobytes()
-        ):  # one point, as the one before (live, mostly)
-            return last_alpha_c.copy()
+        if key.shape[1] == 1 and key.tobytes() == last_key:  # one point, as the one before
+            return np.array([last_alpha_c])
+        before = np.frombuffer(last_key).reshape(4, 1)
         new = (
-            key.view(np.int64) != np.concatenate((last_key, key[:, :-1]), axis=1).view(np.int64)
+            key.view(np.int64) != np.concatenate((before, key[:, :-1]), axis=1).view(np.int64)
         ).any(axis=0)
         fresh = new.nonzero()[0]
-        computed = (
-            critical_creepage(*key[:, fresh], self._contact) if fresh.size else last_alpha_c[:0]
-        )
-        alpha_c = np.concatenate((last_alpha_c, computed))[new.cumsum()]
-        self._last_alpha_c = key[:, -1:], alpha_c[-1:]
+        computed = critical_creepage(*key[:, fresh], self._contact) if fresh.size else ()
+        alpha_c = np.concatenate(([last_alpha_c], computed))[new.cumsum()]
+        self._last_alpha_c = key[:, -1].tobytes(), alpha_c.item(-1)
         return alpha_c
+
+    def _alpha_c_one(self, speed: float, load: float, mu: float, gamma: float) -> float:
+        """:meth:`_alpha_c` at one operating point (floats), the same bit for bit (issue 11)."""
+        key = _ALPHA_C_KEY.pack(speed, load, mu, gamma)
+        if key != self._last_alpha_c[0]:
+            columns = [np.array([value]) for value in (speed, load, mu, gamma)]
+            self._last_alpha_c = key, critical_creepage(*columns, self._contact).item()
+        return self._last_alpha_c[1]
+
+    def _risk_one(self, point: list[float]) -> float:
+        """:meth:`_risk` at one operating point (floats), the same bit for bit: for
+        ``risk.method`` "approximate" without the batch's (P, D) arrays (issue 11)."""
+        s = self._settings
+        if s.risk_method != "approximate":
+            return self._risk([np.array([value]) for value in point]).item()
+        alpha, speed, load, mu, gamma, offset = point
+        return point_unstable_share(
+            self.wheel,
+            self._contact,
+            alpha,
+            speed,
+            load,
+            offset,
+            mu if "mu_s" in self._index else s.draws.mu_s,
+            gamma if "gamma" in self._index else s.draws.gamma_s_per_m,
+        )
 
     def _risk(self, point: list[np.ndarray]) -> np.ndarray:
         """Share of the draws with an unstable mode, per point; measured mu_s/gamma replace their
