@@ -87,7 +87,10 @@ class Assessment:
     where they were not computed: no risk when STALE or outside the model, no analysis
     when stationary. ``margin_rad`` is |alpha| - alpha_c; ``unstable`` is the nominal
     result; ``risk`` the share of the ``risk_samples`` (mu_s, gamma) draws with an
-    unstable mode (with no draws: 1.0 or 0.0 from the nominal result).
+    unstable mode (with no draws: 1.0 or 0.0 from the nominal result). The ``message`` of
+    an assessment the model made is written from its other fields when first read (issue 11:
+    a single-sample assessment within 150 µs median); equality, repr, pickling and copies are
+    those of the dataclass.
     """
 
     stamp_s: float
@@ -121,13 +124,25 @@ class Assessment:
 
     @classmethod
     def _from_fields(cls, values: dict[str, Any]) -> Assessment:
-        """The assessment of ``values``, every field's value by name in declaration order: the
-        same in every way as ``Assessment(**values)``, without the generated ``__init__``'s
-        frozen setattr per field (10 µs; issue 11: a single-sample assessment within 150 µs
-        median)."""
+        """The assessment of ``values``, every field's value by name in declaration order (but
+        ``message``, when the model made it: then written when first read), the same as
+        ``Assessment(**values)`` without the generated ``__init__``'s frozen setattr per field
+        (10 µs; issue 11)."""
         assessment = object.__new__(cls)
         assessment.__dict__.update(values)
         return assessment
+
+    def __getattr__(self, name: str):
+        """The ``message`` of an assessment the model made, written when first read (the only
+        attribute not always in ``__dict__``)."""
+        if name != "message":
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        message = self.__dict__["message"] = _model_message(self)
+        return message
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The fields by name in declaration order, the message written (pickle and copy)."""
+        return {field.name: getattr(self, field.name) for field in fields(self)}
 
     def flat(self) -> dict[str, Any]:
         """Every field but the message by name, per-mode and per-input ones as
@@ -145,6 +160,8 @@ class Assessment:
                 flat[field.name] = value
         return flat
 
+
+_FIELD_NAMES = tuple(field.name for field in fields(Assessment))
 
 # What an assessment's inputs allowed (AssessmentColumns.condition).
 MODEL, STALE_INPUTS, STATIONARY, OUTSIDE = range(4)
@@ -265,10 +282,9 @@ def _assessment(
     modelled = condition == MODEL
     alpha_c = _optional(alpha_c)
     rejected, out_of_order, future, unset = counts
-    values = {  # the fields in declaration order
+    values = {  # the fields in declaration order; the model's message when first read
         "stamp_s": stamp_s,
         "status": _STATUSES[status],
-        "message": "",  # from the others, below
         "alpha_rad": inputs["alpha"],
         "speed_m_s": inputs["speed"],
         "load_n": inputs["load"],
@@ -292,13 +308,15 @@ def _assessment(
         "unset": unset,
         "resets": resets,
     }
-    values["message"] = _message(context, condition, inputs, values, ages)
+    if not modelled:  # the message now, in its place
+        values["message"] = _message(context, condition, inputs, ages)
+        values = {name: values[name] for name in _FIELD_NAMES}
     return Assessment._from_fields(values)
 
 
-def _message(context, condition: int, inputs: dict, results: dict, ages: list[float]) -> str:
-    """The one-line message of an assessment (:func:`_assessment`'s arguments; ``results``: its
-    fields by name)."""
+def _message(context, condition: int, inputs: dict, ages: list[float]) -> str:
+    """The one-line message of an assessment the model did not make (:func:`_assessment`'s
+    arguments)."""
     if condition == STALE_INPUTS:
         stale = [
             f"no valid {name} sample"
@@ -314,25 +332,27 @@ def _message(context, condition: int, inputs: dict, results: dict, ages: list[fl
         return (
             f"outside the model: friction mu_s + gamma |V_x alpha| = {_friction(inputs):.3g} <= 0"
         )
-    if condition == STATIONARY:
-        return (
-            f"stationary: |V_x| = {abs(inputs['speed']):.3g} m/s"
-            f" below {context.stationary_limit_m_s:g} m/s"
-        )
-    r = results
+    return (  # stationary
+        f"stationary: |V_x| = {abs(inputs['speed']):.3g} m/s"
+        f" below {context.stationary_limit_m_s:g} m/s"
+    )
+
+
+def _model_message(a: Assessment) -> str:
+    """The one-line message of an assessment the model made, from its fields."""
     margin = (
         "no alpha_c (gamma >= 0)"
-        if r["margin_rad"] is None
-        else f"|alpha| - alpha_c = {1e3 * r['margin_rad']:+.2f} mrad"
+        if a.margin_rad is None
+        else f"|alpha| - alpha_c = {1e3 * a.margin_rad:+.2f} mrad"
     )
-    if r["unstable"]:
+    if a.unstable:
         verdict = (
-            f"{r['predicted_mode']} unstable at {r['predicted_frequency_hz']:.0f} Hz, "
-            f"{r['max_growth_rate_db_s']:+.3g} dB/s"
+            f"{a.predicted_mode} unstable at {a.predicted_frequency_hz:.0f} Hz, "
+            f"{a.max_growth_rate_db_s:+.3g} dB/s"
         )
     else:
-        verdict = f"stable, max growth {r['max_growth_rate_db_s']:+.3g} dB/s"
-    return f"risk {r['risk']:.2f}, {margin}, {verdict}"
+        verdict = f"stable, max growth {a.max_growth_rate_db_s:+.3g} dB/s"
+    return f"risk {a.risk:.2f}, {margin}, {verdict}"
 
 
 def _concatenate(parts: list[tuple[int, AssessmentColumns]]) -> AssessmentColumns:
@@ -861,16 +881,15 @@ class Monitor:
         rates (modes,), predicted mode (−1: stable), its frequency and the risk."""
         point[1] = abs(point[1])
         s = self._settings
+        columns = list(np.array(point)[:, None])  # (1,) each, fresh
         batch = analyse_batch(
-            self.wheel,
-            self._contact,
-            *[np.array([value]) for value in point],
-            s.analysis_method,
-            solver="secular",
+            self.wheel, self._contact, *columns, s.analysis_method, solver="secular"
         )
         growth = batch.growth_rate_db_s[0]
-        predicted = bool((growth > 0).any())
-        index = int(growth.argmax()) if predicted else -1
+        index = int(growth.argmax())  # the first NaN if there is one, else the first largest
+        top = growth.item(index)
+        predicted = top > 0.0 if not math.isnan(top) else bool((growth > 0).any())
+        index = index if predicted else -1
         frequency = batch.frequency_hz.item(0, index) if predicted else math.nan
         risk = self._risk_one(point) if s.draws else float(predicted)
         return self._alpha_c_one(*point[1:5]), growth, index, frequency, risk
