@@ -3,9 +3,10 @@
 1. One update end to end (sample in -> assessment out, risk included) with the 8-mode
    reference wheel on one core: median and p99 latency of ``Monitor.update`` and
    updates/s, for several numbers of risk samples (default 256), against the goal of
-   1 kHz per wheel (p99 <= 1 ms); with the defaults also the part spent in the model
-   (nominal analysis, risk, alpha_c) and the rest, the monitor's own work (goal: a
-   single-sample assessment <= 150 us median), and the cost of a sample that brings no
+   1 kHz per wheel (p99 <= 1 ms); with the defaults the single-sample assessments that
+   reach the model (goal, issue 11: median <= 150 us) and the medians of their parts, side
+   by side in the one run: the monitor's own work (the rest), the nominal analysis (the
+   analyse_batch call), the risk and alpha_c; the cost of a sample that brings no
    assessment (rate-limited); then ``Monitor.process`` on the same stream.
 2. How often the approximate criterion (eq. 14, used for the risk draws) and the coupled
    analysis (eq. 10, the nominal result) disagree on stable / unstable: over a grid of
@@ -127,11 +128,11 @@ def bench_updates(wheel, updates):
     own = totals - parts.sum(axis=1)
     nominal, risk, alpha_c = np.median(parts, axis=0)
     print(
-        "   defaults, with reference times, the single-sample assessments with the model"
-        f" ({len(totals)}): median {1e6 * np.median(totals):5.0f} us"
-        " (goal <= 150 us; the medians of its parts: "
-        f"monitor {1e6 * np.median(own):4.0f} us, nominal coupled analysis {1e6 * nominal:4.0f} us,"
-        f" 256-draw risk {1e6 * risk:4.0f} us, alpha_c {1e6 * alpha_c:4.1f} us)"
+        f"   defaults, with reference times: {len(totals)} single-sample assessments with the"
+        f" model, median {1e6 * np.median(totals):4.0f} us (goal <= 150 us); medians of the"
+        f" parts: monitor {1e6 * np.median(own):3.0f} us, nominal coupled analysis"
+        f" {1e6 * nominal:4.0f} us, 256-draw risk {1e6 * risk:3.0f} us,"
+        f" alpha_c {1e6 * alpha_c:4.1f} us"
     )
     limited = Monitor({"monitor.max_rate_hz": 1.0}, wheel)
     times = []

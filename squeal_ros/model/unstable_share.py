@@ -112,6 +112,5 @@ def point_unstable_share(
     """
     limit = _limit(wheel, lateral_offset_m)
     c_yy = lateral_damping(alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, contact)
-    return np.count_nonzero(c_yy < (limit.item() if np.ndim(limit) else limit)) / max(
-        np.size(mu_s), np.size(gamma_s_per_m)
-    )
+    unstable = int(np.count_nonzero(c_yy < (limit.item() if np.ndim(limit) else limit)))
+    return unstable / max(np.size(mu_s), np.size(gamma_s_per_m))

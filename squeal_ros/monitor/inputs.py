@@ -88,7 +88,8 @@ class InputChannels:
         """Per sample: whether its stamp is valid, unset (0), and too far ahead of its reference
         (P,) each."""
         unset = stamps_s == 0.0
-        with np.errstate(invalid="ignore"):
+        # non-finite stamps (inf - inf) and hostile ones (1e308 - -1e308 = inf): as in floats
+        with np.errstate(invalid="ignore", over="ignore"):
             future = (
                 np.zeros(len(stamps_s), dtype=bool)
                 if reference_s is None
