@@ -19,6 +19,8 @@ _POINTS_PER_BLOCK = 128  # keeps the (points, draws) temporaries in cache
 # (f, η, Φ_y table) bytes → instability_limit of each table row, for a few wheels
 _TABLE_LIMITS: dict = {}
 _TABLE_LIMITS_SIZE = 8
+# the wheel asked for last and its table's limits (its arrays are read-only: no bytes to compare)
+_LAST_TABLE_LIMITS: tuple = (None, None)
 
 
 def instability_limit(wheel: ModalBasis, phi_y) -> np.ndarray:
@@ -36,12 +38,17 @@ def instability_limit(wheel: ModalBasis, phi_y) -> np.ndarray:
 def _table_limits(wheel: ModalBasis) -> np.ndarray:
     """instability_limit of each row of the wheel's Φ_y table, computed once per wheel (a few are
     kept)."""
+    global _LAST_TABLE_LIMITS
+    last_wheel, limits = _LAST_TABLE_LIMITS
+    if wheel is last_wheel:
+        return limits
     key = (wheel.natural_frequency_hz.tobytes(), wheel.damping.tobytes(), wheel.phi_y.tobytes())
     limits = _TABLE_LIMITS.get(key)
     if limits is None:
         if len(_TABLE_LIMITS) >= _TABLE_LIMITS_SIZE:
             _TABLE_LIMITS.clear()
         limits = _TABLE_LIMITS[key] = instability_limit(wheel, wheel.phi_y)
+    _LAST_TABLE_LIMITS = wheel, limits
     return limits
 
 
@@ -112,5 +119,7 @@ def point_unstable_share(
     """
     limit = _limit(wheel, lateral_offset_m)
     c_yy = lateral_damping(alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, contact)
-    unstable = int(np.count_nonzero(c_yy < (limit.item() if np.ndim(limit) else limit)))
-    return unstable / max(np.size(mu_s), np.size(gamma_s_per_m))
+    unstable = c_yy < (limit.item() if isinstance(limit, np.ndarray) else limit)
+    if isinstance(unstable, np.ndarray):  # (D,): the draws
+        return int(np.count_nonzero(unstable)) / unstable.size
+    return float(unstable)  # measured mu_s and gamma: one draw

@@ -34,12 +34,13 @@ class InputChannels:
     that samples of all inputs are taken together; the counts survive :meth:`clear`.
     """
 
-    __slots__ = ("value", "stamp_s", "latest_stamp_s", "counts")
+    __slots__ = ("value", "stamp_s", "latest_stamp_s", "counts", "_counted")
 
     def __init__(self, count: int):
         self.counts = np.zeros(
             (len(COUNTS), count), dtype=np.int64
         )  # per row of COUNTS, per input
+        self._counted = None, None  # (names, counts as lists) and the dicts when last asked for
         self.clear()
 
     def clear(self) -> None:
@@ -80,6 +81,14 @@ class InputChannels:
         if good:
             self.value[input_], self.stamp_s[input_] = value, stamp_s
         return in_order
+
+    def count_dicts(self, names) -> list[dict[str, int]]:
+        """The counts as one new dict (input name → count) per row of :data:`COUNTS` (made from
+        the dicts of the last call while the counts stay the same: they mostly do)."""
+        key = names, self.counts.tolist()
+        if key != self._counted[0]:
+            self._counted = key, [dict(zip(names, row)) for row in key[1]]
+        return [counts.copy() for counts in self._counted[1]]
 
     @staticmethod
     def valid_stamps(

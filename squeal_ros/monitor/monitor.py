@@ -3,11 +3,13 @@
 One :class:`Monitor` serves the ``squeal_monitor`` node (one sample per message, through
 :meth:`Monitor.update`) and the offline replay (whole streams as arrays, through
 :meth:`Monitor.process_arrays`, which gives :class:`AssessmentColumns`). Each sample comes
-with its reference time, when it arrived (the node clock; the log time offline). The model
-and the status rules have one implementation; the ingest rules have an array form and,
-for the live path's speed, a scalar one in :meth:`Monitor.update`, tested equal. Every step
-gives a point's result from that point alone, so identical samples give identical
-assessments, bit for bit, however they are batched:
+with its reference time, when it arrived (the node clock; the log time offline). The nominal
+analysis and the status rules have one implementation; the ingest, the snapshot, the risk and
+alpha_c have an array form and, for the live path's speed (issue 11: a single-sample
+assessment within 150 µs median), a scalar one in :meth:`Monitor.update`: the same
+operations on floats, tested equal bit for bit. Every step gives a point's result from that
+point alone, so identical samples give identical assessments, bit for bit, however they are
+batched:
 
 1. ingest: judge the stamp against the reference time (unset, non-finite or further ahead
    than ``monitor.max_future_s``: rejected), reset everything held when time goes back by
@@ -124,12 +126,12 @@ class Assessment:
 
     @classmethod
     def _from_fields(cls, values: dict[str, Any]) -> Assessment:
-        """The assessment of ``values``, every field's value by name in declaration order (but
-        ``message``, when the model made it: then written when first read), the same as
-        ``Assessment(**values)`` without the generated ``__init__``'s frozen setattr per field
-        (10 µs; issue 11)."""
+        """The assessment of ``values`` (taken, not copied), every field's value by name in
+        declaration order (but ``message``, when the model made it: then written when first
+        read), the same as ``Assessment(**values)`` without the generated ``__init__``'s frozen
+        setattr per field (10 µs; issue 11)."""
         assessment = object.__new__(cls)
-        assessment.__dict__.update(values)
+        object.__setattr__(assessment, "__dict__", values)
         return assessment
 
     def __getattr__(self, name: str):
@@ -184,6 +186,13 @@ def _friction(inputs: Mapping[str, Any]):
 
 def _optional(value: float) -> float | None:
     return None if math.isnan(value) else value
+
+
+def _max_growth(growth: np.ndarray) -> float:
+    """``float(growth.max())``, the same bits, mostly by argmax (the faster on a few modes): the
+    largest value is one bit pattern unless it is 0 (±0) or NaN."""
+    top = growth.item(int(growth.argmax()))
+    return top if top != 0.0 and not math.isnan(top) else float(growth.max())
 
 
 @dataclass(frozen=True)
@@ -278,7 +287,8 @@ def _assessment(
     """One :class:`Assessment` from plain values (NaN where None; ``unstable`` 1, 0 or −1),
     ``context`` giving the fields of :class:`AssessmentColumns` every row shares (mode and input
     names, ...)."""
-    inputs = {name: _optional(value) for name, value in inputs.items()}
+    if condition == STALE_INPUTS:  # only then may an input have no value yet (NaN)
+        inputs = {name: _optional(value) for name, value in inputs.items()}
     modelled = condition == MODEL
     alpha_c = _optional(alpha_c)
     rejected, out_of_order, future, unset = counts
@@ -299,7 +309,7 @@ def _assessment(
         "risk_samples": context.risk_samples,
         "predicted_mode": context.mode_names[index] if index >= 0 else None,
         "predicted_frequency_hz": _optional(frequency_hz),
-        "max_growth_rate_db_s": float(growth.max()) if modelled else None,
+        "max_growth_rate_db_s": _max_growth(growth) if modelled else None,
         "mode_names": context.mode_names,
         "growth_rate_db_s": tuple(growth.tolist()) if modelled else None,
         "rejected": rejected,
@@ -646,7 +656,6 @@ class Monitor:
         elif condition == STATIONARY:
             risk, unstable = 0.0, 0
         status = self._latch.step(_IMPOSED_LEVELS[condition], risk, now, s.thresholds, s.hold_s)
-        counts = [dict(zip(self._names, row)) for row in channels.counts.tolist()]
         return _assessment(
             s,
             now,
@@ -659,7 +668,7 @@ class Monitor:
             index,
             frequency,
             growth,
-            counts,
+            channels.count_dicts(self._names),
             self._resets,
             ages,
         )
