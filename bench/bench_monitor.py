@@ -6,8 +6,9 @@
    1 kHz per wheel (p99 <= 1 ms); with the defaults the single-sample assessments that
    reach the model (goal, issue 11: median <= 150 us) and the medians of their parts, side
    by side in the one run: the monitor's own work (the rest), the nominal analysis (the
-   analyse_batch call), the risk and alpha_c; the cost of a sample that brings no
-   assessment (rate-limited); then ``Monitor.process`` on the same stream.
+   analyse_batch call), the risk and alpha_c; again with the nominal analyses replayed
+   (their results without their cost, nor the caches they evict); the cost of a sample
+   that brings no assessment (rate-limited); then ``Monitor.process`` on the same stream.
 2. How often the approximate criterion (eq. 14, used for the risk draws) and the coupled
    analysis (eq. 10, the nominal result) disagree on stable / unstable: over a grid of
    operating points (Table 1 x alpha 0-30 mrad), right at the instability onset, as
@@ -51,11 +52,12 @@ def sample_stream(updates, seed=0):
 
 class TimedParts(Monitor):
     """A Monitor that records, per single-sample assessment with the model, the time (s) of its
-    parts: the nominal analysis (the analyse_batch call), the risk and alpha_c."""
+    parts: the nominal analysis (the analyse_batch call, to ``nominal``), the risk and alpha_c."""
 
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
+    def __init__(self, values, wheel, nominal=analyse_batch):
+        super().__init__(values, wheel)
         self.parts = {"nominal": 0.0, "risk": 0.0, "alpha_c": 0.0}
+        self.nominal = nominal
 
     def _timed(self, part, call, *args, **kwargs):
         start = time.perf_counter()
@@ -75,7 +77,7 @@ class TimedParts(Monitor):
         nominal = monitor_module.analyse_batch
 
         def timed_nominal(*args, **kwargs):
-            return self._timed("nominal", nominal, *args, **kwargs)
+            return self._timed("nominal", self.nominal, *args, **kwargs)
 
         monitor_module.analyse_batch = timed_nominal
         try:
@@ -117,23 +119,38 @@ def bench_updates(wheel, updates):
             f"p99 {1e6 * np.percentile(times, 99):5.0f} us, "
             f"{1 / times.mean():6.0f} updates/s, {risks}/{len(samples)} with a risk{default}"
         )
-    timed = TimedParts({}, wheel)
-    totals, parts = [], []
-    for sample in samples:
-        elapsed, part = timed.timed_update(sample, sample.stamp_s)
-        if part is not None:
-            totals.append(elapsed)
-            parts.append([part["nominal"], part["risk"], part["alpha_c"]])
-    totals, parts = np.array(totals), np.array(parts)
-    own = totals - parts.sum(axis=1)
-    nominal, risk, alpha_c = np.median(parts, axis=0)
     print(
-        f"   defaults, with reference times: {len(totals)} single-sample assessments with the"
-        f" model, median {1e6 * np.median(totals):4.0f} us (goal <= 150 us); medians of the"
-        f" parts: monitor {1e6 * np.median(own):3.0f} us, nominal coupled analysis"
-        f" {1e6 * nominal:4.0f} us, 256-draw risk {1e6 * risk:3.0f} us,"
-        f" alpha_c {1e6 * alpha_c:4.1f} us"
+        "   defaults, with reference times: the single-sample assessments with the model"
+        " (goal: median <= 150 us) and the medians of their parts"
     )
+    recorded = []
+
+    def recording(*args, **kwargs):
+        recorded.append(analyse_batch(*args, **kwargs))
+        return recorded[-1]
+
+    def replaying(results):
+        return lambda *_, **__: next(results)
+
+    for label, nominal in (
+        ("as they run", recording),
+        ("the nominal analyses replayed (their results, not their cost)", None),
+    ):
+        timed = TimedParts({}, wheel, nominal or replaying(iter(list(recorded))))
+        totals, parts = [], []
+        for sample in samples:
+            elapsed, part = timed.timed_update(sample, sample.stamp_s)
+            if part is not None:
+                totals.append(elapsed)
+                parts.append([part["nominal"], part["risk"], part["alpha_c"]])
+        totals, parts = np.array(totals), np.array(parts)
+        own = totals - parts.sum(axis=1)
+        nominal_s, risk_s, alpha_c_s = np.median(parts, axis=0)
+        print(
+            f"   - {label}: {len(totals)}, median {1e6 * np.median(totals):4.0f} us; monitor"
+            f" {1e6 * np.median(own):3.0f} us, nominal coupled analysis {1e6 * nominal_s:4.0f} us,"
+            f" 256-draw risk {1e6 * risk_s:3.0f} us, alpha_c {1e6 * alpha_c_s:4.1f} us"
+        )
     limited = Monitor({"monitor.max_rate_hz": 1.0}, wheel)
     times = []
     for sample in samples:
