@@ -99,7 +99,7 @@ def wheel_of(name):
     return WHEELS[name]
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=SLOW)
+@settings(max_examples=50, deadline=None, suppress_health_check=SLOW)
 @given(st.data(), CASES, st.booleans())
 def test_update_equals_process_arrays_bit_for_bit(data, case, with_reference):
     values, wheel_name = case
@@ -124,6 +124,21 @@ def test_update_equals_process_arrays_bit_for_bit(data, case, with_reference):
     assert modelled  # the streams reach the model
     end = stream[-1][1]
     assert assessment_bits(batch.current(end)) == assessment_bits(live.current(end))
+    # one monitor through both paths in turn (they share the held state and the alpha_c cache)
+    mixed, cut = Monitor(values, wheel_of(wheel_name)), data.draw(st.integers(0, len(stream)))
+    turns = [mixed.update(s, r if with_reference else None) for s, r in stream[:cut]]
+    rest, _ = mixed.process_arrays(
+        [s.stamp_s for s in samples[cut:]],
+        [mixed.inputs.index(s.name) for s in samples[cut:]],
+        [s.value for s in samples[cut:]],
+        reference_s=references[cut:] if with_reference else None,
+    )
+    turns += [rest.row(k) for k in range(len(rest))]
+    turns += [mixed.update(s, r if with_reference else None) for s, r in stream[:3]]
+    live_again = [live.update(s, r if with_reference else None) for s, r in stream[:3]]
+    assert [assessment_bits(a) for a in turns if a is not None] == one_by_one + [
+        assessment_bits(a) for a in live_again if a is not None
+    ]
 
 
 _FIELD = {f.name: k for k, f in enumerate(fields(Assessment))}
