@@ -637,9 +637,9 @@ class Monitor:
         s, channels = self._settings, self._channels
         inputs = dict(zip(self._unused, s.fallback.tolist()))
         inputs.update(zip(self._names, channels.value.tolist()))
-        ages = [now - stamp for stamp in channels.stamp_s.tolist()]  # floats: ±1e308 give ±inf
-        ages = [math.inf if math.isnan(age) else age for age in ages]
-        if any(age > s.stale_timeout_s or age < -s.max_lead_s for age in ages):
+        # floats (±1e308 give ±inf); no stamp (NaN: no value yet) counts as infinitely old
+        ages = [now - stamp if stamp == stamp else math.inf for stamp in channels.stamp_s.tolist()]
+        if max(ages) > s.stale_timeout_s or min(ages) < -s.max_lead_s:
             condition = STALE_INPUTS
         elif abs(inputs["speed"]) < s.stationary_limit_m_s:
             condition = STATIONARY
