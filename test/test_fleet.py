@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 distributed = pytest.importorskip("distributed")
+import dask  # noqa: E402
 
 from squeal_ros import parameters as params  # noqa: E402
 from squeal_ros.cli import _Parser  # noqa: E402
@@ -302,6 +303,24 @@ def test_a_killed_workers_bag_is_retried_then_reported(fleet_data, config, tmp_p
         "error": f"worker died {fleet.ALLOWED_FAILURES + 1} times",
     }
     assert records["r00"]["complete"] and records["r03"]["complete"]
+
+
+def test_bags_waiting_with_no_worker_fail_after_the_timeout(
+    fleet_data, config, tmp_path, monkeypatch
+):
+    monkeypatch.setattr(fleet, "NO_WORKER_TIMEOUT_S", 1)
+    bags = fleet.find_bags(
+        [str(fleet_data / "bags" / f"r{k:02d}") for k in range(2)], str(tmp_path)
+    )
+    with fleet.start_local_cluster(0) as local:  # no worker will ever run them
+        # held while the cluster runs: Dask reads them when a worker goes
+        lost_worker_timeout = dask.config.get("distributed.deploy.lost-worker-timeout")
+        assert dask.utils.parse_timedelta(lost_worker_timeout) > 86400
+        records = sorted(
+            (record["run"]["bag"], record["run"]["complete"], record["run"]["error"])
+            for _, record, _ in fleet.iter_fleet(bags, config, scheduler=local.scheduler_address)
+        )
+    assert records == [(bag.path, False, "no worker running for 1 s") for bag in bags]
 
 
 def test_find_bags(tmp_path):

@@ -54,6 +54,7 @@ from .replay import (
 
 __all__ = [
     "ALLOWED_FAILURES",
+    "NO_WORKER_TIMEOUT_S",
     "EPISODE_COLUMNS",
     "RUN_COLUMNS",
     "FleetBag",
@@ -71,6 +72,8 @@ __all__ = [
 ]
 
 ALLOWED_FAILURES = 2  # retries of a bag whose worker died, on the local cluster
+NO_WORKER_TIMEOUT_S = 60  # a bag waiting this long with no worker running fails (local cluster)
+NEVER = "3650 days"  # a Dask timeout that never fires within a fleet run
 RECORD_SUFFIX = ".fleet.json"
 # column -> type (None allowed everywhere); SI units, times UTC ISO 8601, start_s in stamp seconds
 RUN_COLUMNS = {
@@ -426,21 +429,34 @@ def process_bag(bag: FleetBag, config: ReplayConfig, fingerprint: str) -> dict:
 # -- the fleet ----------------------------------------------------------------------------
 
 
-def start_local_cluster(workers: int):
-    """A Dask LocalCluster on 127.0.0.1 without dashboard: ``workers`` processes of one thread.
+@contextlib.contextmanager
+def start_local_cluster(workers: int) -> Iterator:
+    """A Dask LocalCluster on 127.0.0.1 without dashboard, ``workers`` processes of one thread, and
+    the Dask settings that bound its waits, held for as long as the cluster runs.
 
-    A bag whose worker died is retried :data:`ALLOWED_FAILURES` times; each worker holds one bag at
-    a time.
+    * A bag whose worker died is retried :data:`ALLOWED_FAILURES` times
+      (``distributed.scheduler.allowed-failures``).
+    * A bag waiting while no worker is running fails after :data:`NO_WORKER_TIMEOUT_S`
+      (``distributed.scheduler.no-workers-timeout``; a worker restarts in 1-15 s here).
+    * A nanny is never closed for a lost worker (``distributed.deploy.lost-worker-timeout``): a
+      nanny restarts its own worker, but Dask's SpecCluster otherwise closes it for good when no
+      worker of its name is registered 15 s after a removal, which a worker that dies again during
+      its restart can be. Then the cluster runs out of workers and a bag would wait forever.
+    * A worker takes one bag at a time from the scheduler's queue
+      (``distributed.scheduler.worker-saturation``) in a fleet of more than two bags per worker.
     """
     import dask
     from distributed import LocalCluster
 
     settings = {
         "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+        "distributed.scheduler.no-workers-timeout": f"{NO_WORKER_TIMEOUT_S}s",
+        "distributed.deploy.lost-worker-timeout": NEVER,
         "distributed.scheduler.worker-saturation": 1.0,
     }
-    with dask.config.set(settings):
-        return LocalCluster(
+    with (
+        dask.config.set(settings),
+        LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
@@ -451,7 +467,9 @@ def start_local_cluster(workers: int):
             },  # its HTTP routes (no dashboard): any free port
             silence_logs=logging.ERROR,
             preload=[__name__],
-        )
+        ) as cluster,
+    ):
+        yield cluster
 
 
 def dask_setup(worker) -> None:
@@ -520,21 +538,23 @@ def iter_fleet(
 
 
 def _failure(outcome) -> str:
-    """Why a task gave no record: its workers died, it raised, or the cluster cancelled it.
+    """Why a task gave no record: its workers died, no worker was left to run it, it raised, or
+    the cluster cancelled it.
 
     ``outcome`` is as_completed's (type, exception, traceback) of a failed task, or the
     CancelledError.
     """
     from distributed import KilledWorker
+    from distributed.scheduler import NoWorkerError
 
     if not isinstance(outcome, tuple):
         return f"task cancelled by the cluster ({outcome})"
     error = outcome[1]
-    return (
-        f"worker died {error.allowed_failures + 1} times"
-        if isinstance(error, KilledWorker)
-        else f"{type(error).__name__}: {error}"
-    )
+    if isinstance(error, KilledWorker):
+        return f"worker died {error.allowed_failures + 1} times"
+    if isinstance(error, NoWorkerError):
+        return f"no worker running for {error.timeout:g} s"
+    return f"{type(error).__name__}: {error}"
 
 
 # -- tables -------------------------------------------------------------------------------
