@@ -410,14 +410,23 @@ class SquealMonitorNode(Node):
             raise ParameterError(f"{error} ({spec.valid_range()})") from None
 
     def _warn_unknown_parameters(self):
-        """One warning naming every parameter given (file or -p) that is not declared, and the
-        closest declared name."""
+        """One warning naming every parameter given (file, -p or ``parameter_overrides``) that is
+        not declared, and the closest declared name.
+
+        The names given are read from rclpy's private ``Node._parameter_overrides``: rcl matches
+        the ``--params-file`` and ``-p`` arguments to this node (node name, namespace, ``/**``
+        wildcards) and rclpy keeps the result only there; rclpy (Jazzy 7.1, and Rolling) has no
+        public getter. The one public way to see them, the Node option
+        ``automatically_declare_parameters_from_overrides``, declares every override (the
+        misspelled ones too) as a parameter of the node without our descriptors, mixed with
+        rclpy's own ``use_sim_time`` and ``start_type_description_service``; re-parsing the
+        arguments would repeat rcl's matching rules. test_node checks the warning on the
+        installed rclpy; should a release drop the attribute, the node still starts, without
+        this warning.
+        """
         declared = self.list_parameters([], 0).names
-        # rclpy keeps the overrides for this node (params file and -p) in _parameter_overrides;
-        # undeclared ones are ignored
-        unknown = sorted(
-            name for name in self._parameter_overrides if not self.has_parameter(name)
-        )
+        given = getattr(self, "_parameter_overrides", {})
+        unknown = sorted(name for name in given if not self.has_parameter(name))
         if unknown:
             hints = []
             for name in unknown:

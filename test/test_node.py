@@ -340,6 +340,30 @@ def test_parameter_updates_at_run_time(ros):
     )
 
 
+def test_unknown_names_from_arguments_and_overrides_warn_once(ros, capfd):
+    """The names come from rclpy's private Node._parameter_overrides (no public getter): this
+    pins that the installed rclpy keeps both the -p arguments and parameter_overrides there."""
+    node = SquealMonitorNode(
+        context=ros.context,
+        namespace=ros.namespace,
+        cli_args=["--ros-args", "-p", "monitor.stale_timeout:=1.0"],
+        parameter_overrides=[
+            Parameter("wheel_id", value=ros.wheel_id),
+            Parameter("risk.samples", value=32),
+            Parameter("inputs.alpha.topc", value="aoa"),
+            Parameter("zzz", value=1),
+        ],
+    )
+    ros.executor.add_node(node)
+    warnings = [line for line in capfd.readouterr().err.splitlines() if "unknown param" in line]
+    assert len(warnings) == 1 and warnings[0].endswith(
+        "unknown parameters, ignored: inputs.alpha.topc (did you mean inputs.alpha.topic?), "
+        "monitor.stale_timeout (did you mean monitor.stale_timeout_s?), "
+        "zzz (no declared parameter is close)"
+    )
+    assert node.get_parameter("risk.samples").value == 32 and not node.has_parameter("zzz")
+
+
 @pytest.mark.parametrize(
     "overrides, error, match",
     [
