@@ -55,7 +55,6 @@ setup(
             "ruff==0.17.7",  # pinned: its formatting is checked in CI
             "hypothesis>=6.80",
             "pytest-timeout>=2.1",
-            "pytest-rerunfailures>=12",
             "mcap>=1.1",
             "mcap-ros2-support>=0.5",
             "matplotlib>=3.6",

@@ -278,10 +278,9 @@ class DyingWorker(distributed.WorkerPlugin):
             os._exit(1)
 
 
-# Dask's worker restarts after os._exit have been seen to leave a task waiting forever on a loaded
-# machine (two fleet runs at once): the run is failed after 240 s and tried again, up to twice.
+# The fleet bounds every wait itself (start_local_cluster); the timeout only makes a regression a
+# failure with a traceback well within CI's 10 minutes instead of a stuck job.
 @pytest.mark.timeout(240, method="signal")
-@pytest.mark.flaky(reruns=2)
 def test_a_killed_workers_bag_is_retried_then_reported(fleet_data, config, tmp_path):
     bags = fleet.find_bags(
         [str(fleet_data / "bags" / f"r{k:02d}") for k in range(4)], str(tmp_path)
