@@ -41,7 +41,6 @@ import math
 import os
 import re
 import signal
-import struct
 import sys
 import tempfile
 import time
@@ -78,6 +77,7 @@ from std_msgs.msg import (
 )
 
 from .acoustic import DetectorSettings, LiveListener
+from .bag.messages import field_decoder
 from .monitor import Assessment, Monitor
 from .monitor.outputs import (
     DIAGNOSTICS_TOPIC,
@@ -106,36 +106,6 @@ __all__ = [
     "main",
 ]
 
-# CDR primitives: struct format character; the size in bytes is also the alignment.
-_PRIMITIVES = {
-    "double": "d",
-    "float": "f",
-    "int8": "b",
-    "uint8": "B",
-    "int16": "h",
-    "uint16": "H",
-    "int32": "i",
-    "uint32": "I",
-    "int64": "q",
-    "uint64": "Q",
-    "boolean": "?",
-    "octet": "B",
-    "char": "B",
-    "byte": "B",
-}
-_NUMERIC_FIELDS = {
-    "double",
-    "float",
-    "int8",
-    "uint8",
-    "int16",
-    "uint16",
-    "int32",
-    "uint32",
-    "int64",
-    "uint64",
-}
-_STRING = None  # a step of a CDR reading plan: skip a string (its length is in the message)
 # Best effort is compatible with reliable and best-effort publishers (sensor drivers, bag play);
 # 1000 samples queue 1 s of a 1 kHz input while the node is held up (another process on its core).
 _INPUT_QOS = QoSProfile(
@@ -169,110 +139,22 @@ def _message_class(type_name: str):
 
 
 def field_reader(type_name: str, field: str):
-    """(message class, reader of the number at ``field`` from the serialised message, reader of its
-    header.stamp in s or None when unstamped) for a supported input type.
+    """(message class, reader of ``(header.stamp in ns or None when unstamped, the number at
+    field)`` from the serialised message) for a supported input type; ParameterError names what
+    is wrong.
 
-    The path is checked attribute by attribute against get_fields_and_field_types();
-    ParameterError names what is wrong.
+    Field paths and the reader are the bag package's
+    (:func:`squeal_ros.bag.messages.field_decoder`): a few struct reads of the bytes a raw
+    subscription gives, instead of building the Python message.
     """
     if type_name not in INPUT_TYPES:
         raise ParameterError(
             f"message type {type_name!r} is not supported; use one of {', '.join(INPUT_TYPES)}"
         )
-    message_class = _message_class(type_name)
-    current, parts = message_class, field.split(".")
-    for depth, part in enumerate(parts):
-        fields = current.get_fields_and_field_types()
-        where = ".".join(parts[: depth + 1])
-        if part not in fields:
-            raise ParameterError(
-                f"{type_name} has no field {where!r} (there: {', '.join(fields)})"
-            )
-        kind = fields[part]
-        if depth == len(parts) - 1:
-            if kind not in _NUMERIC_FIELDS:
-                raise ParameterError(f"field {where!r} of {type_name} is {kind}, not a number")
-        elif "/" in kind and "<" not in kind and "[" not in kind:
-            current = _message_class(kind)
-        else:
-            raise ParameterError(f"field {where!r} of {type_name} is {kind}, not a message")
-    if not INPUT_TYPES[type_name]:
-        return message_class, cdr_reader(message_class, field), None
-    seconds, nanoseconds = (
-        cdr_reader(message_class, "header.stamp.sec"),
-        cdr_reader(message_class, "header.stamp.nanosec"),
-    )
-    return (
-        message_class,
-        cdr_reader(message_class, field),
-        lambda data: seconds(data) + 1e-9 * nanoseconds(data),
-    )
-
-
-def _cdr_steps(message_class, path: list[str]) -> tuple[list, str]:
-    """How to reach the field at ``path`` in a CDR-serialised ``message_class``: steps (_STRING, or
-    the alignment and size of a fixed part) over the fields before it, and the field's primitive
-    type."""
-    steps = []
-    for depth, part in enumerate(path):
-        for name, kind in message_class.get_fields_and_field_types().items():
-            if name == part:
-                if depth == len(path) - 1:
-                    return steps, kind
-                message_class = _message_class(kind)
-                break
-            steps += _cdr_skip(kind)
-    raise ParameterError(f"{message_class.__name__} has no field {'.'.join(path)!r}")
-
-
-def _cdr_skip(kind: str) -> list:
-    """Steps over a whole field of type ``kind``: primitives, fixed arrays of them, strings, nested
-    messages."""
-    if kind == "string":
-        return [_STRING]
-    element, _, count = kind.partition("[")
-    if element in _PRIMITIVES and (not count or count[:-1].isdigit()):
-        size = struct.calcsize(_PRIMITIVES[element])
-        return [(size, size * int(count[:-1] or 1))]
-    if "/" in kind and not count and "<" not in kind:
-        message_class = _message_class(kind)
-        return [
-            step
-            for field in message_class.get_fields_and_field_types().values()
-            for step in _cdr_skip(field)
-        ]
-    raise ParameterError(f"cannot read past a field of type {kind} in a serialised message")
-
-
-def cdr_reader(message_class, field: str):
-    """A reader of the number at dotted ``field`` from a CDR-serialised ``message_class`` (bytes,
-    as a raw subscription gives them): a few struct reads instead of building the Python message
-    (about 10x faster)."""
-    steps, kind = _cdr_steps(message_class, field.split("."))
-    plan = []  # fixed parts merged: ("fixed", alignment, size) or ("string",)
-    for step in steps:
-        if step is _STRING or not plan or plan[-1][0] == "string":
-            plan.append(("string",) if step is _STRING else ("fixed", *step))
-        else:  # a fixed part after a fixed part: its offset within the run is known now
-            _, align, size = plan[-1]
-            plan[-1] = ("fixed", align, -(-size // step[0]) * step[0] + step[1])
-    width = struct.calcsize(_PRIMITIVES[kind])
-    formats = {endian: struct.Struct(endian + _PRIMITIVES[kind]) for endian in "<>"}
-    lengths = {endian: struct.Struct(endian + "I") for endian in "<>"}
-
-    def read(data: bytes) -> float:
-        endian = "<" if data[1] & 1 else ">"  # encapsulation: CDR_LE / CDR_BE
-        position = 0  # CDR offsets count from after the 4-byte encapsulation header
-        for part in plan:
-            if part[0] == "string":
-                position = -(-position // 4) * 4
-                position += 4 + lengths[endian].unpack_from(data, 4 + position)[0]
-            else:
-                position = -(-position // part[1]) * part[1] + part[2]
-        position = -(-position // width) * width
-        return formats[endian].unpack_from(data, 4 + position)[0]
-
-    return read
+    try:
+        return _message_class(type_name), field_decoder(type_name, field).decode
+    except ValueError as error:
+        raise ParameterError(str(error)) from None
 
 
 def _descriptor(spec: ParameterSpec) -> ParameterDescriptor:
@@ -441,9 +323,7 @@ class SquealMonitorNode(Node):
     def _subscribe(self, index: int, name: str, values: dict):
         prefix = f"inputs.{name}."
         try:
-            message_class, read, stamp = field_reader(
-                values[prefix + "type"], values[prefix + "field"]
-            )
+            message_class, read = field_reader(values[prefix + "type"], values[prefix + "field"])
         except ParameterError as error:
             raise ParameterError(f"inputs.{name}: {error}") from None
         scale, clock, add = values[prefix + "scale"], self.get_clock(), self._intake.add
@@ -454,7 +334,13 @@ class SquealMonitorNode(Node):
             received_s = 1e-9 * (
                 clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
             )
-            add((stamp(data) if stamp else received_s, index, scale * read(data), received_s))
+            stamp_ns, value = read(data)
+            if stamp_ns is None:
+                stamp_s = received_s
+            else:  # sec + 1e-9 nanosec, as the replay takes it (offline.replay.sample_stamps_s)
+                seconds, nanoseconds = divmod(stamp_ns, 1_000_000_000)
+                stamp_s = seconds + 1e-9 * nanoseconds
+            add((stamp_s, index, scale * value, received_s))
 
         try:
             self.create_subscription(

@@ -392,17 +392,45 @@ def test_fixed_layout():
 @settings(max_examples=40, deadline=None)
 @given(data=st.data())
 def test_field_decoder_reads_every_field_of_mcap_ros2_payloads(type_name, data):
+    """Both ways of reading: one payload (decode) and a column of payloads (decode_many)."""
     msg = data.draw(INPUT_STRATEGIES[type_name])
     payload = ref_encoder(type_name)(msg)
     for path in M.numeric_field_paths(type_name):
-        stamp, value = M.field_decoder(type_name, path).decode(payload)
+        decoder = M.field_decoder(type_name, path)
         expected = float(pick(msg, path))
-        assert value == expected or (math.isnan(value) and math.isnan(expected)), path
-        if "header" in msg:
-            s = msg["header"]["stamp"]
-            assert stamp == s["sec"] * 1_000_000_000 + s["nanosec"]
-        else:
-            assert stamp is None
+        s = msg["header"]["stamp"] if "header" in msg else None
+        for stamp, value in (decoder.decode(payload), decode_as_column(decoder, payload)):
+            assert value == expected or (math.isnan(value) and math.isnan(expected)), path
+            assert stamp == (None if s is None else s["sec"] * 1_000_000_000 + s["nanosec"])
+
+
+def decode_as_column(decoder, payload):
+    """decode_many of ``payload`` alone: (stamp, value), or None where it is not decoded."""
+    buf = np.frombuffer(payload + bytes(16), np.uint8)
+    stamp, values, n_ok = decoder.decode_many(buf, np.zeros(1, np.int64), np.array([len(payload)]))
+    if n_ok < 1:
+        return None
+    return (None if stamp is None else int(stamp[0])), float(values[0])
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    type_name=st.sampled_from(M.SUPPORTED_INPUT_TYPES),
+    kind=st.sampled_from([0x0000, 0x0001, 0x0006, 0x0007, 0x0003]),
+    body=st.binary(max_size=160),
+    data=st.data(),
+)
+def test_one_payload_and_a_column_decode_any_bytes_alike(type_name, kind, body, data):
+    """Same values, same stamps, same payloads rejected, whatever the bytes."""
+    decoder = M.field_decoder(
+        type_name, data.draw(st.sampled_from(M.numeric_field_paths(type_name)))
+    )
+    payload = kind.to_bytes(2, "big") + b"\0\0" + body
+    try:
+        one = decoder.decode(payload)
+    except ValueError:
+        one = None
+    assert repr(one) == repr(decode_as_column(decoder, payload))  # repr: NaN and -0.0 exactly
 
 
 def test_decode_many_is_vectorised_and_reports_the_first_malformed_payload():

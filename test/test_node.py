@@ -168,34 +168,35 @@ ALPHA_FIELDS = {
 
 @given(
     type_name=st.sampled_from(sorted(INPUT_TYPES)),
+    data=st.data(),
     value=st.floats(-1e6, 1e6),
     frame_ids=st.tuples(st.text(max_size=9), st.text(max_size=9)),
     sec=st.integers(0, 2**31 - 1),
     nanosec=st.integers(0, 10**9 - 1),
 )
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=40, deadline=None)
 def test_fields_are_read_from_the_serialised_message_as_from_the_message(
-    type_name, value, frame_ids, sec, nanosec
+    type_name, data, value, frame_ids, sec, nanosec
 ):
-    """The raw-subscription readers against rclpy's own serialisation
-    (strings of any length before the field)."""
+    """The raw-subscription reader (the bag package's field decoder) against rclpy's own
+    serialisation: any numeric field, strings of any length before it."""
     from builtin_interfaces.msg import Time
     from rclpy.serialization import serialize_message
 
-    msg = message(type_name, ALPHA_FIELDS[type_name], value, Time(sec=sec, nanosec=nanosec))
+    from squeal_ros.bag.messages import numeric_field_paths
+
+    field = data.draw(st.sampled_from(numeric_field_paths(type_name)))
+    msg = message(type_name, field, value, Time(sec=sec, nanosec=nanosec))
     if INPUT_TYPES[type_name]:
         msg.header.frame_id = frame_ids[0]
     if hasattr(msg, "child_frame_id"):
         msg.child_frame_id = frame_ids[1]
-    _, read, stamp = field_reader(type_name, ALPHA_FIELDS[type_name])
-    data = serialize_message(msg)
-    expected = functools.reduce(getattr, ALPHA_FIELDS[type_name].split("."), msg)
-    assert read(data) == (
-        float(np.float32(expected)) if type_name.endswith("Float32") else expected
+    _, read = field_reader(type_name, field)
+    expected = functools.reduce(getattr, field.split("."), msg)
+    assert read(serialize_message(msg)) == (
+        sec * 1_000_000_000 + nanosec if INPUT_TYPES[type_name] else None,
+        float(np.float32(expected)) if type_name.endswith("Float32") else expected,
     )  # what the wire holds
-    assert (stamp(data) if stamp else None) == (
-        sec + 1e-9 * nanosec if INPUT_TYPES[type_name] else None
-    )
 
 
 @pytest.mark.parametrize("type_name", sorted(INPUT_TYPES))
@@ -370,12 +371,14 @@ def test_unknown_names_from_arguments_and_overrides_warn_once(ros, capfd):
         (
             {"inputs.alpha.field": "value"},
             ParameterError,
-            "std_msgs/msg/Float64 has no field 'value'",
+            "inputs.alpha: 'value' is not a numeric field of std_msgs/msg/Float64; "
+            "valid fields: data$",
         ),
         (
             {"inputs.speed.field": "twist.twist.linear"},
             ParameterError,
-            "is geometry_msgs/Vector3, not a number",
+            "'twist.twist.linear' is not a numeric field of nav_msgs/msg/Odometry; valid fields: "
+            "pose.pose.position.x, ",
         ),
         ({"inputs.load.type": "std_msgs/msg/Int32"}, ParameterError, "not supported"),
         ({"inputs.alpha.topic": "bad topic"}, ParameterError, "inputs.alpha.topic"),

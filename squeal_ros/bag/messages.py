@@ -13,7 +13,7 @@ import re
 import struct
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import cache, partial
+from functools import cache, cached_property, partial
 from numbers import Number
 
 import numpy as np
@@ -286,13 +286,19 @@ def encapsulation_problem(payload_head: bytes) -> str | None:
 @dataclass(frozen=True)
 class FieldDecoder:
     """Decodes ``(header.stamp in ns or None, float(field))`` from CDR payloads of one type, in
-    any encapsulation of :data:`ENCAPSULATIONS` (XCDR1 and plain XCDR2, either byte order)."""
+    any encapsulation of :data:`ENCAPSULATIONS` (XCDR1 and plain XCDR2, either byte order).
+
+    One layout (``steps``, ``align``), read two ways: :meth:`decode_many` with numpy over columns
+    of payloads (bags), :meth:`decode` with a few struct reads of one payload (the node's raw
+    subscriptions: 1-3 us, where one-element numpy arrays cost some 100 us).
+    """
 
     type_name: str
     field_path: str
     steps: tuple  # ("fix", align, nbytes) | ("str",) -- fields before the target
     align: int  # target alignment == size
     dtype: str  # target numpy dtype, little-endian
+    code: str  # target struct code
     has_stamp: bool
 
     def decode_many(self, buf: np.ndarray, start: np.ndarray, size: np.ndarray):
@@ -361,17 +367,50 @@ class FieldDecoder:
             ).astype(np.int64)
         return stamp, values, ok
 
+    @cached_property
+    def _read_one(self):
+        """decode's reader: per encapsulation, the steps (alignments capped), the length, value and
+        stamp structs; then struct reads along the steps."""
+        layouts = {}
+        for kind, (_name, big, max_align) in ENCAPSULATIONS.items():
+            order = ">" if big else "<"
+            layouts[kind] = (
+                tuple(
+                    (min(step[1], max_align), step[2]) if step[0] == "fix" else None
+                    for step in self.steps
+                ),
+                struct.Struct(order + "I"),
+                min(self.align, max_align),
+                struct.Struct(order + self.code),
+                struct.Struct(order + "iI") if self.has_stamp else None,
+            )
+
+        def read(payload) -> tuple[int | None, float]:
+            steps, length, align, value, stamp = layouts[payload[0] << 8 | payload[1]]
+            offset = 0  # from the end of the encapsulation header
+            for step in steps:
+                if step is None:  # a string: uint32 length, then its bytes
+                    offset = (offset + 3) & -4
+                    offset += 4 + length.unpack_from(payload, 4 + offset)[0]
+                else:
+                    offset = ((offset + step[0] - 1) & -step[0]) + step[1]
+            offset = (offset + align - 1) & -align
+            number = float(value.unpack_from(payload, 4 + offset)[0])
+            if stamp is None:
+                return None, number
+            seconds, nanoseconds = stamp.unpack_from(payload, 4)
+            return seconds * 1_000_000_000 + nanoseconds, number
+
+        return read
+
     def decode(self, payload: bytes) -> tuple[int | None, float]:
-        """Decode one CDR payload; ValueError if it is malformed or of an encapsulation not
-        decoded."""
-        buf = np.frombuffer(bytes(payload) + bytes(16), np.uint8)  # padding keeps gathers in range
-        stamp, values, n_ok = self.decode_many(
-            buf, np.zeros(1, np.int64), np.array([len(payload)])
-        )
-        if n_ok < 1:
+        """Decode one CDR payload (bytes-like); ValueError if it is malformed or of an
+        encapsulation not decoded."""
+        try:
+            return self._read_one(payload)
+        except (IndexError, KeyError, struct.error):
             why = encapsulation_problem(bytes(payload[:4])) or f"malformed ({len(payload)} bytes)"
-            raise ValueError(f"{self.type_name} CDR payload {why}")
-        return (None if stamp is None else int(stamp[0])), float(values[0])
+            raise ValueError(f"{self.type_name} CDR payload {why}") from None
 
 
 @cache
@@ -382,13 +421,13 @@ def field_decoder(type_name: str, field_path: str) -> FieldDecoder:
     steps: list = []
     target = field_path.split(".")
 
-    def walk(tname: str, path: list[str]) -> tuple[int, str] | None:
+    def walk(tname: str, path: list[str]) -> tuple[int, str, str] | None:
         for f in definition(tname):
             here = path and f.name == path[0]
             if f.type in PRIMITIVES:
-                size, _, dt = PRIMITIVES[f.type]
+                size, code, dt = PRIMITIVES[f.type]
                 if here and len(path) == 1:
-                    return size, dt
+                    return size, code, dt
                 steps.append(("fix", size, size * (f.array or 1)))
             elif f.type in _STRINGS and f.array is None:
                 steps.append(("str",))
@@ -400,7 +439,7 @@ def field_decoder(type_name: str, field_path: str) -> FieldDecoder:
                 raise NotImplementedError(f"{tname}.{f.name}")
         return None
 
-    size, dt = walk(name, target)
+    size, code, dt = walk(name, target)
     fused: list = []
     for s in steps:  # merge runs of same-alignment fixed fields
         if fused and s[0] == "fix" and fused[-1][0] == "fix" and fused[-1][1] == s[1]:
@@ -408,7 +447,7 @@ def field_decoder(type_name: str, field_path: str) -> FieldDecoder:
         else:
             fused.append(s)
     return FieldDecoder(
-        name, field_path, tuple(fused), size, dt, definition(name)[0].name == "header"
+        name, field_path, tuple(fused), size, dt, code, definition(name)[0].name == "header"
     )
 
 
