@@ -290,7 +290,7 @@ class FieldDecoder:
 
     One layout (``steps``, ``align``), read two ways: :meth:`decode_many` with numpy over columns
     of payloads (bags), :meth:`decode` with a few struct reads of one payload (the node's raw
-    subscriptions: 1-3 us, where one-element numpy arrays cost some 100 us).
+    subscriptions: a few us, some 60 times less than decode_many on one payload).
     """
 
     type_name: str
