@@ -55,8 +55,8 @@ def test_linearisation_matches_finite_differences(contact, alpha):
 )
 def test_lateral_damping_is_linearise_c_yy_bit_for_bit(contact, alpha, speed, load, mu_s, gamma):
     """The risk (lateral_damping over the draws) and the nominal analysis (linearise) share c_yy
-    exactly, also broadcast."""
-    expected = linearise(alpha, speed, load, mu_s, gamma, contact).c_yy
+    exactly on arrays, also broadcast."""
+    expected = float(linearise(np.array([alpha]), speed, load, mu_s, gamma, contact).c_yy[0])
     assert lateral_damping(alpha, speed, load, mu_s, gamma, contact) == expected
     draws = lateral_damping(
         np.full((2, 1), alpha),
@@ -180,3 +180,43 @@ def test_table6_trends_of_the_critical_angle(contact, speed, load, mu_s, gamma, 
     assert critical_creepage(speed, load, mu_s, gamma * factor, contact) < base
     assert critical_creepage(speed, load * factor, mu_s, gamma, contact) > base
     assert critical_creepage(speed, load, mu_s * factor, gamma, contact) > base
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.floats(-0.05, 0.05),
+    st.floats(0.5, 40.0),
+    st.floats(1e3, 2e5),
+    st.floats(0.1, 0.6),
+    st.floats(-2.0, 0.5),
+)
+def test_one_point_in_floats_agrees_with_arrays(contact, alpha, speed, load, mu_s, gamma):
+    """One point (floats) takes Python's math: the same law as numpy's arrays, to rounding (each
+    field against the scale of the terms it is made of)."""
+    point = linearise(alpha, speed, load, mu_s, gamma, contact)
+    arrays = linearise(np.array([alpha]), speed, load, mu_s, gamma, contact)
+    assert all(isinstance(v, float) for v in vars(point).values())
+    stiffness = float(np.ravel(arrays.k_zz)[0])
+    scales = {
+        "k_zz": stiffness,
+        "c_yy": float(contact.creep_coefficient(load)) / speed + abs(gamma) * load,
+        "k_yz": stiffness * (mu_s + abs(gamma * speed * alpha)),
+        "creep_force": (mu_s + abs(gamma * speed * alpha)) * load,
+    }
+    for name, scale in scales.items():
+        expected = float(np.ravel(getattr(arrays, name))[0])
+        assert abs(getattr(point, name) - expected) <= 1e-14 * scale, name
+    alpha_c = critical_creepage(speed, load, mu_s, gamma, contact)
+    expected = float(critical_creepage(np.array([speed]), load, mu_s, gamma, contact)[0])
+    assert isinstance(alpha_c, float)
+    assert alpha_c == pytest.approx(expected, rel=1e-14, nan_ok=True)
+
+
+def test_one_point_where_math_raises_takes_numpys_inf_and_nan(contact):
+    """Speed 0 divides by zero: a float point gives numpy's inf/NaN, not ZeroDivisionError."""
+    point = linearise(0.01, 0.0, N, MU, GAMMA, contact)
+    arrays = linearise(np.array([0.01]), 0.0, N, MU, GAMMA, contact)
+    for name in ("k_zz", "c_yy", "k_yz", "creep_force"):
+        expected = np.ravel(getattr(arrays, name))[0]
+        assert np.array_equal(getattr(point, name), expected, equal_nan=True), name
+    assert math.isnan(critical_creepage(0.0, N, MU, GAMMA, contact))

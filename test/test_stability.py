@@ -237,6 +237,35 @@ def test_nyquist_crossing_without_vertical_dynamics_is_at_the_mode(wheel, contac
 def test_unknown_method_is_an_error(wheel, contact):
     with pytest.raises(ValueError, match="approximate, coupled"):
         analyse(wheel, contact, REFERENCE, "exact")
+    with pytest.raises(ValueError, match="interpolated, secular, dense"):
+        analyse(wheel, contact, REFERENCE, solver="eig")
+
+
+@pytest.mark.parametrize("vertical", [False, True])
+def test_one_point_solvers_agree(wheel, contact, vertical):
+    """analyse's solvers: the interpolated table (the default), the table polished by Newton, and
+    dense eig; with vertical amplitudes the first two fall back to dense eig."""
+    basis = vertical_wheel(wheel) if vertical else wheel
+    points = random_points(40, seed=11)
+    for i in range(40):
+        point = OperatingPoint(*(float(v[i]) for v in points.values()))
+        results = {
+            solver: analyse(basis, contact, point, solver=solver)
+            for solver in ("interpolated", "secular", "dense")
+        }
+        exact = results["dense"]
+        scale = np.hypot(exact.growth_rate_db_s, 10 * exact.frequency_hz) + 1.0
+        for solver, result in results.items():
+            assert np.all(
+                np.abs(result.growth_rate_db_s - exact.growth_rate_db_s) <= 1e-7 * scale
+            ), solver
+            assert np.allclose(result.frequency_hz, exact.frequency_hz, rtol=1e-7), solver
+            assert result.alpha_c_rad == exact.alpha_c_rad
+            assert result.linearisation == exact.linearisation
+        if vertical:
+            assert np.array_equal(
+                results["interpolated"].growth_rate_db_s, exact.growth_rate_db_s
+            )
 
 
 @pytest.mark.parametrize("size", [1, 2, 5, 16])

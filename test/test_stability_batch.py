@@ -320,3 +320,70 @@ def test_root_locus_shared_by_threads_gives_each_the_single_thread_result(wheel,
         assert not errors
         for got, want in zip(results, expected):
             assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(got, want))
+
+
+def assert_within_table_tolerance(result, expected):
+    """Roots from the interpolated table against exact ones: within 1e-8 (|λ| + 1), as the table
+    is built (_LOCUS_TOL at each interval's midpoint), with a margin for rounding."""
+    (growth, omega_d), (exact_growth, exact_omega) = result, expected
+    scale = np.hypot(exact_growth, exact_omega) + 1.0
+    assert np.all(np.abs(growth - exact_growth) <= 1.5e-8 * scale)
+    assert np.all(np.abs(omega_d - exact_omega) <= 1.5e-8 * scale)
+
+
+def test_interpolated_roots_within_the_table_tolerance(wheel, lin):
+    phi_y, phi_z = amplitudes(wheel, lin.c_yy.size)
+    interpolated = batch_eigenvalues(wheel, lin, phi_y, phi_z, polish=False)
+    assert_within_table_tolerance(interpolated, batch_eigenvalues(wheel, lin, phi_y, phi_z))
+    assert_within_table_tolerance(interpolated, coupled_eigenvalues(wheel, lin, phi_y, phi_z))
+    table = stability._root_locus(wheel, 0).table(np.asarray(lin.c_yy))
+    served = stability._interpolated_eigenvalues(table, np.asarray(lin.c_yy))[2]
+    assert served.mean() > 0.95  # nearly every point takes the table's roots as they are
+
+
+def test_interpolated_roots_batch_invariant_bit_for_bit(wheel, lin):
+    """One point (floats and one interval's rows) gives what a batch gives, bit for bit."""
+    phi_y, phi_z = amplitudes(wheel, lin.c_yy.size)
+    assert_batch_invariant(
+        lambda i: batch_eigenvalues(wheel, stack(lin, i), phi_y[i], phi_z[i], polish=False),
+        lin.c_yy.size,
+    )
+
+
+def test_points_the_table_does_not_vouch_for_take_newton(wheel):
+    """Where an interval is not steady (owners changing, the interpolant missed), the point gets
+    the polished roots, bit for bit."""
+    locus = stability._root_locus(wheel, 0)
+    table = locus.table(locus.nodes)
+    unsteady = np.flatnonzero(~table.steady)
+    assert unsteady.size  # the reference wheel has some (two real roots merging into a pair)
+    right = np.append(table.left[1:], locus.nodes[-1])
+    c = 0.5 * (table.left[unsteady] + right[unsteady])
+    lin = ContactLinearisation(np.zeros_like(c), c, np.zeros_like(c), np.nan)
+    phi_y, phi_z = amplitudes(wheel, c.size)
+    assert not stability._interpolated_eigenvalues(table, c)[2].any()
+    for polished, interpolated in zip(
+        batch_eigenvalues(wheel, lin, phi_y, phi_z),
+        batch_eigenvalues(wheel, lin, phi_y, phi_z, polish=False),
+    ):
+        assert np.array_equal(polished, interpolated)
+
+
+@pytest.mark.parametrize("name", SPECIAL_WHEELS)
+def test_special_wheels_interpolated_within_the_table_tolerance(name):
+    frequency, eta, phi = np.array(SPECIAL_WHEELS[name]).T
+    basis = ModalBasis(
+        tuple(f"M{i}" for i in range(frequency.size)),
+        frequency,
+        eta,
+        [0.0],
+        [phi],
+        [np.zeros_like(phi)],
+    )
+    c = np.concatenate([[0.0], np.logspace(-2, 9, 300), -np.logspace(-2, 9, 300)])
+    lin = ContactLinearisation(np.zeros_like(c), c, np.zeros_like(c), np.nan)
+    phi_y, phi_z = amplitudes(basis, c.size)
+    assert_within_table_tolerance(
+        batch_eigenvalues(basis, lin, phi_y, phi_z, polish=False),
+        coupled_eigenvalues(basis, lin, phi_y, phi_z),
+    )

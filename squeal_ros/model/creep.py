@@ -31,6 +31,44 @@ __all__ = [
 _TINY_MU = 1e-12
 
 
+class _PointMath:
+    """The numpy functions of this module for one operating point in Python floats (math):
+    ~3 µs instead of ~30 µs on 0-d arrays, for ``analyse`` of one point (issue 11: ≤ 100
+    µs). Results may differ from numpy's in the last bit; where math raises (a division by
+    zero, an overflow) the caller takes numpy's path and its inf/NaN."""
+
+    exp = staticmethod(math.exp)
+    expm1 = staticmethod(math.expm1)
+    log1p = staticmethod(math.log1p)
+    sqrt = staticmethod(math.sqrt)
+
+    @staticmethod
+    def maximum(value, floor):
+        return floor if floor > value else value  # NaN stays NaN, as in numpy
+
+    @staticmethod
+    def sign(value):
+        return math.copysign(1.0, value) if value and value == value else value
+
+    @staticmethod
+    def where(condition, if_true, if_false):
+        return if_true if condition else if_false
+
+    @staticmethod
+    def cbrt_squared(value):
+        """N^(2/3), as ContactLaw computes it (math.cbrt from Python 3.11)."""
+        root = math.cbrt(value) if hasattr(math, "cbrt") else float(np.cbrt(value))
+        return root * root
+
+
+def _floats(*values) -> tuple[float, ...] | None:
+    """The values as floats where all are scalars (one operating point), else None."""
+    for value in values:
+        if not isinstance(value, (float, int)):
+            return None
+    return tuple(map(float, values))
+
+
 def normal_force(u_z, load_n, static_penetration_m):
     """Hertz vertical force f_z(u_z) = N ((δ_s − u_z)/δ_s)^(3/2), eq. (4); 0 once u_z ≥ δ_s (loss
     of contact)."""
@@ -85,20 +123,35 @@ def linearise(
       ∂f_y/∂f_z = sgn α · μ ((1 − e^−x) − (x/3) e^−x)
                   (so k_yz = k_zz ∂f_y/∂f_z, since ∂f_z/∂u_z = −k_zz)
       k_zz = 3N / (2 δ_s)
-    c_yy is the same, bit for bit, as :func:`lateral_damping` gives.
+    On arrays c_yy is the same, bit for bit, as :func:`lateral_damping` gives; one point
+    (floats) takes Python's math, whose exp may differ from numpy's in the last bit.
     """
-    alpha = np.asarray(alpha, dtype=float)
-    speed = np.asarray(speed_m_s, dtype=float)
-    load = np.asarray(load_n, dtype=float)
-    creep_coefficient = contact.creep_coefficient(load)
-    mu, minus_x = _friction_state(
-        np.abs(alpha), speed, load, mu_s, gamma_s_per_m, creep_coefficient
+    point = _floats(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m)
+    if point is not None:
+        try:
+            return _linearise(*point, contact, _PointMath)
+        except ArithmeticError:
+            pass  # numpy's inf and NaN below
+    return _linearise(
+        *(np.asarray(v, dtype=float) for v in (alpha, speed_m_s, load_n)),
+        mu_s,
+        gamma_s_per_m,
+        contact,
+        np,
     )
-    decay = np.exp(minus_x)
-    saturated = -np.expm1(minus_x)
-    sign = np.sign(alpha)
+
+
+def _linearise(alpha, speed, load, mu_s, gamma_s_per_m, contact, xp) -> ContactLinearisation:
+    """:func:`linearise` with the functions of ``xp`` (numpy, or _PointMath for floats)."""
+    creep_coefficient = _creep_coefficient(contact, load, xp)
+    mu, minus_x = _friction_state(
+        abs(alpha), speed, load, mu_s, gamma_s_per_m, creep_coefficient, xp
+    )
+    decay = xp.exp(minus_x)
+    saturated = -xp.expm1(minus_x)
+    sign = xp.sign(alpha)
     slope_normal = sign * mu * (saturated + minus_x * decay / 3.0)
-    k_zz = 1.5 * load / contact.static_penetration(load)
+    k_zz = 1.5 * load / _static_penetration(contact, load, xp)
     creep_force = sign * mu * load * saturated
     c_yy = _damping(mu, decay, speed, load, mu_s, gamma_s_per_m, creep_coefficient)
     return ContactLinearisation(
@@ -106,9 +159,23 @@ def linearise(
     )
 
 
-def _friction_state(magnitude, speed, load, mu_s, gamma_s_per_m, creep_coefficient):
+def _creep_coefficient(contact: ContactLaw, load, xp):
+    """K(N) (:meth:`ContactLaw.creep_coefficient`), a float for one point."""
+    if xp is _PointMath:
+        return contact.creep_coefficient_unit * _PointMath.cbrt_squared(load)
+    return contact.creep_coefficient(load)
+
+
+def _static_penetration(contact: ContactLaw, load, xp):
+    """δ_s(N) (:meth:`ContactLaw.static_penetration`), a float for one point."""
+    if xp is _PointMath:
+        return contact.penetration_unit * _PointMath.cbrt_squared(load)
+    return contact.static_penetration(load)
+
+
+def _friction_state(magnitude, speed, load, mu_s, gamma_s_per_m, creep_coefficient, xp=np):
     """μ = μ_s + γ V_x |α| floored (eq. 7) and −x = −K|α|/(μN), of the broadcast shape."""
-    mu = np.maximum(mu_s + gamma_s_per_m * (speed * magnitude), _TINY_MU)  # eq. (7), floored
+    mu = xp.maximum(mu_s + gamma_s_per_m * (speed * magnitude), _TINY_MU)  # eq. (7), floored
     return mu, -(creep_coefficient * magnitude / load) / mu
 
 
@@ -121,7 +188,7 @@ def _damping(mu, decay, speed, load, mu_s, gamma_s_per_m, creep_coefficient):
     slope *= decay
     slope += weakening
     slope /= speed
-    return slope if slope.shape else float(slope)
+    return slope if np.ndim(slope) else float(slope)
 
 
 def lateral_damping(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw):
@@ -155,27 +222,34 @@ def critical_creepage(speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLa
     α_c does not depend on α; the law is symmetric, so |α| > α_c is the condition.
     Returns a float for scalar inputs, else an array.
     """
+    point = _floats(speed_m_s, load_n, mu_s, gamma_s_per_m)
+    if point is not None:
+        speed, load, mu_s_value, gamma = point
+        weakening = -gamma * speed * load  # |γ| V_x N (N s/m · m/s)
+        if not weakening > 0:
+            return math.nan
+        try:
+            return _critical_creepage(weakening, load, mu_s_value, contact, _PointMath)
+        except ArithmeticError:
+            pass  # numpy's inf and NaN below
     speed, load, mu_s_arr, gamma = (
         np.asarray(v, dtype=float) for v in (speed_m_s, load_n, mu_s, gamma_s_per_m)
     )
-    weakening = -gamma * speed * load  # |γ| V_x N (N s/m · m/s)
-    if not (speed.ndim or load.ndim or mu_s_arr.ndim or gamma.ndim):  # a scalar: no lanes to mask
-        return (
-            float(_critical_creepage(weakening, load, mu_s_arr, contact))
-            if weakening > 0
-            else math.nan
-        )
+    weakening = -gamma * speed * load
     with np.errstate(all="ignore"):  # lanes without a root (weakening <= 0) are masked below
-        alpha_c = _critical_creepage(weakening, load, mu_s_arr, contact)
+        alpha_c = _critical_creepage(weakening, load, mu_s_arr, contact, np)
+    if not alpha_c.ndim:
+        return float(alpha_c) if weakening > 0 else math.nan
     return np.where(weakening > 0, alpha_c, np.nan)
 
 
-def _critical_creepage(weakening, load, mu_s, contact):
-    """α_c of :func:`critical_creepage` from |γ| V_x N > 0: Newton on e^x − 1 − x = β."""
-    creep_coefficient = contact.creep_coefficient(load)
+def _critical_creepage(weakening, load, mu_s, contact, xp):
+    """α_c of :func:`critical_creepage` from |γ| V_x N > 0: Newton on e^x − 1 − x = β
+    (with the functions of ``xp``: numpy, or _PointMath for floats)."""
+    creep_coefficient = _creep_coefficient(contact, load, xp)
     beta = creep_coefficient / weakening
-    x = np.where(beta >= 1.0, np.log1p(beta + np.log1p(beta)), np.sqrt(2.0 * beta))
+    x = xp.where(beta >= 1.0, xp.log1p(beta + xp.log1p(beta)), xp.sqrt(2.0 * beta))
     for _ in range(6):
-        growth = np.expm1(x)
+        growth = xp.expm1(x)
         x = x - (growth - x - beta) / growth
     return x * mu_s * load / (creep_coefficient + weakening * x)

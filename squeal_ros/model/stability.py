@@ -16,6 +16,8 @@ Growth rates Re(λ) are in 1/s; :func:`growth_rate_db_s` gives Δ = 10 Re(λ)/ln
 
 from __future__ import annotations
 
+import bisect
+import math
 import threading
 from dataclasses import dataclass
 from functools import cached_property
@@ -347,6 +349,7 @@ class _Intervals:
     interpolated: np.ndarray  # (K,) False: the interpolant missed, points there go to dense eig
     members: np.ndarray  # (K, 2n) roots owned at the midpoint: mode 0's two, mode 1's two, …
     prices: np.ndarray  # (K, n) dual prices of those owners (:func:`_owner_prices`)
+    steady: np.ndarray  # (K,) the interpolant alone serves (:func:`_steady_intervals`)
 
     def merged(self, other: _Intervals) -> _Intervals:
         """Both sets of intervals together, ascending."""
@@ -380,17 +383,26 @@ class _LocusTable:
     sums: tuple  # Σ 2ξω and Σ Φ_y²: trace C = Σ 2ξω + c Σ Φ_y²
     coupled: np.ndarray  # (all modes,) which modes have Φ_y ≠ 0
     alone: tuple  # growth and ω_d of every mode on its own (1/s, rad/s)
+    # For :func:`_interpolated_eigenvalues`: (K,) the interpolant alone serves the interval
+    # (:func:`_steady_intervals`); (K, 4, 2, 2n) the coefficients of t⁰ … t³ of Re and Im of
+    # the roots each mode owns at the midpoint (mode 0's two, mode 1's two, …); and left,
+    # scale, steady as lists, for one point
+    steady: np.ndarray
+    owned: np.ndarray
+    left_list: list
+    scale_list: list
+    steady_list: list
 
     @classmethod
     def of(cls, intervals: _Intervals, locus: _RootLocus) -> _LocusTable:
         n = locus.d.size
         representatives, expand, single, size = _representatives(intervals, n)
         cubic = np.take_along_axis(intervals.cubic, representatives[:, None, :], 2)  # (K, 4, R)
+        owned = np.take_along_axis(intervals.cubic, intervals.members[:, None, :], 2)
+        scale = np.where(intervals.interpolated, 1.0 / (intervals.right - intervals.left), np.nan)
         return cls(
             left=intervals.left,
-            scale=np.where(
-                intervals.interpolated, 1.0 / (intervals.right - intervals.left), np.nan
-            ),
+            scale=scale,
             coefficients=np.ascontiguousarray(
                 np.stack([cubic.real, cubic.imag]).transpose(2, 0, 3, 1)
             ),
@@ -405,6 +417,11 @@ class _LocusTable:
             sums=(_fold_sum(locus.d), _fold_sum(locus.u**2)),
             coupled=locus.coupled,
             alone=locus.alone,
+            steady=intervals.steady,
+            owned=np.stack([owned.real, owned.imag], axis=2),
+            left_list=intervals.left.tolist(),
+            scale_list=scale.tolist(),
+            steady_list=intervals.steady.tolist(),
         )
 
     def start(self, c):
@@ -505,15 +522,17 @@ def _locus_intervals(d, w2, u, c0, c1) -> _Intervals:
         narrow = right.c - left.c <= _LOCUS_MIN_WIDTH * np.maximum(np.abs(left.c), np.abs(right.c))
         keep = good | narrow
         members, prices = _midpoint_owners(d, w2, u, guess[keep], good[keep])
+        cubic_kept = cubic[:, keep]
         kept.append(
             _Intervals(
                 left.c[keep],
                 right.c[keep],
-                cubic[:, keep].swapaxes(0, 1),
+                cubic_kept.swapaxes(0, 1),
                 partner[keep],
                 good[keep],
                 members,
                 prices,
+                good[keep] & _steady_intervals(d, w2, u, cubic_kept, members, prices),
             )
         )
         split = ~keep
@@ -525,15 +544,45 @@ def _locus_intervals(d, w2, u, c0, c1) -> _Intervals:
     return intervals
 
 
+def _energies(d, w2, u, roots):
+    """Participation of each mode in each root before normalising, |w_i|² (ω_i² + |s|²)
+    with w = Λ⁻¹ Φ_y: roots (..., 2n) → (..., 2n, n)."""
+    s = roots[..., None]
+    with np.errstate(all="ignore"):
+        return u**2 * (w2 + np.abs(s) ** 2) / np.abs((s + d) * s + w2) ** 2
+
+
+# points along an interval, t in [0, 1], at which _steady_intervals checks the interpolant
+_STEADY_CHECKS = np.linspace(0.0, 1.0, 5)
+
+
+def _steady_intervals(d, w2, u, cubic, members, prices) -> np.ndarray:
+    """(M,) intervals whose interpolated roots need no per-point checks: at each of
+    _STEADY_CHECKS along the cubics (4, M, 2n) the checks :func:`_locus_eigenvalues`
+    makes per point after Newton pass — roots of a pair stay off the real axis, the shares
+    are finite and the midpoint's owners ``members`` (M, 2n) are optimal under their
+    ``prices`` (M, n). Those prices lie well inside the set where they hold, so they
+    hold between the checks too.
+    """
+    steady = np.ones(members.shape[0], dtype=bool)
+    side = np.sign(cubic[0].imag)  # +1 upper, −1 lower, 0 real (a real root stays real)
+    slots = np.arange(members.shape[1])
+    pair_modes = slots // 2  # the mode owning each member: 0, 0, 1, 1, …
+    for t in _STEADY_CHECKS:
+        roots = ((cubic[3] * t + cubic[2]) * t + cubic[1]) * t + cubic[0]
+        priced = _energies(d, w2, u, roots) * prices[:, None, :]  # (M, 2n roots, n modes)
+        best = priced.max(axis=2)  # NaN where any is
+        at_members = np.take_along_axis(priced, members[:, :, None], 1)  # (M, 2n, n)
+        optimal = (at_members[:, slots, pair_modes] >= at_members.max(axis=2)).all(axis=1)
+        steady &= optimal & (np.sign(roots.imag) == side).all(axis=1)
+        steady &= ((best > 0) & (best < np.inf)).all(axis=1)
+    return steady
+
+
 def _midpoint_owners(d, w2, u, roots, interpolated):
     """Owners of the roots (M, 2n) at the midpoints of M intervals, as :func:`_Intervals`'s
     ``members`` and ``prices``, which :func:`_optimal_owners` checks point by point."""
-    with np.errstate(all="ignore"):
-        energy = (
-            u**2
-            * (w2 + np.abs(roots[..., None]) ** 2)
-            / np.abs((roots[..., None] + d) * roots[..., None] + w2) ** 2
-        )
+    energy = _energies(d, w2, u, roots)
     share = np.where(interpolated[:, None, None], energy / energy.sum(axis=-1, keepdims=True), 1.0)
     owners = _assign_owners(share)
     return np.argsort(owners, axis=1, kind="stable"), _owner_prices(share, owners)
@@ -622,11 +671,7 @@ def _root_locus(wheel: ModalBasis, row: int):
     """The locus of wheel table row ``row`` (Φ_z = 0), whose segments are built where
     points need them (a few loci are cached); None where there is none (no mode with
     Φ_y ≠ 0, or repeated modes)."""
-    key = (
-        wheel.natural_frequency_hz.tobytes(),
-        wheel.damping.tobytes(),
-        wheel.phi_y[row].tobytes(),
-    )
+    key = wheel.row_keys[row]
     with _LOCUS_LOCK:
         if key in _LOCUS_CACHE:
             locus = _LOCUS_CACHE.pop(key)
@@ -649,6 +694,17 @@ def tabulate(wheel: ModalBasis) -> None:
         locus = _root_locus(wheel, row)
         if locus is not None:
             locus.table(locus.nodes)
+
+
+def _locus_row(wheel: ModalBasis, u, z) -> int:
+    """:func:`_locus_rows` of one point (u, z of n values): a row index or −1."""
+    if z.any():
+        return -1
+    values = u.tobytes()  # equal bytes: equal values (else the row is found by value, or not)
+    for row, (*_, candidate) in enumerate(wheel.row_keys):
+        if values == candidate:
+            return row
+    return _locus_rows(wheel, u.reshape(1, -1), z.reshape(1, -1)).item()
 
 
 def _locus_rows(wheel: ModalBasis, u, z):
@@ -803,11 +859,44 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
         growth[j], omega_d[j] = _per_mode(
             roots, _assign_owners(share / share.sum(axis=1, keepdims=True))
         )
-    if n < table.coupled.size:  # the modes without lateral amplitude, on their own
-        full = [np.repeat(alone[None], points, axis=0) for alone in table.alone]
-        full[0][:, table.coupled], full[1][:, table.coupled] = growth, omega_d
-        growth, omega_d = full
-    return growth, omega_d, converged
+    return (*_with_alone(table, growth, omega_d), converged)
+
+
+def _with_alone(table: _LocusTable, growth, omega_d):
+    """Growth and ω_d (P, coupled modes) completed with the modes without lateral amplitude,
+    each on its own: (P, all modes)."""
+    if growth.shape[1] == table.coupled.size:
+        return growth, omega_d
+    full = [np.repeat(alone[None], len(growth), axis=0) for alone in table.alone]
+    full[0][:, table.coupled], full[1][:, table.coupled] = growth, omega_d
+    return full
+
+
+def _interpolated_eigenvalues(table: _LocusTable, c):
+    """Eq. (10) with Φ_z = 0 at points c (P,) from the interpolated roots alone, where the
+    table's interval is steady (:func:`_steady_intervals`): growth and ω_d (P, n), and
+    which points were served (P,).
+
+    The roots are within _LOCUS_TOL × (|λ| + 1) of the exact ones (1e-8: ~3e-4 dB/s in a
+    growth rate at 1 kHz), against ~1e-14 after :func:`_locus_eigenvalues`' Newton steps.
+    About 15 array operations whatever the number of points, and one point takes them on
+    Python floats and one interval's rows (the same operations, so the same bits): the
+    monitor's one-sample assessment (issue 11: ≤ 150 µs) cannot afford Newton's ~60.
+    """
+    if c.size == 1:
+        at = float(c[0])
+        k = bisect.bisect_right(table.left_list, at) - 1
+        t = (at - table.left_list[k]) * table.scale_list[k]
+        served = np.array([0.0 <= t <= 1.0 and table.steady_list[k]])
+        p0, p1, p2, p3 = table.owned[k]  # (2, 2n) each: Re and Im of mode 0's two roots, …
+    else:
+        k = table.left.searchsorted(c, side="right") - 1
+        t = (c - table.left[k]) * table.scale[k]
+        served = (t >= 0.0) & (t <= 1.0) & table.steady[k]
+        t = t[:, None, None]
+        p0, p1, p2, p3 = table.owned[k].swapaxes(0, 1)  # (P, 2, 2n) each
+    pairs = (((p3 * t + p2) * t + p1) * t + p0).reshape(c.size, 2, -1, 2).max(axis=-1)
+    return (*_with_alone(table, pairs[:, 0], pairs[:, 1]), served)  # pairs: (P, Re/Im, n)
 
 
 _BLOCK = (
@@ -819,7 +908,12 @@ _LOCUS_BLOCK = (
 
 
 def batch_eigenvalues(
-    wheel: ModalBasis, lin: ContactLinearisation, phi_y, phi_z, max_iterations=30
+    wheel: ModalBasis,
+    lin: ContactLinearisation,
+    phi_y,
+    phi_z,
+    max_iterations=30,
+    polish: bool = True,
 ):
     """Eigenvalues of eq. (10) for P operating points at once.
 
@@ -831,13 +925,22 @@ def batch_eigenvalues(
     0.4 s for all 202), and a point takes Newton steps (at most ``max_iterations``) from
     the roots interpolated to its c_yy, in every regime (real, overdamped roots included).
     Other points (vertical amplitudes, Φ_y between table rows), and any point not solved
-    on its locus, take stacked dense eig (:func:`coupled_eigenvalues`). Each point's
-    result depends on its own inputs only, bit for bit, whatever the batch around it.
-    Returns (growth 1/s, damped ω rad/s), each of shape (P, n).
+    on its locus, take stacked dense eig (:func:`coupled_eigenvalues`). Without ``polish``
+    a point on a locus takes the interpolated roots as they are where its interval is
+    steady (:func:`_interpolated_eigenvalues`: within 1e-8 (|λ| + 1), no Newton step).
+    Each point's result depends on its own inputs only, bit for bit, whatever the batch
+    around it. Returns (growth 1/s, damped ω rad/s), each of shape (P, n).
     """
     n = wheel.size
     c = np.atleast_1d(np.asarray(lin.c_yy, dtype=float))
     phi_y, phi_z = np.asarray(phi_y, dtype=float), np.asarray(phi_z, dtype=float)
+    if c.size == 1 and not polish:  # one point served by the table: the same, in fewer calls
+        row = _locus_row(wheel, phi_y, phi_z)
+        locus = _root_locus(wheel, row) if row >= 0 else None
+        if locus is not None:
+            growth, omega_d, served = _interpolated_eigenvalues(locus.table(c), c)
+            if served[0]:
+                return growth, omega_d
     rows = _locus_rows(wheel, phi_y, phi_z)
     rows = rows if rows.shape == c.shape else np.broadcast_to(rows, c.shape)
     growth = np.empty(c.shape + (n,))
@@ -848,9 +951,15 @@ def batch_eigenvalues(
         locus = _root_locus(wheel, row) if points.size else None
         for start in range(0, points.size if locus else 0, _LOCUS_BLOCK):
             block = points[start : start + _LOCUS_BLOCK]
-            growth[block], omega_d[block], solved[block] = _locus_eigenvalues(
-                locus, c[block], max_iterations
-            )
+            if not polish:
+                growth[block], omega_d[block], solved[block] = _interpolated_eigenvalues(
+                    locus.table(c[block]), c[block]
+                )
+                block = block[~solved[block]]
+            if block.size:
+                growth[block], omega_d[block], solved[block] = _locus_eigenvalues(
+                    locus, c[block], max_iterations
+                )
     rest = (~solved).nonzero()[0]
     if rest.size:  # off the loci, or not solved on one
         kzz = np.broadcast_to(np.asarray(lin.k_zz, dtype=float), c.shape)
@@ -1008,7 +1117,7 @@ def _check_method(method: str):
         raise ValueError(f"method {method!r} must be one of {', '.join(METHODS)}")
 
 
-SOLVERS = ("secular", "dense")
+SOLVERS = ("interpolated", "secular", "dense")
 
 
 class _Linearised:
@@ -1032,25 +1141,41 @@ class _Linearised:
         return self._all.k_yz
 
 
-def _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver="dense"):
+def _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver):
     if method == "approximate":
         growth = approximate_growth_rates(wheel, lin.c_yy, phi_y)
         return growth, np.broadcast_to(wheel.omega, growth.shape)
-    return (batch_eigenvalues if solver == "secular" else coupled_eigenvalues)(
-        wheel, lin, phi_y, phi_z
-    )
+    if solver == "dense":
+        return coupled_eigenvalues(wheel, lin, phi_y, phi_z)
+    return batch_eigenvalues(wheel, lin, phi_y, phi_z, polish=solver == "secular")
+
+
+def _check_solver(solver: str):
+    if solver not in SOLVERS:
+        raise ValueError(f"solver {solver!r} must be one of {', '.join(SOLVERS)}")
 
 
 def analyse(
-    wheel: ModalBasis, contact: ContactLaw, point: OperatingPoint, method: str = "coupled"
+    wheel: ModalBasis,
+    contact: ContactLaw,
+    point: OperatingPoint,
+    method: str = "coupled",
+    solver: str = "interpolated",
 ) -> Stability:
-    """Stability of every mode at one operating point: eq. (14)–(15) or eq. (10)."""
+    """Stability of every mode at one operating point: eq. (14)–(15) or eq. (10).
+
+    ``solver`` for the coupled method, as in :func:`analyse_batch`: "interpolated" (the
+    root-locus table's roots, within 1e-8 (|λ| + 1) of the exact ones; the fastest),
+    "secular" (those after Newton, ~1e-14) or "dense" (eig of the state matrix).
+    """
     _check_method(method)
+    _check_solver(solver)
     p = point
     lin = linearise(p.alpha_rad, p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, contact)
     phi_y, phi_z = wheel.amplitudes(p.lateral_offset_m)
-    growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method)
-    alpha_c = critical_creepage(p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, contact)
+    growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver)
+    growth, omega_d = growth.reshape(-1), omega_d.reshape(-1)  # one point's (n,)
+    alpha_c = float(critical_creepage(p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, contact))
     if method == "approximate":
         damping = -2.0 * growth / wheel.omega
     else:
@@ -1059,13 +1184,13 @@ def analyse(
         operating_point=p,
         method=method,
         names=wheel.names,
-        alpha_c_rad=None if np.isnan(alpha_c) else alpha_c,
+        alpha_c_rad=None if math.isnan(alpha_c) else alpha_c,
         linearisation=lin,
         natural_frequency_hz=wheel.natural_frequency_hz,
         frequency_hz=omega_d / (2.0 * np.pi),
         damping=damping,
-        critical_damping=np.maximum(-float(lin.c_yy), 0.0) * phi_y**2 / wheel.omega,
-        growth_rate_db_s=growth_rate_db_s(growth),
+        critical_damping=max(-float(lin.c_yy), 0.0) * phi_y**2 / wheel.omega,
+        growth_rate_db_s=_DB_PER_NEPER * growth,
     )
 
 
@@ -1083,14 +1208,15 @@ def analyse_batch(
 ) -> BatchStability:
     """Vectorised :func:`analyse` over P operating points given as broadcastable arrays (SI).
 
-    ``solver`` for the coupled method: "secular" (:func:`batch_eigenvalues`: much the
-    fastest for many points, about as fast as "dense" for one, and each point's result
-    the same bit for bit whatever the batch) or "dense" (stacked eig as in
-    :func:`analyse`: the same numbers as :func:`analyse` point by point).
+    ``solver`` for the coupled method: "secular" (:func:`batch_eigenvalues`: the roots
+    to ~1e-14, much the fastest for many points), "interpolated" (the same table's roots
+    without Newton's polish where the table vouches for them, within 1e-8 (|λ| + 1);
+    the fastest, and for one point several times faster than the others) or "dense"
+    (stacked eig of the state matrix). With "secular" and "interpolated" each point's
+    result is the same bit for bit whatever the batch.
     """
     _check_method(method)
-    if solver not in SOLVERS:
-        raise ValueError(f"solver {solver!r} must be one of {', '.join(SOLVERS)}")
+    _check_solver(solver)
     columns = [
         np.atleast_1d(np.asarray(a, dtype=float))
         for a in (alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, lateral_offset_m)

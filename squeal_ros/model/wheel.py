@@ -63,6 +63,13 @@ class ModalBasis:
         return len(self.names)
 
     @cached_property
+    def row_keys(self) -> tuple[tuple[bytes, bytes, bytes], ...]:
+        """Per table row, (f, η, Φ_y of the row) as bytes: the key of caches of what depends
+        on those alone (computed once per basis)."""
+        head = (self.natural_frequency_hz.tobytes(), self.damping.tobytes())
+        return tuple((*head, row.tobytes()) for row in self.phi_y)
+
+    @cached_property
     def omega(self) -> np.ndarray:
         """Natural circular frequencies ω_i (rad/s)."""
         return 2.0 * np.pi * self.natural_frequency_hz
