@@ -263,9 +263,7 @@ def test_one_point_solvers_agree(wheel, contact, vertical):
             assert result.alpha_c_rad == exact.alpha_c_rad
             assert result.linearisation == exact.linearisation
         if vertical:
-            assert np.array_equal(
-                results["interpolated"].growth_rate_db_s, exact.growth_rate_db_s
-            )
+            assert np.array_equal(results["interpolated"].growth_rate_db_s, exact.growth_rate_db_s)
 
 
 @pytest.mark.parametrize("size", [1, 2, 5, 16])
