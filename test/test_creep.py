@@ -214,8 +214,9 @@ def test_one_point_in_floats_agrees_with_arrays(contact, alpha, speed, load, mu_
 
 def test_one_point_where_math_raises_takes_numpys_inf_and_nan(contact):
     """Speed 0 divides by zero: a float point gives numpy's inf/NaN, not ZeroDivisionError."""
-    point = linearise(0.01, 0.0, N, MU, GAMMA, contact)
-    arrays = linearise(np.array([0.01]), 0.0, N, MU, GAMMA, contact)
+    with np.errstate(divide="ignore", invalid="ignore"):  # numpy's own warnings for arrays
+        point = linearise(0.01, 0.0, N, MU, GAMMA, contact)
+        arrays = linearise(np.array([0.01]), 0.0, N, MU, GAMMA, contact)
     for name in ("k_zz", "c_yy", "k_yz", "creep_force"):
         expected = np.ravel(getattr(arrays, name))[0]
         assert np.array_equal(getattr(point, name), expected, equal_nan=True), name

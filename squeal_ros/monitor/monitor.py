@@ -16,8 +16,8 @@ assessments, bit for bit, however they are batched:
    the rate limit; rejected and out-of-order samples bring no assessment;
 2. snapshot: the inputs at that instant, and whether they are stale, the wheel is
    stationary or the operating point is outside the model;
-3. model: the nominal analysis (``analysis.method``; coupled eigenvalues by the secular
-   solver) and the risk, the share of the fixed (mu_s, gamma) draws for which at least
+3. model: the nominal analysis (``analysis.method``; coupled eigenvalues from the root-locus
+   table, the "interpolated" solver of :func:`~squeal_ros.model.stability.analyse_batch`) and the risk, the share of the fixed (mu_s, gamma) draws for which at least
    one mode is unstable (``risk.method``);
 4. status: OK / WARN / ERROR from the risk with hysteresis; at once STALE (stale inputs),
    OK (stationary) or ERROR (outside the model).
@@ -832,7 +832,7 @@ class Monitor:
         point[1] = np.abs(point[1])
         s = self._settings
         batch = analyse_batch(
-            self.wheel, self._contact, *point, s.analysis_method, solver="secular"
+            self.wheel, self._contact, *point, s.analysis_method, solver="interpolated"
         )
         index = batch.predicted_index
         predicted = index >= 0
