@@ -17,8 +17,9 @@ assessments, bit for bit, however they are batched:
 2. snapshot: the inputs at that instant, and whether they are stale, the wheel is
    stationary or the operating point is outside the model;
 3. model: the nominal analysis (``analysis.method``; coupled eigenvalues from the root-locus
-   table, the "interpolated" solver of :func:`~squeal_ros.model.stability.analyse_batch`) and the risk, the share of the fixed (mu_s, gamma) draws for which at least
-   one mode is unstable (``risk.method``);
+   table, the "interpolated" solver of :func:`~squeal_ros.model.stability.analyse_batch`)
+   and the risk, the share of the fixed (mu_s, gamma) draws for which at least one mode
+   is unstable (``risk.method``);
 4. status: OK / WARN / ERROR from the risk with hysteresis; at once STALE (stale inputs),
    OK (stationary) or ERROR (outside the model).
 """
