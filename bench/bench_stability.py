@@ -1,16 +1,18 @@
 """Benchmark of the linear stability analysis (prints figures; no thresholds).
 
 Eigenvalues of eq. (10) for the 8-mode reference wheel: `batch_eigenvalues` (root locus
-and Newton) against dense `coupled_eigenvalues`, side by side in one run, for 10^4
-points (half alpha 0-10 mrad, the creep regime; half 15-30 mrad, slip) and for single
-points (latency of one call, cycling over points of the same mix); medians. Then the
-single-point latency of `analyse` (8-mode reference and 40-mode synthetic wheels; beside
-it, dense eig of the state matrix alone, which it cannot do without), and
-`analyse_batch` over 10^4 random points against a loop of `analyse` calls.
+and Newton; and without Newton, the interpolated table) against dense
+`coupled_eigenvalues`, side by side in one run, for 10^4 points (half alpha 0-10 mrad,
+the creep regime; half 15-30 mrad, slip) and for single points (latency of one call,
+cycling over points of the same mix); medians. Then the single-point latency of `analyse`
+with each solver (8-mode reference and 40-mode synthetic wheels; beside it, dense eig of
+the state matrix alone), and `analyse_batch` over 10^4 random points against a loop of
+`analyse` calls.
 
     python bench/bench_stability.py
 """
 
+import functools
 import platform
 import time
 
@@ -21,6 +23,7 @@ from squeal_ros.model.contact import ContactGeometry, ContactLaw
 from squeal_ros.model.creep import ContactLinearisation, linearise
 from squeal_ros.model.reference import KMH, REFERENCE, OperatingPoint
 from squeal_ros.model.stability import (
+    SOLVERS,
     analyse,
     analyse_batch,
     batch_eigenvalues,
@@ -92,6 +95,9 @@ def eigenvalue_benchmark(wheel, contact, count=10_000, runs=7, singles=300, roun
     )
     solvers = {
         "batch_eigenvalues": batch_eigenvalues,
+        "batch_eigenvalues(polish=False) (interpolated)": functools.partial(
+            batch_eigenvalues, polish=False
+        ),
         "coupled_eigenvalues (dense)": coupled_eigenvalues,
     }
     one = [
@@ -118,8 +124,11 @@ def eigenvalue_benchmark(wheel, contact, count=10_000, runs=7, singles=300, roun
             f"one point per call {1e6 * np.median(single[name]):.0f} us "
             f"(p99 {1e6 * np.percentile(single[name], 99):.0f} us)"
         )
-    fast, dense = (np.median(batch[name]) for name in solvers)
-    print(f"batch speed-up over dense eig: {dense / fast:.1f}x")
+    fast, interpolated, dense = (np.median(batch[name]) for name in solvers)
+    print(
+        f"batch speed-up over dense eig: {dense / fast:.1f}x (Newton), "
+        f"{dense / interpolated:.1f}x (interpolated)"
+    )
 
 
 def main():
@@ -141,16 +150,21 @@ def main():
         # the dense eig: what analyse cannot do without.  latency() calls each lambda here within
         # this iteration, so the loop variables they read are current (B023 does not apply)
         eig, _ = latency(lambda: np.linalg.eig(matrix), 3000)  # noqa: B023
-        for method in ("coupled", "approximate"):
-            analyse(wheel, contact, REFERENCE, method)
-            median, p99 = latency(lambda: analyse(wheel, contact, REFERENCE, method), 3000)  # noqa: B023
+        cases = [("coupled", solver) for solver in SOLVERS] + [("approximate", "interpolated")]
+        for method, solver in cases:
+            analyse(wheel, contact, REFERENCE, method, solver)
+            median, p99 = latency(
+                lambda: analyse(wheel, contact, REFERENCE, method, solver),  # noqa: B023
+                3000,
+            )
             print(
-                f"single point, {label}, {method}: median {1e6 * median:.0f} us, "
-                f"p99 {1e6 * p99:.0f} us"
+                f"single point, {label}, {method}"
+                + (f" ({solver})" if method == "coupled" else "")
+                + f": median {1e6 * median:.0f} us, p99 {1e6 * p99:.0f} us"
                 + (
                     f" (dense eig of the {matrix.shape[0]}x{matrix.shape[0]} state matrix alone: "
                     f"median {1e6 * eig:.0f} us)"
-                    if method == "coupled"
+                    if solver == "dense"
                     else ""
                 )
             )
@@ -168,19 +182,24 @@ def main():
         for i in range(loop_count):
             analyse(wheel, contact, OperatingPoint(*(float(p[i]) for p in points)))
         per_single = (time.perf_counter() - start) / loop_count
-        for method in ("coupled", "approximate"):
+        for method, solver in (
+            ("coupled", "secular"),
+            ("coupled", "interpolated"),
+            ("approximate", "secular"),
+        ):
             runs = []
             for _ in range(3):
                 start = time.perf_counter()
-                analyse_batch(wheel, contact, *points, method=method)
+                analyse_batch(wheel, contact, *points, method=method, solver=solver)
                 runs.append(time.perf_counter() - start)
             per_batch = np.median(runs) / count
             print(
-                f"batch of {count} points, {label}, {method}: "
-                f"{1 / per_batch:,.0f} points/s ({1e6 * per_batch:.1f} us/point)"
+                f"batch of {count} points, {label}, {method}"
+                + (f" ({solver})" if method == "coupled" else "")
+                + f": {1 / per_batch:,.0f} points/s ({1e6 * per_batch:.1f} us/point)"
                 + (
-                    f"; loop of single coupled calls {1e6 * per_single:.0f} us/point, "
-                    f"ratio {per_single / per_batch:.1f}x"
+                    f"; loop of single analyse calls (interpolated) {1e6 * per_single:.0f}"
+                    f" us/point, ratio {per_single / per_batch:.1f}x"
                     if method == "coupled"
                     else ""
                 )

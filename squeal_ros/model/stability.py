@@ -32,6 +32,7 @@ from .wheel import ModalBasis
 __all__ = [
     "BatchStability",
     "METHODS",
+    "SOLVERS",
     "Stability",
     "analyse",
     "analyse_batch",
