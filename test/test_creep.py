@@ -190,26 +190,21 @@ def test_table6_trends_of_the_critical_angle(contact, speed, load, mu_s, gamma, 
     st.floats(0.1, 0.6),
     st.floats(-2.0, 0.5),
 )
-def test_one_point_in_floats_agrees_with_arrays(contact, alpha, speed, load, mu_s, gamma):
-    """One point (floats) takes Python's math: the same law as numpy's arrays, to rounding (each
-    field against the scale of the terms it is made of)."""
+def test_one_point_in_floats_is_the_array_result_bit_for_bit(
+    contact, alpha, speed, load, mu_s, gamma
+):
+    """One point (floats) takes Python arithmetic and numpy's functions on floats: the same
+    operations as in an array, so the same bits."""
     point = linearise(alpha, speed, load, mu_s, gamma, contact)
-    arrays = linearise(np.array([alpha]), speed, load, mu_s, gamma, contact)
-    assert all(isinstance(v, float) for v in vars(point).values())
-    stiffness = float(np.ravel(arrays.k_zz)[0])
-    scales = {
-        "k_zz": stiffness,
-        "c_yy": float(contact.creep_coefficient(load)) / speed + abs(gamma) * load,
-        "k_yz": stiffness * (mu_s + abs(gamma * speed * alpha)),
-        "creep_force": (mu_s + abs(gamma * speed * alpha)) * load,
-    }
-    for name, scale in scales.items():
-        expected = float(np.ravel(getattr(arrays, name))[0])
-        assert abs(getattr(point, name) - expected) <= 1e-14 * scale, name
+    arrays = linearise(np.array([alpha, 0.01]), speed, load, mu_s, gamma, contact)
+    for name in ("k_zz", "c_yy", "k_yz", "creep_force"):
+        value = getattr(point, name)
+        assert isinstance(value, float)
+        assert value == np.ravel(getattr(arrays, name))[0], name
     alpha_c = critical_creepage(speed, load, mu_s, gamma, contact)
-    expected = float(critical_creepage(np.array([speed]), load, mu_s, gamma, contact)[0])
+    expected = critical_creepage(np.array([speed, 5.0]), load, mu_s, gamma, contact)[0]
     assert isinstance(alpha_c, float)
-    assert alpha_c == pytest.approx(expected, rel=1e-14, nan_ok=True)
+    assert np.array_equal(alpha_c, expected, equal_nan=True)
 
 
 def test_one_point_where_math_raises_takes_numpys_inf_and_nan(contact):

@@ -161,10 +161,13 @@ def test_batch_invariant_bit_for_bit(wheel, lin):
     )
 
 
-def test_analyse_batch_invariant_bit_for_bit(wheel, contact, points):
+@pytest.mark.parametrize("solver", ["secular", "interpolated"])
+def test_analyse_batch_invariant_bit_for_bit(wheel, contact, points, solver):
+    """Also one point alone, which the interpolated solver takes in Python floats."""
+
     def analysed(i):
-        batch = analyse_batch(wheel, contact, *(p[i] for p in points))
-        return batch.growth_rate_db_s, batch.frequency_hz
+        batch = analyse_batch(wheel, contact, *(p[i] for p in points), solver=solver)
+        return batch.growth_rate_db_s, batch.frequency_hz, batch.c_yy
 
     assert_batch_invariant(analysed, points[0].size)
 

@@ -31,34 +31,36 @@ __all__ = [
 _TINY_MU = 1e-12
 
 
-class _PointMath:
-    """The numpy functions of this module for one operating point in Python floats (math):
-    ~3 µs instead of ~30 µs on 0-d arrays, for ``analyse`` of one point (issue 11: ≤ 100
-    µs). Results may differ from numpy's in the last bit; where math raises (a division by
-    zero, an overflow) the caller takes numpy's path and its inf/NaN."""
+def _float_of(function):
+    """``function`` (a numpy ufunc) on a float, as a float: numpy's own result, bit for bit
+    what it gives in an array (math's may differ from numpy's SIMD in the last bit)."""
 
-    exp = staticmethod(math.exp)
-    expm1 = staticmethod(math.expm1)
-    log1p = staticmethod(math.log1p)
-    sqrt = staticmethod(math.sqrt)
+    def on_float(value):
+        return float(function(value))
+
+    return on_float
+
+
+class _PointMath:
+    """The numpy functions of this module for one operating point in Python floats: the
+    same operations, so the same bits as in an array, in ~10 µs instead of ~30 µs on 0-d
+    arrays (issue 11: one assessment ≤ 150 µs, ``analyse`` of one point ≤ 100 µs). Where
+    Python raises (a division by zero) the caller takes numpy's path and its inf/NaN."""
+
+    exp = staticmethod(_float_of(np.exp))
+    expm1 = staticmethod(_float_of(np.expm1))
+    log1p = staticmethod(_float_of(np.log1p))
+    sqrt = staticmethod(math.sqrt)  # correctly rounded, as numpy's
+    sign = staticmethod(_float_of(np.sign))
+    cbrt = staticmethod(_float_of(np.cbrt))
 
     @staticmethod
     def maximum(value, floor):
         return floor if floor > value else value  # NaN stays NaN, as in numpy
 
     @staticmethod
-    def sign(value):
-        return math.copysign(1.0, value) if value and value == value else value
-
-    @staticmethod
     def where(condition, if_true, if_false):
         return if_true if condition else if_false
-
-    @staticmethod
-    def cbrt_squared(value):
-        """N^(2/3), as ContactLaw computes it (math.cbrt from Python 3.11)."""
-        root = math.cbrt(value) if hasattr(math, "cbrt") else float(np.cbrt(value))
-        return root * root
 
 
 def _floats(*values) -> tuple[float, ...] | None:
@@ -123,8 +125,8 @@ def linearise(
       ∂f_y/∂f_z = sgn α · μ ((1 − e^−x) − (x/3) e^−x)
                   (so k_yz = k_zz ∂f_y/∂f_z, since ∂f_z/∂u_z = −k_zz)
       k_zz = 3N / (2 δ_s)
-    On arrays c_yy is the same, bit for bit, as :func:`lateral_damping` gives; one point
-    (floats) takes Python's math, whose exp may differ from numpy's in the last bit.
+    c_yy is the same, bit for bit, as :func:`lateral_damping` gives, and one point in
+    floats gives what it gives in an array.
     """
     point = _floats(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m)
     if point is not None:
@@ -162,14 +164,16 @@ def _linearise(alpha, speed, load, mu_s, gamma_s_per_m, contact, xp) -> ContactL
 def _creep_coefficient(contact: ContactLaw, load, xp):
     """K(N) (:meth:`ContactLaw.creep_coefficient`), a float for one point."""
     if xp is _PointMath:
-        return contact.creep_coefficient_unit * _PointMath.cbrt_squared(load)
+        root = _PointMath.cbrt(load)
+        return contact.creep_coefficient_unit * (root * root)
     return contact.creep_coefficient(load)
 
 
 def _static_penetration(contact: ContactLaw, load, xp):
     """δ_s(N) (:meth:`ContactLaw.static_penetration`), a float for one point."""
     if xp is _PointMath:
-        return contact.penetration_unit * _PointMath.cbrt_squared(load)
+        root = _PointMath.cbrt(load)
+        return contact.penetration_unit * (root * root)
     return contact.static_penetration(load)
 
 

@@ -879,25 +879,38 @@ def _interpolated_eigenvalues(table: _LocusTable, c):
     which points were served (P,).
 
     The roots are within _LOCUS_TOL × (|λ| + 1) of the exact ones (1e-8: ~3e-4 dB/s in a
-    growth rate at 1 kHz), against ~1e-14 after :func:`_locus_eigenvalues`' Newton steps.
-    About 15 array operations whatever the number of points, and one point takes them on
-    Python floats and one interval's rows (the same operations, so the same bits): the
-    monitor's one-sample assessment (issue 11: ≤ 150 µs) cannot afford Newton's ~60.
+    growth rate at 1 kHz), against ~1e-14 after :func:`_locus_eigenvalues`' Newton steps,
+    in about 15 array operations whatever the number of points.
     """
-    if c.size == 1:
-        at = float(c[0])
-        k = bisect.bisect_right(table.left_list, at) - 1
-        t = (at - table.left_list[k]) * table.scale_list[k]
-        served = np.array([0.0 <= t <= 1.0 and table.steady_list[k]])
-        p0, p1, p2, p3 = table.owned[k]  # (2, 2n) each: Re and Im of mode 0's two roots, …
-    else:
-        k = table.left.searchsorted(c, side="right") - 1
-        t = (c - table.left[k]) * table.scale[k]
-        served = (t >= 0.0) & (t <= 1.0) & table.steady[k]
-        t = t[:, None, None]
-        p0, p1, p2, p3 = table.owned[k].swapaxes(0, 1)  # (P, 2, 2n) each
+    k = table.left.searchsorted(c, side="right") - 1
+    t = (c - table.left[k]) * table.scale[k]
+    served = (t >= 0.0) & (t <= 1.0) & table.steady[k]
+    t = t[:, None, None]
+    p0, p1, p2, p3 = table.owned[k].swapaxes(0, 1)  # (P, 2, 2n) each: Re, Im of mode 0's two…
     pairs = (((p3 * t + p2) * t + p1) * t + p0).reshape(c.size, 2, -1, 2).max(axis=-1)
     return (*_with_alone(table, pairs[:, 0], pairs[:, 1]), served)  # pairs: (P, Re/Im, n)
+
+
+def _interpolated_point(table: _LocusTable, c: float):
+    """:func:`_interpolated_eigenvalues` of one point in Python floats — the same operations
+    in the same order, so the same bits — as growth and ω_d lists (n), or None where the
+    point is not served. For the monitor's one-sample assessment (issue 11: ≤ 150 µs), where
+    numpy's per-call cost makes the array form take ~25 µs of numpy calls for one point."""
+    k = bisect.bisect_right(table.left_list, c) - 1
+    t = (c - table.left_list[k]) * table.scale_list[k]
+    if not (0.0 <= t <= 1.0 and table.steady_list[k]):
+        return None
+    p0, p1, p2, p3 = table.owned[k].reshape(4, -1).tolist()  # Re of the 2n members, then Im
+    roots = [((d * t + c2) * t + b) * t + a for a, b, c2, d in zip(p0, p1, p2, p3)]
+    pairs = [max(first, second) for first, second in zip(roots[0::2], roots[1::2])]
+    n = len(pairs) // 2
+    growth, omega_d = pairs[:n], pairs[n:]
+    if n < table.coupled.size:  # the modes without lateral amplitude, on their own
+        full_growth, full_omega = (alone.tolist() for alone in table.alone)
+        for i, mode in enumerate(table.coupled.nonzero()[0].tolist()):
+            full_growth[mode], full_omega[mode] = growth[i], omega_d[i]
+        growth, omega_d = full_growth, full_omega
+    return growth, omega_d
 
 
 _BLOCK = (
@@ -933,15 +946,14 @@ def batch_eigenvalues(
     around it. Returns (growth 1/s, damped ω rad/s), each of shape (P, n).
     """
     n = wheel.size
-    c = np.atleast_1d(np.asarray(lin.c_yy, dtype=float))
+    c = _as_points(lin.c_yy)
     phi_y, phi_z = np.asarray(phi_y, dtype=float), np.asarray(phi_z, dtype=float)
-    if c.size == 1 and not polish:  # one point served by the table: the same, in fewer calls
+    if c.size == 1 and not polish:  # one point served by the table: the same, in floats
         row = _locus_row(wheel, phi_y, phi_z)
         locus = _root_locus(wheel, row) if row >= 0 else None
-        if locus is not None:
-            growth, omega_d, served = _interpolated_eigenvalues(locus.table(c), c)
-            if served[0]:
-                return growth, omega_d
+        point = _interpolated_point(locus.table(c), c.item()) if locus is not None else None
+        if point is not None:
+            return np.array(point[:1]), np.array(point[1:])
     rows = _locus_rows(wheel, phi_y, phi_z)
     rows = rows if rows.shape == c.shape else np.broadcast_to(rows, c.shape)
     growth = np.empty(c.shape + (n,))
@@ -1127,7 +1139,11 @@ class _Linearised:
 
     def __init__(self, contact: ContactLaw, *point):
         self._contact, self._point = contact, point
-        self.c_yy = lateral_damping(*point, contact)
+        if point[0].size == 1:  # one point: in floats, the same bits, several times faster
+            self.__dict__["_all"] = lin = linearise(*(v.item() for v in point), contact)
+            self.c_yy = np.array([lin.c_yy])
+        else:
+            self.c_yy = lateral_damping(*point, contact)
 
     @cached_property
     def _all(self) -> ContactLinearisation:
@@ -1195,6 +1211,13 @@ def analyse(
     )
 
 
+def _as_points(value) -> np.ndarray:
+    """``value`` as a float array of one or more dimensions (itself where it is one already)."""
+    if type(value) is np.ndarray and value.ndim and value.dtype == np.float64:
+        return value
+    return np.atleast_1d(np.asarray(value, dtype=float))
+
+
 def analyse_batch(
     wheel: ModalBasis,
     contact: ContactLaw,
@@ -1219,20 +1242,23 @@ def analyse_batch(
     _check_method(method)
     _check_solver(solver)
     columns = [
-        np.atleast_1d(np.asarray(a, dtype=float))
+        _as_points(a)
         for a in (alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, lateral_offset_m)
     ]
     if len({column.shape for column in columns}) > 1:
         columns = [column.copy() for column in np.broadcast_arrays(*columns)]
     alpha, speed, load, mu, gamma, offset = columns
     lin = _Linearised(contact, alpha, speed, load, mu, gamma)
-    phi_y, phi_z = wheel.amplitudes(offset)
+    if len(wheel.offsets_m) == 1 and np.isfinite(offset).all():
+        phi_y, phi_z = wheel.phi_y, wheel.phi_z  # the one row (1, n) serves every point
+    else:
+        phi_y, phi_z = wheel.amplitudes(offset)  # or its ValueError
     growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver)
     return BatchStability(
         names=wheel.names,
         c_yy=lin.c_yy,
         frequency_hz=omega_d / (2.0 * np.pi),
-        growth_rate_db_s=growth_rate_db_s(growth),
+        growth_rate_db_s=_DB_PER_NEPER * growth,
         speed_m_s=speed,
         load_n=load,
         mu_s=mu,

@@ -129,8 +129,11 @@ class ModalBasis:
             offsets = np.asarray(lateral_offset_m, dtype=float)
             if not np.isfinite(offsets).all():
                 raise ValueError("lateral offsets must be finite (m)")
-            rows = np.zeros(offsets.shape, dtype=np.intp)  # the one row for every offset
-            return self.phi_y[rows], self.phi_z[rows]
+            shape = offsets.shape + (self.size,)  # the one row for every offset
+            return (
+                self.phi_y.repeat(offsets.size, axis=0).reshape(shape),
+                self.phi_z.repeat(offsets.size, axis=0).reshape(shape),
+            )
         low, high = self.offset_range_m
         offsets = np.asarray(lateral_offset_m, dtype=float)
         if not (
