@@ -19,6 +19,14 @@ from squeal_ros.model.creep import (
 from squeal_ros.model.reference import REFERENCE, TABLE1_RANGES
 
 V, N, MU, GAMMA = REFERENCE.speed_m_s, REFERENCE.load_n, REFERENCE.mu_s, REFERENCE.gamma_s_per_m
+# alpha, speed (m/s), load (N), mu_s, gamma (s/m): wider than Table 1, positive gamma included
+WIDE_POINT = (
+    st.floats(-0.05, 0.05),
+    st.floats(0.5, 40.0),
+    st.floats(1e3, 2e5),
+    st.floats(0.1, 0.6),
+    st.floats(-2.0, 0.5),
+)
 
 
 def lateral_force(contact, alpha, v_y=0.0, u_z=0.0, speed=V, load=N, mu_s=MU, gamma=GAMMA):
@@ -46,13 +54,7 @@ def test_linearisation_matches_finite_differences(contact, alpha):
 
 
 @settings(max_examples=100, deadline=None)
-@given(
-    st.floats(-0.05, 0.05),
-    st.floats(0.5, 40.0),
-    st.floats(1e3, 2e5),
-    st.floats(0.1, 0.6),
-    st.floats(-2.0, 0.5),
-)
+@given(*WIDE_POINT)
 def test_lateral_damping_is_linearise_c_yy_bit_for_bit(contact, alpha, speed, load, mu_s, gamma):
     """The risk (lateral_damping over the draws) and the nominal analysis (linearise) share c_yy
     exactly on arrays, also broadcast."""
@@ -183,13 +185,7 @@ def test_table6_trends_of_the_critical_angle(contact, speed, load, mu_s, gamma, 
 
 
 @settings(max_examples=200, deadline=None)
-@given(
-    st.floats(-0.05, 0.05),
-    st.floats(0.5, 40.0),
-    st.floats(1e3, 2e5),
-    st.floats(0.1, 0.6),
-    st.floats(-2.0, 0.5),
-)
+@given(*WIDE_POINT)
 def test_one_point_in_floats_is_the_array_result_bit_for_bit(
     contact, alpha, speed, load, mu_s, gamma
 ):

@@ -236,8 +236,9 @@ SPECIAL_WHEELS = {  # (f Hz, η, Φ_y) per mode
 }
 
 
-@pytest.mark.parametrize("name", SPECIAL_WHEELS)
-def test_special_wheels_agree_with_dense(name):
+def special_wheel(name):
+    """The wheel of SPECIAL_WHEELS ``name`` and a sweep of c_yy over 22 decades, both signs:
+    (wheel, lin, phi_y, phi_z)."""
     frequency, eta, phi = np.array(SPECIAL_WHEELS[name]).T
     basis = ModalBasis(
         tuple(f"M{i}" for i in range(frequency.size)),
@@ -249,7 +250,12 @@ def test_special_wheels_agree_with_dense(name):
     )
     c = np.concatenate([[0.0], np.logspace(-2, 9, 300), -np.logspace(-2, 9, 300)])
     lin = ContactLinearisation(np.zeros_like(c), c, np.zeros_like(c), np.nan)
-    phi_y, phi_z = amplitudes(basis, c.size)
+    return (basis, lin, *amplitudes(basis, c.size))
+
+
+@pytest.mark.parametrize("name", SPECIAL_WHEELS)
+def test_special_wheels_agree_with_dense(name):
+    basis, lin, phi_y, phi_z = special_wheel(name)
     for result, expected in zip(
         batch_eigenvalues(basis, lin, phi_y, phi_z), coupled_eigenvalues(basis, lin, phi_y, phi_z)
     ):
@@ -374,18 +380,7 @@ def test_points_the_table_does_not_vouch_for_take_newton(wheel):
 
 @pytest.mark.parametrize("name", SPECIAL_WHEELS)
 def test_special_wheels_interpolated_within_the_table_tolerance(name):
-    frequency, eta, phi = np.array(SPECIAL_WHEELS[name]).T
-    basis = ModalBasis(
-        tuple(f"M{i}" for i in range(frequency.size)),
-        frequency,
-        eta,
-        [0.0],
-        [phi],
-        [np.zeros_like(phi)],
-    )
-    c = np.concatenate([[0.0], np.logspace(-2, 9, 300), -np.logspace(-2, 9, 300)])
-    lin = ContactLinearisation(np.zeros_like(c), c, np.zeros_like(c), np.nan)
-    phi_y, phi_z = amplitudes(basis, c.size)
+    basis, lin, phi_y, phi_z = special_wheel(name)
     assert_within_table_tolerance(
         batch_eigenvalues(basis, lin, phi_y, phi_z, polish=False),
         coupled_eigenvalues(basis, lin, phi_y, phi_z),
