@@ -19,6 +19,14 @@ from squeal_ros.model.creep import (
 from squeal_ros.model.reference import REFERENCE, TABLE1_RANGES
 
 V, N, MU, GAMMA = REFERENCE.speed_m_s, REFERENCE.load_n, REFERENCE.mu_s, REFERENCE.gamma_s_per_m
+# alpha, speed (m/s), load (N), mu_s, gamma (s/m): wider than Table 1, positive gamma included
+WIDE_POINT = (
+    st.floats(-0.05, 0.05),
+    st.floats(0.5, 40.0),
+    st.floats(1e3, 2e5),
+    st.floats(0.1, 0.6),
+    st.floats(-2.0, 0.5),
+)
 
 
 def lateral_force(contact, alpha, v_y=0.0, u_z=0.0, speed=V, load=N, mu_s=MU, gamma=GAMMA):
@@ -46,17 +54,11 @@ def test_linearisation_matches_finite_differences(contact, alpha):
 
 
 @settings(max_examples=100, deadline=None)
-@given(
-    st.floats(-0.05, 0.05),
-    st.floats(0.5, 40.0),
-    st.floats(1e3, 2e5),
-    st.floats(0.1, 0.6),
-    st.floats(-2.0, 0.5),
-)
+@given(*WIDE_POINT)
 def test_lateral_damping_is_linearise_c_yy_bit_for_bit(contact, alpha, speed, load, mu_s, gamma):
     """The risk (lateral_damping over the draws) and the nominal analysis (linearise) share c_yy
-    exactly, also broadcast."""
-    expected = linearise(alpha, speed, load, mu_s, gamma, contact).c_yy
+    exactly on arrays, also broadcast."""
+    expected = float(linearise(np.array([alpha]), speed, load, mu_s, gamma, contact).c_yy[0])
     assert lateral_damping(alpha, speed, load, mu_s, gamma, contact) == expected
     draws = lateral_damping(
         np.full((2, 1), alpha),
@@ -180,3 +182,33 @@ def test_table6_trends_of_the_critical_angle(contact, speed, load, mu_s, gamma, 
     assert critical_creepage(speed, load, mu_s, gamma * factor, contact) < base
     assert critical_creepage(speed, load * factor, mu_s, gamma, contact) > base
     assert critical_creepage(speed, load, mu_s * factor, gamma, contact) > base
+
+
+@settings(max_examples=200, deadline=None)
+@given(*WIDE_POINT)
+def test_one_point_in_floats_is_the_array_result_bit_for_bit(
+    contact, alpha, speed, load, mu_s, gamma
+):
+    """One point (floats) takes Python arithmetic and numpy's functions on floats: the same
+    operations as in an array, so the same bits."""
+    point = linearise(alpha, speed, load, mu_s, gamma, contact)
+    arrays = linearise(np.array([alpha, 0.01]), speed, load, mu_s, gamma, contact)
+    for name in ("k_zz", "c_yy", "k_yz", "creep_force"):
+        value = getattr(point, name)
+        assert isinstance(value, float)
+        assert value == np.ravel(getattr(arrays, name))[0], name
+    alpha_c = critical_creepage(speed, load, mu_s, gamma, contact)
+    expected = critical_creepage(np.array([speed, 5.0]), load, mu_s, gamma, contact)[0]
+    assert isinstance(alpha_c, float)
+    assert np.array_equal(alpha_c, expected, equal_nan=True)
+
+
+def test_one_point_where_math_raises_takes_numpys_inf_and_nan(contact):
+    """Speed 0 divides by zero: a float point gives numpy's inf/NaN, not ZeroDivisionError."""
+    with np.errstate(divide="ignore", invalid="ignore"):  # numpy's own warnings for arrays
+        point = linearise(0.01, 0.0, N, MU, GAMMA, contact)
+        arrays = linearise(np.array([0.01]), 0.0, N, MU, GAMMA, contact)
+    for name in ("k_zz", "c_yy", "k_yz", "creep_force"):
+        expected = np.ravel(getattr(arrays, name))[0]
+        assert np.array_equal(getattr(point, name), expected, equal_nan=True), name
+    assert math.isnan(critical_creepage(0.0, N, MU, GAMMA, contact))

@@ -63,6 +63,13 @@ class ModalBasis:
         return len(self.names)
 
     @cached_property
+    def row_keys(self) -> tuple[tuple[bytes, bytes, bytes], ...]:
+        """Per table row, (f, η, Φ_y of the row) as bytes: the key of caches of what depends
+        on those alone (computed once per basis)."""
+        head = (self.natural_frequency_hz.tobytes(), self.damping.tobytes())
+        return tuple((*head, row.tobytes()) for row in self.phi_y)
+
+    @cached_property
     def omega(self) -> np.ndarray:
         """Natural circular frequencies ω_i (rad/s)."""
         return 2.0 * np.pi * self.natural_frequency_hz
@@ -122,8 +129,11 @@ class ModalBasis:
             offsets = np.asarray(lateral_offset_m, dtype=float)
             if not np.isfinite(offsets).all():
                 raise ValueError("lateral offsets must be finite (m)")
-            rows = np.zeros(offsets.shape, dtype=np.intp)  # the one row for every offset
-            return self.phi_y[rows], self.phi_z[rows]
+            shape = offsets.shape + (self.size,)  # the one row for every offset
+            return (
+                self.phi_y.repeat(offsets.size, axis=0).reshape(shape),
+                self.phi_z.repeat(offsets.size, axis=0).reshape(shape),
+            )
         low, high = self.offset_range_m
         offsets = np.asarray(lateral_offset_m, dtype=float)
         if not (

@@ -18,9 +18,10 @@ batched:
    the rate limit; rejected and out-of-order samples bring no assessment;
 2. snapshot: the inputs at that instant, and whether they are stale, the wheel is
    stationary or the operating point is outside the model;
-3. model: the nominal analysis (``analysis.method``; coupled eigenvalues by the secular
-   solver) and the risk, the share of the fixed (mu_s, gamma) draws for which at least
-   one mode is unstable (``risk.method``);
+3. model: the nominal analysis (``analysis.method``; coupled eigenvalues from the root-locus
+   table, the "interpolated" solver of :func:`~squeal_ros.model.stability.analyse_batch`)
+   and the risk, the share of the fixed (mu_s, gamma) draws for which at least one mode
+   is unstable (``risk.method``);
 4. status: OK / WARN / ERROR from the risk with hysteresis; at once STALE (stale inputs),
    OK (stationary) or ERROR (outside the model).
 """
@@ -67,6 +68,8 @@ _MIN_MODEL_SPEED_M_S = 1e-3
 _ROWS_PER_BATCH = 1 << 16
 # Assessments per model call in process_arrays (bounds memory).
 _POINTS_PER_CALL = 4096
+# The solver of the nominal coupled analysis (analyse_batch), in update and process_arrays alike.
+_NOMINAL_SOLVER = "interpolated"
 # The inputs of an operating point, in the order of analyse_batch.
 _MODEL_INPUTS = ("alpha", "speed", "load", "mu_s", "gamma", "lateral_offset")
 
@@ -870,7 +873,7 @@ class Monitor:
         point[1] = np.abs(point[1])
         s = self._settings
         batch = analyse_batch(
-            self.wheel, self._contact, *point, s.analysis_method, solver="secular"
+            self.wheel, self._contact, *point, s.analysis_method, solver=_NOMINAL_SOLVER
         )
         index = batch.predicted_index
         predicted = index >= 0
@@ -892,7 +895,7 @@ class Monitor:
         s = self._settings
         columns = list(np.array(point)[:, None])  # (1,) each, fresh
         batch = analyse_batch(
-            self.wheel, self._contact, *columns, s.analysis_method, solver="secular"
+            self.wheel, self._contact, *columns, s.analysis_method, solver=_NOMINAL_SOLVER
         )
         growth = batch.growth_rate_db_s[0]
         index = int(growth.argmax())  # the first NaN if there is one, else the first largest
@@ -925,9 +928,8 @@ class Monitor:
     def _alpha_c_one(self, speed: float, load: float, mu: float, gamma: float) -> float:
         """:meth:`_alpha_c` at one operating point (floats), the same bit for bit (issue 11)."""
         key = _ALPHA_C_KEY.pack(speed, load, mu, gamma)
-        if key != self._last_alpha_c[0]:
-            columns = [np.array([value]) for value in (speed, load, mu, gamma)]
-            self._last_alpha_c = key, critical_creepage(*columns, self._contact).item()
+        if key != self._last_alpha_c[0]:  # critical_creepage of floats: the array's bits
+            self._last_alpha_c = key, critical_creepage(speed, load, mu, gamma, self._contact)
         return self._last_alpha_c[1]
 
     def _risk_one(self, point: list[float]) -> float:
