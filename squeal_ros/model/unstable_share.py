@@ -16,11 +16,10 @@ from .wheel import ModalBasis
 __all__ = ["instability_limit", "point_unstable_share", "unstable_share"]
 
 _POINTS_PER_BLOCK = 128  # keeps the (points, draws) temporaries in cache
-# (f, η, Φ_y table) bytes → instability_limit of each table row, for a few wheels
+# ModalBasis.row_keys (f, η, each Φ_y row as bytes) → instability_limit of each table row, for a
+# few wheels
 _TABLE_LIMITS: dict = {}
 _TABLE_LIMITS_SIZE = 8
-# the wheel asked for last and its table's limits (its arrays are read-only: no bytes to compare)
-_LAST_TABLE_LIMITS: tuple = (None, None)
 
 
 def instability_limit(wheel: ModalBasis, phi_y) -> np.ndarray:
@@ -38,17 +37,12 @@ def instability_limit(wheel: ModalBasis, phi_y) -> np.ndarray:
 def _table_limits(wheel: ModalBasis) -> np.ndarray:
     """instability_limit of each row of the wheel's Φ_y table, computed once per wheel (a few are
     kept)."""
-    global _LAST_TABLE_LIMITS
-    last_wheel, limits = _LAST_TABLE_LIMITS
-    if wheel is last_wheel:
-        return limits
-    key = (wheel.natural_frequency_hz.tobytes(), wheel.damping.tobytes(), wheel.phi_y.tobytes())
+    key = wheel.row_keys  # made once per basis
     limits = _TABLE_LIMITS.get(key)
     if limits is None:
         if len(_TABLE_LIMITS) >= _TABLE_LIMITS_SIZE:
             _TABLE_LIMITS.clear()
         limits = _TABLE_LIMITS[key] = instability_limit(wheel, wheel.phi_y)
-    _LAST_TABLE_LIMITS = wheel, limits
     return limits
 
 
