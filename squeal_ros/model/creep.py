@@ -192,7 +192,7 @@ def _damping(mu, decay, speed, load, mu_s, gamma_s_per_m, creep_coefficient):
     slope *= decay
     slope += weakening
     slope /= speed
-    return slope if np.ndim(slope) else float(slope)
+    return slope if isinstance(slope, np.ndarray) and slope.shape else float(slope)
 
 
 def lateral_damping(alpha, speed_m_s, load_n, mu_s, gamma_s_per_m, contact: ContactLaw):
@@ -255,5 +255,7 @@ def _critical_creepage(weakening, load, mu_s, contact, xp):
     x = xp.where(beta >= 1.0, xp.log1p(beta + xp.log1p(beta)), xp.sqrt(2.0 * beta))
     for _ in range(6):
         growth = xp.expm1(x)
-        x = x - (growth - x - beta) / growth
+        x, before = x - (growth - x - beta) / growth, x
+        if xp is _PointMath and x == before:  # a fixed point: the steps left change nothing
+            break
     return x * mu_s * load / (creep_coefficient + weakening * x)

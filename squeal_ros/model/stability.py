@@ -19,7 +19,7 @@ from __future__ import annotations
 import bisect
 import math
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -50,6 +50,7 @@ __all__ = [
 METHODS = ("approximate", "coupled")
 _DB_PER_NEPER = 10.0 / np.log(10.0)
 _TINY = np.finfo(float).tiny
+_FLOAT = np.dtype(float)
 
 
 def growth_rate_db_s(real_part):
@@ -393,6 +394,7 @@ class _LocusTable:
     left_list: list
     scale_list: list
     steady_list: list
+    owned_rows: dict = field(default_factory=dict, compare=False)  # k → ``owned[k]`` as lists
 
     @classmethod
     def of(cls, intervals: _Intervals, locus: _RootLocus) -> _LocusTable:
@@ -697,9 +699,17 @@ def tabulate(wheel: ModalBasis) -> None:
             locus.table(locus.nodes)
 
 
+def _interpolated_on_locus(wheel: ModalBasis, c: float, u, z):
+    """:func:`_interpolated_point` of one point (c_yy, its Φ_y and Φ_z), where it is on a
+    locus and served by its table: growth and ω_d lists (n), else None."""
+    row = _locus_row(wheel, u, z)
+    locus = _root_locus(wheel, row) if row >= 0 else None
+    return None if locus is None else _interpolated_point(locus.table(c), c)
+
+
 def _locus_row(wheel: ModalBasis, u, z) -> int:
     """:func:`_locus_rows` of one point (u, z of n values): a row index or −1."""
-    if z.any():
+    if z.tobytes() != bytes(z.nbytes) and z.any():  # the bytes of +0.0 first: the faster
         return -1
     values = u.tobytes()  # equal bytes: equal values (else the row is found by value, or not)
     for row, (*_, candidate) in enumerate(wheel.row_keys):
@@ -900,9 +910,13 @@ def _interpolated_point(table: _LocusTable, c: float):
     t = (c - table.left_list[k]) * table.scale_list[k]
     if not (0.0 <= t <= 1.0 and table.steady_list[k]):
         return None
-    p0, p1, p2, p3 = table.owned[k].reshape(4, -1).tolist()  # Re of the 2n members, then Im
+    rows = table.owned_rows.get(k)
+    if rows is None:  # the interval's coefficients as lists, kept once used
+        rows = table.owned_rows[k] = table.owned[k].reshape(4, -1).tolist()
+    p0, p1, p2, p3 = rows  # Re of the 2n members, then Im
     roots = [((d * t + c2) * t + b) * t + a for a, b, c2, d in zip(p0, p1, p2, p3)]
-    pairs = [max(first, second) for first, second in zip(roots[0::2], roots[1::2])]
+    # the larger of each mode's two, as numpy's maximum
+    pairs = [a if a >= b else b for a, b in zip(roots[0::2], roots[1::2])]
     n = len(pairs) // 2
     growth, omega_d = pairs[:n], pairs[n:]
     if n < table.coupled.size:  # the modes without lateral amplitude, on their own
@@ -949,9 +963,7 @@ def batch_eigenvalues(
     c = _as_points(lin.c_yy)
     phi_y, phi_z = np.asarray(phi_y, dtype=float), np.asarray(phi_z, dtype=float)
     if c.size == 1 and not polish:  # one point served by the table: the same, in floats
-        row = _locus_row(wheel, phi_y, phi_z)
-        locus = _root_locus(wheel, row) if row >= 0 else None
-        point = _interpolated_point(locus.table(c), c.item()) if locus is not None else None
+        point = _interpolated_on_locus(wheel, c.item(), phi_y, phi_z)
         if point is not None:
             return np.array(point[:1]), np.array(point[1:])
     rows = _locus_rows(wheel, phi_y, phi_z)
@@ -1190,8 +1202,13 @@ def analyse(
     p = point
     lin = linearise(p.alpha_rad, p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, contact)
     phi_y, phi_z = wheel.amplitudes(p.lateral_offset_m)
-    growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver)
-    growth, omega_d = growth.reshape(-1), omega_d.reshape(-1)  # one point's (n,)
+    interpolated = method == "coupled" and solver == "interpolated"
+    point = _interpolated_on_locus(wheel, lin.c_yy, phi_y, phi_z) if interpolated else None
+    if point is not None:  # batch_eigenvalues' result without its (1, n) arrays
+        growth, omega_d = np.array(point[0]), np.array(point[1])
+    else:
+        growth, omega_d = _growth_and_frequency(wheel, lin, phi_y, phi_z, method, solver)
+        growth, omega_d = growth.reshape(-1), omega_d.reshape(-1)  # one point's (n,)
     alpha_c = float(critical_creepage(p.speed_m_s, p.load_n, p.mu_s, p.gamma_s_per_m, contact))
     if method == "approximate":
         damping = -2.0 * growth / wheel.omega
@@ -1213,7 +1230,7 @@ def analyse(
 
 def _as_points(value) -> np.ndarray:
     """``value`` as a float array of one or more dimensions (itself where it is one already)."""
-    if type(value) is np.ndarray and value.ndim and value.dtype == np.float64:
+    if type(value) is np.ndarray and value.ndim and value.dtype is _FLOAT:
         return value
     return np.atleast_1d(np.asarray(value, dtype=float))
 

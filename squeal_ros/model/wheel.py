@@ -122,7 +122,7 @@ class ModalBasis:
         gives shape ``(P, n_modes)``. Offsets outside the table raise ValueError.
         """
         if len(self.offsets_m) == 1:
-            if np.ndim(lateral_offset_m) == 0:
+            if isinstance(lateral_offset_m, (float, int)) or np.ndim(lateral_offset_m) == 0:
                 if not math.isfinite(lateral_offset_m):
                     raise ValueError(f"lateral offset {lateral_offset_m!r} m must be finite")
                 return self.phi_y[0], self.phi_z[0]
