@@ -9,6 +9,7 @@ from squeal_ros.model.creep import ContactLinearisation, critical_creepage, line
 from squeal_ros.model.reference import TABLE1_RANGES
 from squeal_ros.model.stability import (
     analyse_batch,
+    analyse_point,
     batch_eigenvalues,
     coupled_eigenvalues,
     state_matrix,
@@ -385,3 +386,23 @@ def test_special_wheels_interpolated_within_the_table_tolerance(name):
         batch_eigenvalues(basis, lin, phi_y, phi_z, polish=False),
         coupled_eigenvalues(basis, lin, phi_y, phi_z),
     )
+
+
+@pytest.mark.parametrize(
+    "method, solver",
+    [("coupled", "interpolated"), ("coupled", "secular"), ("approximate", "interpolated")],
+)
+@pytest.mark.parametrize("offsets", [False, True])
+def test_analyse_point_is_the_batch_row_bit_for_bit(
+    wheel, contact, points, method, solver, offsets
+):
+    """One point as floats: the lists are the batch's row, also off the loci (offsets between
+    table rows) where analyse_batch does the work."""
+    basis = offset_wheel(wheel, vertical=False) if offsets else wheel
+    offset = np.random.default_rng(2).choice([-0.02, -0.013, 0.0, 0.01], points[0].size)
+    batch = analyse_batch(basis, contact, *points, offset, method=method, solver=solver)
+    for i in range(0, points[0].size, 7):
+        values = [float(p[i]) for p in points] + [float(offset[i])]
+        growth, frequency = analyse_point(basis, contact, *values, method=method, solver=solver)
+        assert growth == batch.growth_rate_db_s[i].tolist()
+        assert frequency == batch.frequency_hz[i].tolist()

@@ -36,6 +36,7 @@ __all__ = [
     "Stability",
     "analyse",
     "analyse_batch",
+    "analyse_point",
     "approximate_critical_damping",
     "approximate_growth_rates",
     "batch_eigenvalues",
@@ -1226,6 +1227,37 @@ def analyse(
         critical_damping=max(-float(lin.c_yy), 0.0) * phi_y**2 / wheel.omega,
         growth_rate_db_s=_DB_PER_NEPER * growth,
     )
+
+
+def analyse_point(
+    wheel: ModalBasis,
+    contact: ContactLaw,
+    alpha_rad: float,
+    speed_m_s: float,
+    load_n: float,
+    mu_s: float,
+    gamma_s_per_m: float,
+    lateral_offset_m: float = 0.0,
+    method: str = "coupled",
+    solver: str = "secular",
+) -> tuple[list[float], list[float]]:
+    """:func:`analyse_batch` of one operating point given as floats (SI): its growth rates
+    (dB/s) and frequencies (Hz) per mode as lists, the same bit for bit as the batch's row.
+
+    The interpolated solver's point on a locus takes Python floats throughout (about 40 µs
+    against 100 µs through the batch's (1, n) arrays): the live monitor's one-sample
+    assessment (issue 11: ≤ 150 µs median). Other points go through :func:`analyse_batch`.
+    """
+    if method == "coupled" and solver == "interpolated":
+        lin = linearise(alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, contact)
+        phi_y, phi_z = wheel.amplitudes(lateral_offset_m)
+        point = _interpolated_on_locus(wheel, lin.c_yy, phi_y, phi_z)
+        if point is not None:
+            growth, omega_d = point
+            return [_DB_PER_NEPER * g for g in growth], [w / (2.0 * np.pi) for w in omega_d]
+    values = (alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, lateral_offset_m)
+    batch = analyse_batch(wheel, contact, *([v] for v in values), method=method, solver=solver)
+    return batch.growth_rate_db_s[0].tolist(), batch.frequency_hz[0].tolist()
 
 
 def _as_points(value) -> np.ndarray:

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..model.creep import critical_creepage
-from ..model.stability import analyse_batch, tabulate
+from ..model.stability import analyse_batch, analyse_point, tabulate
 from ..model.unstable_share import point_unstable_share, unstable_share
 from ..model.wheel import ModalBasis
 from ..parameters import (
@@ -893,16 +893,15 @@ class Monitor:
         rates (modes,), predicted mode (−1: stable), its frequency and the risk."""
         point[1] = abs(point[1])
         s = self._settings
-        columns = list(np.array(point)[:, None])  # (1,) each, fresh
-        batch = analyse_batch(
-            self.wheel, self._contact, *columns, s.analysis_method, solver=_NOMINAL_SOLVER
+        growth_db_s, frequency_hz = analyse_point(
+            self.wheel, self._contact, *point, s.analysis_method, solver=_NOMINAL_SOLVER
         )
-        growth = batch.growth_rate_db_s[0]
+        growth = np.array(growth_db_s)
         index = int(growth.argmax())  # the first NaN if there is one, else the first largest
-        top = growth.item(index)
+        top = growth_db_s[index]
         predicted = top > 0.0 if not math.isnan(top) else bool((growth > 0).any())
         index = index if predicted else -1
-        frequency = batch.frequency_hz.item(0, index) if predicted else math.nan
+        frequency = frequency_hz[index] if predicted else math.nan
         risk = self._risk_one(point) if s.draws else float(predicted)
         return self._alpha_c_one(*point[1:5]), growth, index, frequency, risk
 
