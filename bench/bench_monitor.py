@@ -6,7 +6,7 @@
    1 kHz per wheel (p99 <= 1 ms); with the defaults the single-sample assessments that
    reach the model (goal, issue 11: median <= 150 us) and the medians of their parts, side
    by side in the one run: the monitor's own work (the rest), the nominal analysis (the
-   analyse_batch call), the risk and alpha_c; again with the nominal analyses replayed
+   analyse_point call), the risk and alpha_c; again with the nominal analyses replayed
    (their results without their cost, nor the caches they evict); the cost of a sample
    that brings no assessment (rate-limited); then ``Monitor.process`` on the same stream.
 2. How often the approximate criterion (eq. 14, used for the risk draws) and the coupled
@@ -30,7 +30,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from squeal_ros.model.reference import KMH, REFERENCE, TABLE1_RANGES  # noqa: E402
-from squeal_ros.model.stability import analyse_batch  # noqa: E402
+from squeal_ros.model.stability import analyse_batch, analyse_point  # noqa: E402
 from squeal_ros.monitor import Monitor, Sample  # noqa: E402
 from squeal_ros.monitor import monitor as monitor_module  # noqa: E402
 from squeal_ros.parameters import contact_law, defaults  # noqa: E402
@@ -52,9 +52,9 @@ def sample_stream(updates, seed=0):
 
 class TimedParts(Monitor):
     """A Monitor that records, per single-sample assessment with the model, the time (s) of its
-    parts: the nominal analysis (the analyse_batch call, to ``nominal``), the risk and alpha_c."""
+    parts: the nominal analysis (the analyse_point call, to ``nominal``), the risk and alpha_c."""
 
-    def __init__(self, values, wheel, nominal=analyse_batch):
+    def __init__(self, values, wheel, nominal=analyse_point):
         super().__init__(values, wheel)
         self.parts = {"nominal": 0.0, "risk": 0.0, "alpha_c": 0.0}
         self.nominal = nominal
@@ -74,18 +74,18 @@ class TimedParts(Monitor):
     def timed_update(self, sample, reference_s):
         """(time of update (s), the parts' times (s) or None when the model did not run)."""
         self.parts = dict.fromkeys(self.parts, 0.0)
-        nominal = monitor_module.analyse_batch
+        nominal = monitor_module.analyse_point
 
         def timed_nominal(*args, **kwargs):
             return self._timed("nominal", self.nominal, *args, **kwargs)
 
-        monitor_module.analyse_batch = timed_nominal
+        monitor_module.analyse_point = timed_nominal
         try:
             start = time.perf_counter()
             assessment = self.update(sample, reference_s)
             elapsed = time.perf_counter() - start
         finally:
-            monitor_module.analyse_batch = nominal
+            monitor_module.analyse_point = nominal
         modelled = assessment is not None and assessment.growth_rate_db_s is not None
         return elapsed, dict(self.parts) if modelled else None
 
@@ -126,7 +126,7 @@ def bench_updates(wheel, updates):
     recorded = []
 
     def recording(*args, **kwargs):
-        recorded.append(analyse_batch(*args, **kwargs))
+        recorded.append(analyse_point(*args, **kwargs))
         return recorded[-1]
 
     def replaying(results):

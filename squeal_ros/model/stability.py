@@ -1249,9 +1249,9 @@ def analyse_point(
     assessment (issue 11: ≤ 150 µs median). Other points go through :func:`analyse_batch`.
     """
     if method == "coupled" and solver == "interpolated":
-        lin = linearise(alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, contact)
+        c_yy = lateral_damping(alpha_rad, speed_m_s, load_n, mu_s, gamma_s_per_m, contact)
         phi_y, phi_z = wheel.amplitudes(lateral_offset_m)
-        point = _interpolated_on_locus(wheel, lin.c_yy, phi_y, phi_z)
+        point = _interpolated_on_locus(wheel, c_yy, phi_y, phi_z)
         if point is not None:
             growth, omega_d = point
             return [_DB_PER_NEPER * g for g in growth], [w / (2.0 * np.pi) for w in omega_d]
