@@ -1,5 +1,6 @@
 """Linear stability (eq. 10, 14, 15, Appendix B) against the paper and independent derivations."""
 
+import itertools
 from dataclasses import replace
 
 import numpy as np
@@ -266,19 +267,22 @@ def test_one_point_solvers_agree(wheel, contact, vertical):
             assert np.array_equal(results["interpolated"].growth_rate_db_s, exact.growth_rate_db_s)
 
 
-@pytest.mark.parametrize("size", [1, 2, 5, 16])
-def test_batched_assignment_is_a_least_cost_matching_as_scipy_finds(size):
-    from scipy.optimize import linear_sum_assignment
+@pytest.mark.parametrize("modes", [1, 2, 3])
+def test_root_owners_maximise_the_total_log_participation_as_brute_force_finds(modes):
+    from squeal_ros.model.stability import _assign_owners
 
-    from squeal_ros.model.stability import _assignments
-
-    rng = np.random.default_rng(size)
-    costs = rng.standard_normal((60, size, size)) * rng.choice([1.0, 1e3], (60, 1, 1))
-    costs[::5, 0, 0] = 1e300  # the clamp used for impossible pairs
-    columns = _assignments(costs)
-    for cost, chosen in zip(costs, columns):
-        assert sorted(chosen.tolist()) == list(range(size))
-        assert cost[np.arange(size), chosen].sum() == pytest.approx(
-            cost[linear_sum_assignment(cost)].sum(), rel=1e-12
+    rng = np.random.default_rng(modes)
+    share = rng.dirichlet(np.ones(modes), size=(40, 2 * modes))  # (points, 2n roots, n modes)
+    share[::4] = np.repeat(np.eye(modes), 2, axis=0) * 0.9 + 0.1 / modes  # argmax already two each
+    owners = _assign_owners(share)
+    labellings = {
+        labels for labels in itertools.permutations(np.repeat(np.arange(modes), 2).tolist())
+    }
+    for point, owner in zip(share, owners):
+        assert np.bincount(owner, minlength=modes).tolist() == [2] * modes
+        best = max(
+            sum(np.log(point[root, mode]) for root, mode in enumerate(labels))
+            for labels in labellings
         )
-    assert np.array_equal(_assignments(costs[7:8]), columns[7:8])  # a matrix's matching is its own
+        chosen = sum(np.log(point[root, mode]) for root, mode in enumerate(owner))
+        assert chosen == pytest.approx(best, rel=1e-12, abs=1e-12)

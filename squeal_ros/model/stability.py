@@ -117,56 +117,15 @@ def _shares(energy):
 
 
 def _assignments(costs) -> np.ndarray:
-    """Least-cost perfect matchings of B square cost matrices (B, n, n):
-    the column of each row (B, n).
+    """Least-cost perfect matchings of B square cost matrices (B, n, n): the column of each
+    row (B, n), by ``scipy.optimize.linear_sum_assignment`` per matrix (imported on use:
+    scipy.optimize takes 0.3 s to import, and most batches have no ambiguous point)."""
+    from scipy.optimize import linear_sum_assignment
 
-    The Hungarian algorithm with row and column potentials (Kuhn 1955, in its O(n³) form),
-    run on all B matrices in lockstep with masks, so numpy does the inner loops (and
-    scipy.optimize, 0.3 s to import, is not needed). Ties go to the lowest column index.
-    """
     costs = np.asarray(costs, dtype=float)
-    count, n = costs.shape[0], costs.shape[-1]
-    rows = np.arange(count)
-    row_potential = np.zeros((count, n + 1))
-    column_potential = np.zeros((count, n + 1))
-    row_of = np.zeros((count, n + 1), dtype=np.intp)  # 1-based row matched to each column, 0: none
-    way = np.zeros((count, n + 1), dtype=np.intp)
-    for row in range(1, n + 1):
-        row_of[:, 0] = row
-        free = np.zeros(count, dtype=np.intp)
-        slack = np.full((count, n + 1), np.inf)
-        used = np.zeros((count, n + 1), dtype=bool)
-        searching = np.ones(count, dtype=bool)
-        while searching.any():
-            b = np.flatnonzero(searching)
-            used[b, free[b]] = True
-            current = row_of[b, free[b]]
-            reduced = (
-                costs[b, current - 1, :]
-                - row_potential[b, current][:, None]
-                - column_potential[b, 1:]
-            )
-            open_ = ~used[b, 1:]
-            better = open_ & (reduced < slack[b, 1:])
-            slack[b, 1:] = np.where(better, reduced, slack[b, 1:])
-            way[b, 1:] = np.where(better, free[b][:, None], way[b, 1:])
-            candidates = np.where(open_, slack[b, 1:], np.inf)
-            nearest = np.argmin(candidates, axis=1) + 1
-            delta = candidates[np.arange(len(b)), nearest - 1]
-            matched = used[b]
-            touched_b, touched_j = np.nonzero(matched)
-            row_potential[b[touched_b], row_of[b[touched_b], touched_j]] += delta[touched_b]
-            column_potential[b] -= np.where(matched, delta[:, None], 0.0)
-            slack[b] -= np.where(matched, 0.0, delta[:, None])
-            free[b] = nearest
-            searching[b] = row_of[b, nearest] != 0
-        while np.any(free):
-            b = np.flatnonzero(free)
-            previous = way[b, free[b]]
-            row_of[b, free[b]] = row_of[b, previous]
-            free[b] = previous
-    columns = np.empty((count, n), dtype=np.intp)
-    columns[rows[:, None], row_of[:, 1:] - 1] = np.arange(n)
+    columns = np.empty(costs.shape[:2], dtype=np.intp)
+    for matrix, row in zip(costs, columns):
+        row[:] = linear_sum_assignment(matrix)[1]
     return columns
 
 
