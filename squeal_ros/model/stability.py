@@ -148,7 +148,7 @@ def _assign_owners(share):
     """Mode owning each root: two roots per mode, maximising the total log-participation.
 
     ``share`` (..., 2n roots, n modes). Where each root's largest share already gives
-    every mode two roots that is the optimum; elsewhere the Hungarian algorithm decides.
+    every mode two roots that is the optimum; elsewhere a least-cost matching decides.
     """
     owner = np.argmax(share, axis=-1)
     n = share.shape[-1]
@@ -775,7 +775,7 @@ def _locus_eigenvalues(locus: _RootLocus, c, max_iterations):
     _NEWTON_TOL; solved where that happened, the pairs stayed off the real axis and
     Vieta's Σ roots = −trace C holds (the caller's dense eig does the rest). Roots
     belong to the modes owning them at the interval's midpoint where that is optimal
-    for the point, else to those the Hungarian algorithm gives.
+    for the point, else to those a least-cost matching gives.
     """
     table = locus.table(c)  # built where c needs it
     x, y, k, usable = table.start(c)
