@@ -48,6 +48,10 @@ sine, AES17).
 **Squeal** is a run of consecutive frames with a prominent tone lasting at least
 ``min_duration_s``: an episode runs from the start of its first frame's hop to the end of its
 last; its frequency is the median of its frames' and its level their energetic mean.
+
+**Imports.** scipy.signal is imported when a detector is made, not with this module: the
+replay, the fleet and the node import this module, and scipy.signal would triple the import
+time of every command (``test/test_imports.py``).
 """
 
 from __future__ import annotations
@@ -56,7 +60,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import get_window, spectrogram
 
 __all__ = [
     "AcousticEpisode",
@@ -221,6 +224,8 @@ class SquealDetector:
         self.settings = s = settings
         self.window, self.hop = s.window_samples, s.hop_samples
         self.bin_hz = s.sample_rate_hz / self.window
+        from scipy.signal import get_window  # on use: see the module's note on imports
+
         self._hann = get_window(
             "hann", self.window
         )  # periodic Hann, made once (spectrogram would remake it per call)
@@ -325,6 +330,8 @@ class SquealDetector:
         )
         if not count:
             return self._analyse(np.zeros((0, self.window // 2 + 1)), np.zeros(0))
+        from scipy.signal import spectrogram
+
         used = (count - 1) * self.hop + self.window
         _f, _t, density = spectrogram(
             self._buffer[:used],

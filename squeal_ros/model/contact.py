@@ -11,6 +11,11 @@ Both scale with the normal force as f_z^(2/3), so a :class:`ContactLaw` stores t
 two coefficients ``K(1 N)`` and ``δ_s(1 N)``.
 
 Units: SI throughout (m, N, Pa).
+
+No scipy here, so that importing the monitor and every command does not load it (the CLI
+imports in 0.45 s instead of 1.4 s; ``test/test_imports.py``): the complete elliptic integrals
+(by the AGM) and the interpolation of Kalker's table (PCHIP) are our own, tested against
+``scipy.special.ellipk``/``ellipe`` and ``PchipInterpolator``.
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""The fixed (mu_s, gamma) sample set of the squeal risk: scrambled Sobol points (2 dimensions)."""
+"""The fixed (mu_s, gamma) sample set of the squeal risk: scrambled Sobol points (2 dimensions).
+
+Our own, not ``scipy.stats.qmc.Sobol``: importing scipy.stats would triple the import time of
+the monitor and of every command (see ``squeal_ros.model.contact``).
+"""
 
 from __future__ import annotations
 

@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
 import numpy as np
-from scipy.io import wavfile
 
 from ..acoustic import AudioCheck, DetectorSettings, FrameResults, SquealDetector, check_frame
 from ..acoustic.detector import AcousticEpisode
@@ -156,6 +155,8 @@ def listen_bag(info: BagInfo, topic: str, values: dict) -> HeardSqueal:
 def read_wav(path: str) -> tuple[float, np.ndarray]:
     """(sample rate in Hz, the first channel at full scale 1.0) of a WAV file; ValueError naming
     what is wrong."""
+    from scipy.io import wavfile  # on use: scipy stays off the import of every command
+
     try:
         rate, data = wavfile.read(path, mmap=False)
     except (OSError, ValueError) as error:
