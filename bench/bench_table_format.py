@@ -95,7 +95,7 @@ def pyarrow_us_per_row(columns: list[table_format.Column]) -> float:
                     pa.array(index, mask=index < 0, type=pa.int32()), labels
                 )
             )
-        elif col.kind in ("real", "fixed"):
+        elif col.kind == "real":
             arrays.append(pa.array(col.values, from_pandas=True))  # NaN -> null (empty field)
         else:
             arrays.append(pa.array(col.values))

@@ -261,7 +261,7 @@ def csv_text(name, value):
         return value.name
     if isinstance(value, (int, str)):
         return str(value)
-    return cell_text("fixed", value) if name == "stamp_s" else cell_text("real", value)
+    return "%.9f" % value if name == "stamp_s" else cell_text("real", value)
 
 
 def live_rows(mcap_path, values, wheel):

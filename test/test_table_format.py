@@ -15,7 +15,6 @@ from squeal_ros.offline.table_format import (
     boolean,
     category,
     cell_text,
-    fixed,
     format_rows,
     integer,
     nanoseconds,
@@ -35,8 +34,10 @@ def percent_g(x: float, digits: int = 12) -> str:
     return "" if math.isnan(x) else "%.*g" % (digits, x)
 
 
-def percent_f(x: float, decimals: int = 9) -> str:
-    return "" if math.isnan(x) else "%.*f" % (decimals, x)
+def seconds_text(ns: int) -> str:
+    """Integer nanoseconds as seconds with nine decimals, by integer arithmetic."""
+    whole, fraction = divmod(abs(ns), 10**9)
+    return f"{'-' if ns < 0 else ''}{whole}.{fraction:09d}"
 
 
 EDGE_REALS = (
@@ -230,85 +231,6 @@ def test_any_int64_column_is_its_decimal_text(values):
     assert lines([integer(np.array(values, dtype=np.int64))]) == [str(v) for v in values]
 
 
-FIXED = [
-    0.0,
-    -0.0,
-    0.5,
-    1.5,
-    2.5,
-    -2.5,
-    0.9999999999,
-    0.99999999949,
-    0.9999999995,
-    2.9999999995,
-    9.9999999999,
-    99.99999999999,
-    1e10 + 0.9999999999,
-    1780300800.123456789,
-    1780300800.9999999996,
-    -1780300800.9999999996,
-    -1e-12,
-    1e-10,
-    5e-10,
-    1.5e-9,
-    2.5e-9,
-    123.456,
-    2.0**52 + 0.5,
-    2.0**53,
-    2.0**62,
-    NAN,
-    INF,
-    -INF,
-]
-
-
-@pytest.mark.parametrize("decimals", [9, 0, 1, 3, 4, 5, 8, 12, 15])
-def test_fixed_fields_are_python_percent_f_carries_included(decimals):
-    rng = np.random.default_rng(decimals)
-    stamps = 1780300800 + rng.integers(0, 86400 * 365, 3000) + rng.integers(0, 10**9, 3000) * 1e-9
-    dyadic = rng.integers(0, 2**40, 3000) / 2.0 ** rng.integers(
-        0, 30, 3000
-    )  # exact halves at many decimals
-    values = FIXED + stamps.tolist() + dyadic.tolist() + (-dyadic).tolist()
-    assert lines([fixed(values, decimals=decimals)]) == [percent_f(x, decimals) for x in values]
-
-
-def test_fixed_carry_into_the_integer_part_and_kept_signs():
-    assert lines(
-        [
-            fixed(
-                [
-                    0.9999999999,
-                    9.9999999996,
-                    12345.9999999999,
-                    1e10 + 0.9999999999,
-                    -0.0,
-                    -1e-12,
-                    NAN,
-                    -INF,
-                ]
-            )
-        ]
-    ) == [
-        "1.000000000",
-        "10.000000000",
-        "12346.000000000",
-        "10000000001.000000000",
-        "-0.000000000",
-        "-0.000000000",
-        "",
-        "-inf",
-    ]
-    with pytest.raises(ValueError, match="2\\*\\*63"):
-        fixed([2.0**63])
-
-
-@settings(max_examples=200, deadline=None)
-@given(st.floats(min_value=-(2.0**62), max_value=2.0**62), st.integers(0, 15))
-def test_any_fixed_value_is_percent_f(x, decimals):
-    assert cell_text("fixed", x, decimals=decimals) == percent_f(x, decimals)
-
-
 def test_booleans_and_categories():
     assert lines(
         [
@@ -333,7 +255,7 @@ def test_rows_parse_back_field_for_field_and_match_cell_text(monkeypatch):
     monkeypatch.setattr(table_format, "_BLOCK", 3)  # and block boundaries within chunks
     rng = np.random.default_rng(11)
     n = 200
-    stamps = 1780300800 + np.arange(n) * 0.01 + rng.integers(0, 10, n) * 1e-9
+    stamps = 1780300800 * 10**9 + np.arange(n) * 10**7 + rng.integers(0, 10, n)  # ns
     speeds = np.where(
         rng.random(n) < 0.1, NAN, rng.standard_normal(n) * 10.0 ** rng.integers(-8, 14, n)
     )
@@ -342,7 +264,7 @@ def test_rows_parse_back_field_for_field_and_match_cell_text(monkeypatch):
     status = rng.integers(-1, 3, n)
     labels = ("OK", "STALE", "0L3")
     columns = [
-        fixed(stamps),
+        nanoseconds(stamps),
         real(speeds, digits=12),
         integer(counts),
         boolean(flags),
@@ -355,7 +277,7 @@ def test_rows_parse_back_field_for_field_and_match_cell_text(monkeypatch):
     assert len(rows) == n and all(len(row) == len(columns) for row in rows)
     for i, row in enumerate(rows):
         assert row == [
-            cell_text(fixed, stamps[i]),
+            cell_text(nanoseconds, stamps[i]),
             cell_text(real, speeds[i]),
             cell_text(integer, counts[i]),
             cell_text(boolean, flags[i]),
@@ -363,7 +285,7 @@ def test_rows_parse_back_field_for_field_and_match_cell_text(monkeypatch):
             cell_text("real", -speeds[i], digits=4),
         ]
         assert (
-            row[0] == "%.9f" % stamps[i]
+            row[0] == seconds_text(int(stamps[i]))
             and row[1] == percent_g(speeds[i])
             and row[2] == str(counts[i])
         )
@@ -384,20 +306,17 @@ def test_a_table_longer_than_a_chunk_is_the_same_as_row_by_row():
 
 def test_empty_tables_and_mismatched_columns():
     assert format_rows([real([])]) == b""
-    assert (
-        format_rows([real([]), integer([]), fixed([]), boolean([]), category([], ["OK"])]) == b""
-    )
+    empty = [real([]), integer([]), nanoseconds([]), boolean([]), category([], ["OK"])]
+    assert format_rows(empty) == b""
     assert format_rows([real([1.5])]) == b"1.5\n"
     with pytest.raises(ValueError, match="at least one column"):
         format_rows([])
     with pytest.raises(ValueError, match="column 1 'speed' has 2 values, column 0 'stamp' has 3"):
-        format_rows([fixed([1.0, 2.0, 3.0], name="stamp"), real([1.0, 2.0], name="speed")])
+        format_rows([nanoseconds([1, 2, 3], name="stamp"), real([1.0, 2.0], name="speed")])
     with pytest.raises(TypeError):
         format_rows([np.array([1.0])])
     with pytest.raises(ValueError, match="digits"):
         real([1.0], digits=16)
-    with pytest.raises(ValueError, match="decimals"):
-        fixed([1.0], decimals=-1)
     with pytest.raises(TypeError):
         integer([1.5])
     with pytest.raises(ValueError, match="one-dimensional"):
@@ -409,9 +328,6 @@ def test_cell_text_is_the_table_text_of_one_value():
     assert cell_text(real, 1e-5) == "1e-05"
     assert cell_text("real", float("nan")) == ""
     assert cell_text("integer", -(2**63)) == "-9223372036854775808"
-    assert (
-        cell_text("fixed", 1780300800.123456789) == "1780300800.123456717"
-    )  # the float's own value to the ns
     assert cell_text("boolean", -1) == "" and cell_text("boolean", 1) == "true"
     assert cell_text(category, 1, labels=("OK", "STALE")) == "STALE"
     with pytest.raises(ValueError, match="unknown column kind"):
@@ -428,8 +344,8 @@ def expected_rows(columns) -> list[str]:
     def text(col, v):
         if col.kind == "real":
             return percent_g(v, col.options["digits"])
-        if col.kind == "fixed":
-            return percent_f(v, col.options["decimals"])
+        if col.kind == "nanoseconds":
+            return seconds_text(v)
         if col.kind == "integer":
             return str(v)
         return ("", *col.options["labels"])[v + 1]
@@ -476,7 +392,7 @@ def test_runs_crossing_chunks_and_blocks_are_the_values_one_by_one(monkeypatch, 
         real(
             runs_of(rng.standard_normal(40) * 10.0 ** rng.integers(-20, 20, 40), lengths), digits=5
         ),
-        fixed(runs_of([1780300800.123456789, -0.0, 0.0, -1e-12, NAN, 2.5e-9, INF], lengths)),
+        nanoseconds(runs_of([1780300800123456789, 0, -1, -(2**63), 2**63 - 1, 2500], lengths)),
         integer(runs_of([0, -1, 2**63 - 1, -(2**63), 10**16, 7], lengths)),
         boolean(runs_of(np.array([-1, 0, 1], dtype=np.int8), lengths)),
         category(runs_of([2, -1, 0, 1], lengths), LABELS),
@@ -500,15 +416,15 @@ def test_a_column_constant_but_for_its_first_or_last_row(monkeypatch, chunk):
     n = 41
     last = np.full(n, 2.5)
     last[-1] = NAN
-    first = np.full(n, -0.0)
-    first[0] = 0.0
+    first = np.full(n, -1)  # ns
+    first[0] = 0
     flags = np.ones(n, dtype=np.int8)
     flags[-1] = 0
     counts = np.zeros(n, dtype=np.int64)
     counts[0] = -(2**63)
     columns = [
         real(last),
-        fixed(first),
+        nanoseconds(first),
         boolean(flags),
         integer(counts),
         category(np.r_[np.zeros(n - 1, int), 2], LABELS),
@@ -525,15 +441,19 @@ def test_constant_columns_of_one_kind_but_different_types_or_options():
         real(np.full(n, 1 / 3)),
         real(np.full(n, 1 / 3), digits=3),
         real(np.full(n, 1 / 3), digits=15),
-        fixed(np.full(n, 2.5), decimals=0),
-        fixed(np.full(n, 2.5), decimals=1),
+        nanoseconds(np.full(n, 2_500_000_000)),
+        nanoseconds(np.full(n, -5)),
         category(np.full(n, 1), LABELS),
         category(np.full(n, 1), ("X", "Y")),
         boolean(np.full(n, -1, dtype=np.int8)),
     ]
     assert (
         lines(columns)
-        == [f"-1,{2**64 - 1},-2,0.333333333333,0.333,0.333333333333333,2,2.5,STALE,Y,"] * n
+        == [
+            f"-1,{2**64 - 1},-2,0.333333333333,0.333,0.333333333333333,"
+            "2.500000000,-0.000000005,STALE,Y,"
+        ]
+        * n
     )
     assert (
         lines(columns[1:2]) == [str(2**64 - 1)] * n
@@ -549,8 +469,8 @@ def test_single_rows_and_all_constant_tables(monkeypatch):
         table_format, "_CHUNK", 1
     )  # every row a chunk of its own: every column constant
     values = [0.0, -0.0, NAN, 1e-5, -INF, 1.5]
-    assert lines([real(values), fixed(values), integer(range(6))]) == [
-        ",".join([percent_g(x), percent_f(x), str(i)]) for i, x in enumerate(values)
+    assert lines([real(values), nanoseconds(np.arange(6) - 3), integer(range(6))]) == [
+        ",".join([percent_g(x), seconds_text(i - 3), str(i)]) for i, x in enumerate(values)
     ]
 
 
@@ -576,19 +496,13 @@ def test_any_run_structure_is_the_values_one_by_one(runs, chunk, block):
     try:
         columns = [
             real(values),
-            fixed(values),
+            nanoseconds(np.nan_to_num(values, posinf=9e18, neginf=-9e18).astype(np.int64)),
             integer(np.sign(np.nan_to_num(values)).astype(int)),
             real(values, digits=3),
         ]
         assert lines(columns) == expected_rows(columns)
     finally:
         table_format._CHUNK, table_format._BLOCK = original
-
-
-def seconds_text(ns: int) -> str:
-    """Integer nanoseconds as seconds with nine decimals, by integer arithmetic."""
-    whole, fraction = divmod(abs(ns), 10**9)
-    return f"{'-' if ns < 0 else ''}{whole}.{fraction:09d}"
 
 
 @settings(max_examples=200, deadline=None)

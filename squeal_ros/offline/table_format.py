@@ -13,11 +13,6 @@ constructors below, and each field is written exactly by the rule of its kind:
   else ``d.ddde-05`` / ``d.ddde+12`` (two exponent digits at least, three when needed).
   ``0.0`` is ``0`` and ``-0.0`` is ``-0`` (as ``%g``), ``inf``/``-inf`` are ``inf``/``-inf``,
   NaN is an empty field.
-* :func:`fixed`: byte-identical to ``'%.{decimals}f' % x`` (0 <= decimals <= 15, default 9):
-  the exact binary value rounded half to even to ``decimals`` decimals (floor and fraction of a
-  float64 are exact, so a stamp in s keeps its ns); a negative value that rounds to zero keeps
-  its sign (``-0.000000000``, as ``%f``); NaN empty, ``inf``/``-inf``; ``|x| >= 2**63`` is
-  refused (ValueError).
 * :func:`boolean`: int8 codes -1 (missing) / 0 / 1 as ``""`` / ``false`` / ``true``.
 * :func:`category`: ``labels[index]``, index -1 an empty field; labels are printable ASCII
   without ``,`` or ``"`` (no CSV quoting is ever needed).
@@ -68,7 +63,6 @@ __all__ = [
     "boolean",
     "category",
     "cell_text",
-    "fixed",
     "format_rows",
     "integer",
     "nanoseconds",
@@ -355,22 +349,6 @@ def real(values, digits: int = 12, name: str = "") -> Column:
             f"real column {name!r}: digits must be an integer in 1..15, got {digits!r}"
         )
     return Column("real", np.asarray(values, dtype=np.float64), name, digits=int(digits))
-
-
-def fixed(values, decimals: int = 9, name: str = "") -> Column:
-    """Floats as ``'%.{decimals}f' % x`` (NaN: empty); 0 <= decimals <= 15, |x| < 2**63."""
-    if (
-        isinstance(decimals, bool)
-        or not isinstance(decimals, (int, np.integer))
-        or not 0 <= decimals <= 15
-    ):
-        raise ValueError(
-            f"fixed column {name!r}: decimals must be an integer in 0..15, got {decimals!r}"
-        )
-    v = np.asarray(values, dtype=np.float64)
-    if np.any((np.abs(v) >= 2.0**63) & np.isfinite(v)):
-        raise ValueError(f"fixed column {name!r}: a value with |x| >= 2**63; write it with real()")
-    return Column("fixed", v, name, decimals=int(decimals))
 
 
 _NS_PER_S = 1_000_000_000
@@ -710,45 +688,6 @@ def _render_nanoseconds(col: Column, ns: np.ndarray, sep: int) -> list[np.ndarra
     )
 
 
-def _render_fixed(col: Column, x: np.ndarray, sep: int) -> list[np.ndarray]:
-    decimals = col.options["decimals"]
-    neg = np.signbit(x)
-    a = np.abs(x)
-    finite = np.isfinite(a)
-    special = None if finite.all() else np.flatnonzero(~finite)
-    if special is not None:
-        a = np.where(finite, a, 0.0)
-    tail, tail_len = None, 0
-    if decimals == 0:  # rint is exact and sends halves to the even integer
-        ip = np.rint(a).astype(np.uint64)
-    else:
-        whole = np.floor(a)
-        fr = a - whole  # exact
-        scale = _P10F[decimals]
-        p = fr * scale
-        f = np.rint(p)  # the last decimal's parity is f's
-        t = p - f
-        if t.max() == 0.5 or t.min() == -0.5:  # p is exactly a half: the product's error decides
-            ties = np.flatnonzero(np.abs(t) == 0.5)
-            _settle_ties(f, t[ties], _two_product(fr[ties], np.full(ties.size, scale))[1], ties)
-        carry = f >= scale
-        ip = whole.astype(np.uint64)
-        ip += carry
-        f[carry] = 0.0
-        tail, tail_len = _fraction_tail(f.astype(np.int64), decimals)
-    words = _right_aligned(_groups(ip, _ngroups_for(ip.max(initial=0))), neg, tail, tail_len, sep)
-    if special is not None:
-        for w in words:
-            w[special] = 0
-        xs = x[special]
-        texts = [bytes([sep]), bytes([sep]) + b"inf", bytes([sep]) + b"-inf"]
-        which = np.where(np.isnan(xs), 0, np.where(xs > 0, 1, 2))
-        value = np.array([int.from_bytes(t, "little") for t in texts], dtype=np.uint64)[which]
-        start = 8 * len(words) - np.array([len(t) for t in texts])[which]
-        _or_at(words, special, value, start)
-    return words
-
-
 # ---------------------------------------------------------------------------- label fields
 @cache
 def _label_words(labels: tuple[str, ...], sep: int) -> list[np.ndarray]:
@@ -769,7 +708,6 @@ def _render_category(col: Column, index: np.ndarray, sep: int) -> list[np.ndarra
 _RENDER = {
     "real": _render_real,
     "integer": _render_integer,
-    "fixed": _render_fixed,
     "category": _render_category,
     "nanoseconds": _render_nanoseconds,
 }
@@ -777,12 +715,11 @@ _RENDER = {
 
 # ---------------------------------------------------------------------------------- tables
 # A column is rendered once per run of equal values when its runs are at least this long on
-# average (measured): a real or fixed field costs ~80-160 ns to render, an integer ~20-110 ns,
+# average (measured): a real field costs ~80-160 ns to render, an integer ~20-110 ns,
 # repeating one of its words ~1.5 ns plus ~5 ns per row for the index of the runs; a label is
 # itself one table lookup. Looking for the runs costs ~1 ns per row.
 _RUN_ROWS_THAT_PAY = {
     "real": 1.5,
-    "fixed": 1.5,
     "nanoseconds": 1.5,
     "integer": 2.0,
     "category": math.inf,
@@ -865,7 +802,7 @@ def format_rows(columns: Sequence[Column]) -> bytes:
         if not isinstance(col, Column):
             raise TypeError(
                 f"column {i} is not a Column"
-                " (make it with integer(), real(), fixed(), boolean() or category())"
+                " (make it with integer(), real(), nanoseconds(), boolean() or category())"
             )
     n = len(columns[0])
     for i, col in enumerate(columns):
@@ -911,7 +848,6 @@ def format_rows(columns: Sequence[Column]) -> bytes:
 _CONSTRUCTORS = {
     "integer": integer,
     "real": real,
-    "fixed": fixed,
     "nanoseconds": nanoseconds,
     "boolean": boolean,
     "category": category,
