@@ -129,17 +129,11 @@ def _assignments(costs) -> np.ndarray:
     return columns
 
 
-def _participation(displacements, roots, omega):
+def _modal_shares(modal, roots, omega):
     """Share of each mode in each eigenvector: |w_i|² (ω_i² + |s|²), normalised per root.
 
-    ``displacements`` (..., roots, modes) complex; ``roots`` (..., roots).
-    """
-    return _modal_shares(np.moveaxis(displacements, -1, 0), roots, omega)
-
-
-def _modal_shares(modal, roots, omega):
-    """:func:`_participation` of displacements with the modes first,
-    ``modal`` (n, ..., roots): (..., roots, n)."""
+    ``modal`` (n modes, ..., roots) complex displacements, ``roots`` (..., roots); returns
+    (..., roots, n)."""
     stiffness = (omega**2).reshape((-1,) + (1,) * roots.ndim)
     return _shares((modal.real**2 + modal.imag**2) * (stiffness + (roots.real**2 + roots.imag**2)))
 
