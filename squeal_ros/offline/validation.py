@@ -155,11 +155,14 @@ def rates(counts: dict[str, int]) -> dict[str, float | None]:
     """precision, recall and F1 of confusion counts (None where undefined)."""
     precision = _ratio(counts["tp"], counts["tp"] + counts["fp"])
     recall = _ratio(counts["tp"], counts["tp"] + counts["fn"])
+    return {"precision": precision, "recall": recall, "f1": _f1(precision, recall)}
+
+
+def _f1(precision: float | None, recall: float | None) -> float | None:
+    """Their harmonic mean (None where either is undefined)."""
     if precision is None or recall is None:
-        f1 = None
-    else:
-        f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
-    return {"precision": precision, "recall": recall, "f1": f1}
+        return None
+    return 2 * precision * recall / (precision + recall) if precision + recall else 0.0
 
 
 def _bounds(episodes: Sequence[Episode]) -> tuple[np.ndarray, np.ndarray]:
@@ -180,16 +183,8 @@ def match_episodes(
     predicted episodes wholly outside it (beyond the tolerance) are not false alarms.
     """
     p_start, p_end = _bounds(predicted)
-    o_start, o_end = _bounds(observed)
-    # episodes of one signal are disjoint and sorted: starts and ends both ascend
-    first = np.searchsorted(
-        p_end, o_start - tolerance_s, side="left"
-    )  # earliest predicted reaching each observed
-    after = np.searchsorted(p_start, o_end + tolerance_s, side="right")
-    hit = first < after
-    matched = np.searchsorted(o_end, p_start - tolerance_s, side="left") < np.searchsorted(
-        o_start, p_end + tolerance_s, side="right"
-    )
+    o_start, _ = _bounds(observed)
+    first, hit, matched = _overlaps(predicted, observed, tolerance_s)
     first_s, last_s = (math.inf, -math.inf) if record is None else record
     inside = (p_end >= first_s - tolerance_s) & (p_start <= last_s + tolerance_s)
     leads = o_start[hit] - p_start[first[hit]]
@@ -200,6 +195,21 @@ def match_episodes(
         "false_alarms": int(np.count_nonzero(~matched & inside)),
         "median_onset_lead_s": float(np.median(leads)) if len(leads) else None,
     }
+
+
+def _overlaps(predicted, observed, tolerance_s: float):
+    """For each observed episode the earliest predicted one reaching it (index) and whether one
+    overlaps it within the tolerance (hit); for each predicted one whether an observed one
+    overlaps it (matched)."""
+    p_start, p_end = _bounds(predicted)
+    o_start, o_end = _bounds(observed)
+    # episodes of one signal are disjoint and sorted: starts and ends both ascend
+    first = np.searchsorted(p_end, o_start - tolerance_s, side="left")
+    hit = first < np.searchsorted(p_start, o_end + tolerance_s, side="right")
+    matched = np.searchsorted(o_end, p_start - tolerance_s, side="left") < np.searchsorted(
+        o_start, p_end + tolerance_s, side="right"
+    )
+    return first, hit, matched
 
 
 def nearest_mode(
@@ -233,19 +243,10 @@ def match_acoustic(
     ``mode_agreement``: the share of hits whose predicted and observed modes are the same.
     """
     spans = [(e["start_s"], e["end_s"]) for e in predicted]
-    counts = match_episodes(
-        spans, [(e["start_s"], e["end_s"]) for e in observed], record, tolerance_s
-    )
-    p_start, p_end = _bounds(spans)
-    o_start, o_end = _bounds([(e["start_s"], e["end_s"]) for e in observed])
-    first = np.searchsorted(p_end, o_start - tolerance_s, side="left")
-    hit = first < np.searchsorted(p_start, o_end + tolerance_s, side="right")
-    matched_predicted = int(
-        np.count_nonzero(
-            np.searchsorted(o_end, p_start - tolerance_s, side="left")
-            < np.searchsorted(o_start, p_end + tolerance_s, side="right")
-        )
-    )
+    heard_spans = [(e["start_s"], e["end_s"]) for e in observed]
+    counts = match_episodes(spans, heard_spans, record, tolerance_s)
+    first, hit, matched = _overlaps(spans, heard_spans, tolerance_s)
+    matched_predicted = int(np.count_nonzero(matched))
     matches = []
     for k in np.flatnonzero(hit).tolist():
         heard, guess = observed[k], predicted[int(first[k])]
@@ -266,12 +267,7 @@ def match_acoustic(
             }
         )
     precision = _ratio(matched_predicted, matched_predicted + counts["false_alarms"])
-    recall = _ratio(counts["hits"], len(observed))
-    f1 = (
-        None
-        if precision is None or recall is None
-        else (2 * precision * recall / (precision + recall) if precision + recall else 0.0)
-    )
+    f1 = _f1(precision, _ratio(counts["hits"], len(observed)))
     agreeing = sum(m["predicted_mode"] == m["observed_mode"] for m in matches)
     return {
         "observed_episodes": [dict(e) for e in observed],
