@@ -19,6 +19,10 @@ The layout comes from the ros2msg schema text the bag carries (rosbag2 writes th
 definition with its dependencies), so no ROS installation is needed; ``header`` is not read
 (a frame's time is its log time). CDR as in :mod:`.messages`: little-endian, alignment
 relative to the end of the 4-byte encapsulation header.
+
+Why our own decoder and not ``mcap_ros2``'s: a 1600-sample Int16MultiArray frame takes 8–16 µs
+here against 570–625 µs there (the same values), which alone would cap the acoustic replay near
+160× real time against its goal of 200× (README, Performance).
 """
 
 from __future__ import annotations

@@ -7,6 +7,11 @@ and metadata indexes, summary offsets) and a ``rosbag2`` metadata record.
 
 Output goes through :class:`~squeal_ros.bag.atomic.AtomicFile`: ``path`` appears only on a
 successful :meth:`ResultsWriter.close`, never as a partial bag.
+
+Why our own writer and not ``mcap.Writer``: the replay writes a results message per assessment,
+and ``mcap.Writer.add_message`` takes 100 000–160 000 messages/s against 400 000–760 000 here one
+at a time and 1.7–2.7 million in batches (the same payloads), which keeps the replay faster than
+merely reading its bag (README, Performance).
 """
 
 from __future__ import annotations
