@@ -181,7 +181,9 @@ def _eccentricity_squared(curvature_ratio: float) -> float:
     Solves B/A = ((a/b)² E(e) − K(e)) / (K(e) − E(e)) with (b/a)² = 1 − e²
     (Johnson, Contact Mechanics, eq. 4.39), for a the semi-axis along the direction
     of the smaller curvature sum. The right side increases with e² from 1 (e = 0)
-    to ∞ (e → 1): bisection in log(1 − e²) to the last bit.
+    to ∞ (e → 1): bisection in log(1 − e²) to the last bit of the computed ratio. Near
+    B/A = 1 (B/A − 1 ≈ 3e²/4) the ratio's cancellation leaves e² an absolute error up to
+    2e-8, i.e. a/b = √(1 − e²) within 1e-8.
     """
     if curvature_ratio <= 1.0 + 1e-12:
         return 0.0
