@@ -275,9 +275,7 @@ def test_root_owners_maximise_the_total_log_participation_as_brute_force_finds(m
     share = rng.dirichlet(np.ones(modes), size=(40, 2 * modes))  # (points, 2n roots, n modes)
     share[::4] = np.repeat(np.eye(modes), 2, axis=0) * 0.9 + 0.1 / modes  # argmax already two each
     owners = _assign_owners(share)
-    labellings = {
-        labels for labels in itertools.permutations(np.repeat(np.arange(modes), 2).tolist())
-    }
+    labellings = set(itertools.permutations(np.repeat(np.arange(modes), 2).tolist()))
     for point, owner in zip(share, owners):
         assert np.bincount(owner, minlength=modes).tolist() == [2] * modes
         best = max(

@@ -182,25 +182,13 @@ def match_episodes(
     ``record`` is the (first, last) stamp (s) of the observed samples, None when there is none;
     predicted episodes wholly outside it (beyond the tolerance) are not false alarms.
     """
-    p_start, p_end = _bounds(predicted)
-    o_start, _ = _bounds(observed)
-    first, hit, matched = _overlaps(predicted, observed, tolerance_s)
-    first_s, last_s = (math.inf, -math.inf) if record is None else record
-    inside = (p_end >= first_s - tolerance_s) & (p_start <= last_s + tolerance_s)
-    leads = o_start[hit] - p_start[first[hit]]
-    return {
-        "observed_episodes": len(o_start),
-        "hits": int(np.count_nonzero(hit)),
-        "misses": int(np.count_nonzero(~hit)),
-        "false_alarms": int(np.count_nonzero(~matched & inside)),
-        "median_onset_lead_s": float(np.median(leads)) if len(leads) else None,
-    }
+    return _match(predicted, observed, record, tolerance_s)[0]
 
 
-def _overlaps(predicted, observed, tolerance_s: float):
-    """For each observed episode the earliest predicted one reaching it (index) and whether one
-    overlaps it within the tolerance (hit); for each predicted one whether an observed one
-    overlaps it (matched)."""
+def _match(predicted, observed, record, tolerance_s: float):
+    """:func:`match_episodes`' counts, and the overlaps they come from: for each observed
+    episode the earliest predicted one reaching it (index) and whether one overlaps it within
+    the tolerance (hit); for each predicted one whether an observed one overlaps it (matched)."""
     p_start, p_end = _bounds(predicted)
     o_start, o_end = _bounds(observed)
     # episodes of one signal are disjoint and sorted: starts and ends both ascend
@@ -209,7 +197,17 @@ def _overlaps(predicted, observed, tolerance_s: float):
     matched = np.searchsorted(o_end, p_start - tolerance_s, side="left") < np.searchsorted(
         o_start, p_end + tolerance_s, side="right"
     )
-    return first, hit, matched
+    first_s, last_s = (math.inf, -math.inf) if record is None else record
+    inside = (p_end >= first_s - tolerance_s) & (p_start <= last_s + tolerance_s)
+    leads = o_start[hit] - p_start[first[hit]]
+    counts = {
+        "observed_episodes": len(o_start),
+        "hits": int(np.count_nonzero(hit)),
+        "misses": int(np.count_nonzero(~hit)),
+        "false_alarms": int(np.count_nonzero(~matched & inside)),
+        "median_onset_lead_s": float(np.median(leads)) if len(leads) else None,
+    }
+    return counts, first, hit, matched
 
 
 def nearest_mode(
@@ -244,8 +242,7 @@ def match_acoustic(
     """
     spans = [(e["start_s"], e["end_s"]) for e in predicted]
     heard_spans = [(e["start_s"], e["end_s"]) for e in observed]
-    counts = match_episodes(spans, heard_spans, record, tolerance_s)
-    first, hit, matched = _overlaps(spans, heard_spans, tolerance_s)
+    counts, first, hit, matched = _match(spans, heard_spans, record, tolerance_s)
     matched_predicted = int(np.count_nonzero(matched))
     matches = []
     for k in np.flatnonzero(hit).tolist():
