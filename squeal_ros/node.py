@@ -40,7 +40,6 @@ import importlib
 import math
 import os
 import re
-import signal
 import sys
 import tempfile
 import time
@@ -62,10 +61,10 @@ from rclpy.exceptions import (
     InvalidParameterValueException,
     NameValidationException,
 )
-from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import (
     Bool,
     Float32MultiArray,
@@ -86,7 +85,7 @@ from .monitor.outputs import (
     diagnostic_status,
     outputs,
 )
-from .node_main import handle_signals_quietly
+from .node_main import exit_quietly_on_signals, ignore_signals, note_signals
 from .parameters import PARAMETERS, ParameterError, ParameterSpec
 from .wheel_file import WheelFileError
 
@@ -515,14 +514,14 @@ class SquealMonitorNode(Node):
 
 
 def _init_rclpy(args) -> None:
-    """rclpy.init with what rcl prints on stderr held back: on RCLError (bad --ros-args) the error
-    alone, in one line."""
+    """rclpy.init without rclpy's signal handlers (see :func:`main`), with what rcl prints on
+    stderr held back: on RCLError (bad --ros-args) the error alone, in one line."""
     with tempfile.TemporaryFile() as held:
         sys.stderr.flush()
         saved = os.dup(2)
         os.dup2(held.fileno(), 2)
         try:
-            rclpy.init(args=args)
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
             error = None
         except RCLError as caught:
             error = caught
@@ -539,33 +538,32 @@ def _init_rclpy(args) -> None:
 
 
 def main(args=None) -> int:
-    """Run the node until Ctrl-C, SIGTERM or shutdown (exit 0, no traceback, at any moment);
-    2 with a one-line error when the configuration is bad (--ros-args, parameters, wheel file)."""
-    handle_signals_quietly()
-    node = None
+    """Run the node until Ctrl-C or SIGTERM (exit 0, no traceback, at any moment); exit
+    2 with a one-line error when the configuration is bad (--ros-args, parameters, wheel file).
+
+    The signals are ours alone: rclpy's handlers would shut the context down from their own
+    thread, racing the clean-up here (rcl_shutdown called twice at once: an RCLError, or an
+    abort). While the node is built a signal raises SystemExit; while it spins, a signal only
+    ends the loop (within the 0.1 s spin step), so that nothing is raised inside the
+    executor's callbacks. The executor is shut down before the node is destroyed.
+    """
+    exit_quietly_on_signals()
+    node = executor = None
     try:
         _init_rclpy(args)
         node = SquealMonitorNode()
         executor = _Executor()
         executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(
-                timeout_sec=0.1
-            )  # back in Python at least every 0.1 s: signal handlers run
+        stop = note_signals()
+        while not stop:
+            executor.spin_once(timeout_sec=0.1)
     except (ParameterError, WheelFileError, FileNotFoundError) as error:
         get_logger("squeal_monitor").fatal(f"cannot start: {error}")
         return _BAD_CONFIGURATION
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:  # the context was shut down by a signal while the node was being built
-        if rclpy.ok():
-            raise
     finally:
-        for signum in (
-            signal.SIGINT,
-            signal.SIGTERM,
-        ):  # a second Ctrl-C does not interrupt the clean-up
-            signal.signal(signum, signal.SIG_IGN)
+        ignore_signals()
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

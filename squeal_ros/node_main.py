@@ -2,34 +2,44 @@
 
 Importing rclpy, numpy and the model takes about half a second. A signal in that time is
 noted (raising inside an import would turn into an ImportError with a traceback) and ends
-the process with 0 once the imports are done; from then on a signal raises SystemExit(0)
-wherever the main thread is, and :func:`squeal_ros.node.main` runs the node.
+the process with 0 once the imports are done; from then on :func:`squeal_ros.node.main` runs
+the node and handles the signals itself.
 """
 
 import signal
 import sys
 
-_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def _exit_quietly(_signum, _frame):
     raise SystemExit(0)
 
 
-def handle_signals_quietly() -> None:
-    """SIGINT and SIGTERM exit 0 without a traceback (rclpy's handlers, installed by rclpy.init,
-    chain to these)."""
-    for signum in _SIGNALS:
+def exit_quietly_on_signals() -> None:
+    """SIGINT and SIGTERM raise SystemExit(0) wherever the main thread is (no traceback)."""
+    for signum in SIGNALS:
         signal.signal(signum, _exit_quietly)
 
 
-def main() -> int:
-    noted = []
-    for signum in _SIGNALS:
+def note_signals() -> list[int]:
+    """SIGINT and SIGTERM are appended to the returned list, nothing else happens."""
+    noted: list[int] = []
+    for signum in SIGNALS:
         signal.signal(signum, lambda received, _frame: noted.append(received))
+    return noted
+
+
+def ignore_signals() -> None:
+    """SIGINT and SIGTERM are ignored (a second Ctrl-C does not interrupt a clean-up)."""
+    for signum in SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
+
+
+def main() -> int:
+    noted = note_signals()
     from .node import main as run_node
 
-    handle_signals_quietly()
     return 0 if noted else run_node()
 
 

@@ -697,6 +697,28 @@ def test_a_signal_at_any_moment_exits_0_without_a_traceback(moment, signum):
         assert process.returncode == 0 or (process.returncode == -signal.SIGTERM and not lines)
 
 
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_while_inputs_flow_exits_0_without_a_traceback(ros, signum):
+    """The signal lands while the node runs callbacks at 1 kHz per input: the case where rclpy's
+    own signal thread shut the context down during our clean-up ("rcl_shutdown already called",
+    or an abort)."""
+    inputs = Inputs(ros)
+    risk = ros.listen("squeal/risk", Float64)
+    process = run_node("-r", f"__ns:={ros.namespace}")
+    lines, reader = read_lines(process)
+    try:
+        send = functools.partial(inputs.send, 0.01)
+        assert ros.spin_until(lambda: len(risk) >= 20, timeout_s=60.0, each=send, period_s=0.001)
+        process.send_signal(signum)
+        ros.spin_until(lambda: process.poll() is not None, timeout_s=30.0, each=send)
+        process.wait(timeout=10)
+    finally:
+        process.kill()
+    reader.join(timeout=10)
+    assert process.returncode == 0, "".join(lines)
+    assert not any("Traceback" in line or "RCLError" in line for line in lines), "".join(lines)
+
+
 def launch_calls(name):
     """The calls in a launch file by callee name, with their literal positional and keyword
     arguments (ast, no launch_ros)."""
