@@ -9,7 +9,7 @@ the node and handles the signals itself.
 import signal
 import sys
 
-SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def _exit_quietly(_signum, _frame):
@@ -18,21 +18,21 @@ def _exit_quietly(_signum, _frame):
 
 def exit_quietly_on_signals() -> None:
     """SIGINT and SIGTERM raise SystemExit(0) wherever the main thread is (no traceback)."""
-    for signum in SIGNALS:
+    for signum in _SIGNALS:
         signal.signal(signum, _exit_quietly)
 
 
 def note_signals() -> list[int]:
     """SIGINT and SIGTERM are appended to the returned list, nothing else happens."""
     noted: list[int] = []
-    for signum in SIGNALS:
+    for signum in _SIGNALS:
         signal.signal(signum, lambda received, _frame: noted.append(received))
     return noted
 
 
 def ignore_signals() -> None:
     """SIGINT and SIGTERM are ignored (a second Ctrl-C does not interrupt a clean-up)."""
-    for signum in SIGNALS:
+    for signum in _SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
 
 
@@ -40,6 +40,7 @@ def main() -> int:
     noted = note_signals()
     from .node import main as run_node
 
+    exit_quietly_on_signals()  # before looking at noted: a signal in between is not lost
     return 0 if noted else run_node()
 
 
